@@ -1,0 +1,32 @@
+# Two commands on a fresh machine: `make walk` (the paper's flat-ground impedance walk) and
+# `make test`. Both bootstrap the pinned .venv when it is missing or out of date.
+PYTHON ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.bootstrapped
+PKGS := src/biped_model src/biped_common src/biped_sim src/biped_gait_phase src/biped_impedance_controller \
+        src/biped_bringup
+DURATION ?= 12
+
+.PHONY: venv walk walk-all test bench clean
+
+$(STAMP): requirements.txt constraints.txt $(wildcard src/*/setup.py) $(wildcard config/*.yaml)
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/pip install -q -r requirements.txt -c constraints.txt
+	$(BIN)/pip install -q --no-deps $(addprefix -e ,$(PKGS))
+	touch $@
+
+venv: $(STAMP)
+
+walk: $(STAMP)
+	$(BIN)/biped-walk --scenario flat --controller impedance --duration $(DURATION)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q tests
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) build install log

@@ -1,0 +1,1 @@
+"""Bringup: walk launcher, MCAP recorder and player, analysis and figures."""

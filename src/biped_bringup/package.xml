@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>biped_bringup</name>
+  <version>0.1.0</version>
+  <description>Bringup: walk launcher, MCAP recorder and player, analysis and figures.</description>
+  <maintainer email="maintainers@biped-impedance.invalid">biped_impedance maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>biped_sim</exec_depend>
+  <exec_depend>biped_gait_phase</exec_depend>
+  <exec_depend>biped_impedance_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,32 @@
+"""ament_python package biped_bringup: colcon build + ros2 run, or pip install into a venv."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'biped_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        # The workspace-level config/ is the one parameter source for every node.
+        ('share/' + package_name + '/config', glob('../../config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='biped_impedance maintainers',
+    maintainer_email='maintainers@biped-impedance.invalid',
+    description="Bringup: walk launcher, MCAP recorder and player, analysis and figures.",
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'biped-walk = biped_bringup.walk:main',
+            'biped-analyze = biped_bringup.analyze:main'
+        ],
+    },
+)

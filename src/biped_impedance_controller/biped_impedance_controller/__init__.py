@@ -1,0 +1,1 @@
+"""Impedance controller with heel-strike modulation and a computed-torque baseline."""

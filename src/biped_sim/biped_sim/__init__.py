@@ -1,0 +1,1 @@
+"""Simulator node: floating-base planar biped dynamics on the paper's compliant pad model."""

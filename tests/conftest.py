@@ -1,0 +1,40 @@
+"""Test-wide set-up: every test run gets its own DDS domain and localhost-only discovery."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / 'tests'))
+
+from biped_common.dds import allocate_domain_id, isolated_env  # noqa: E402
+
+# In-process rclpy (tests that create nodes themselves) must be isolated too, before any init.
+_SESSION_DOMAIN = allocate_domain_id()
+os.environ.update(isolated_env(_SESSION_DOMAIN))
+
+
+@pytest.fixture
+def ros_domain() -> int:
+    """A fresh domain id for one test's processes (released when the test session ends)."""
+    return allocate_domain_id()
+
+
+@pytest.fixture
+def ros_env(ros_domain: int) -> dict[str, str]:
+    """Environment for subprocesses of one test: own domain, localhost-only discovery."""
+    return isolated_env(ros_domain)
+
+
+@pytest.fixture
+def repo_root() -> Path:
+    return REPO
+
+
+@pytest.fixture
+def config_dir() -> Path:
+    return REPO / 'config'
