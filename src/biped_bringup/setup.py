@@ -26,7 +26,10 @@ setup(
     entry_points={
         'console_scripts': [
             'biped-walk = biped_bringup.walk:main',
-            'biped-analyze = biped_bringup.analyze:main'
+            'biped-analyze = biped_bringup.analyze:main',
+            'biped-record = biped_bringup.recorder:main',
+            'biped-play = biped_bringup.player:main',
+            'biped-bag-recover = biped_bringup.bag_recover:main',
         ],
     },
 )

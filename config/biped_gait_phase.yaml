@@ -1,0 +1,10 @@
+# Gait-phase detector node (biped_gait_phase_node). Doubles need a decimal point.
+# Contact per foot: Schmitt trigger on heel + toe vertical pad force with a hold time.
+biped_gait_phase:
+  ros__parameters:
+    use_sim_time: true          # stamps come from the force samples; logs use sim time
+    make_threshold_n: 15.0      # load that starts a contact [N] (static stance: ~90 N per foot)
+    break_threshold_n: 3.0      # load that ends a contact [N], must be below make_threshold_n
+    min_hold_s: 0.002           # a threshold must hold this long before contact changes [s]
+    bounce_timeout_s: 0.2       # weight-accepting foot off longer than this swings again [s]
+    max_gap_s: 0.01             # sample spacing above this is counted as a gap [s]

@@ -1,0 +1,39 @@
+# Simulator node (biped_sim_node). Doubles need a decimal point (a YAML 100 is an integer).
+# Every parameter is read once at start-up (read-only); ranges: `ros2 param describe`.
+biped_sim:
+  ros__parameters:
+    mode: lockstep              # lockstep | realtime
+    # integrator (biped_sim.simulator.SimParams); control period = dt * steps_per_control
+    dt: 0.0005                  # physics step [s]
+    steps_per_control: 2        # torque held for this many steps (control period 1 ms)
+    torque_limit: 300.0         # |tau| saturation [N m]
+    gravity: 9.81               # [m/s^2]
+    implicit_stiffness: 0.0     # 0 symplectic pad springs .. 1 implicit Euler
+    # pad model, Table 2 of the paper (biped_sim.contact.PadParams)
+    pad:
+      alpha: 0.5                # Eq. 1 nonlinear damping [s/m]
+      k_v: 20000.0              # vertical stiffness at heel and toe [N/m]
+      k_h: 150000.0             # horizontal stiffness at the toe [N/m]
+      b_h: 1000.0               # horizontal damping at the toe [N s/m]
+      t_pad: 0.01               # pad thickness [m]
+    # ground: step i starts at ground_step_x[i] with height ground_step_height[i] (0 before
+    # the first); empty lists = flat. Paper's uneven ground, e.g. [0.15, 0.35] / [-0.01, 0.01]
+    ground_step_x: []
+    ground_step_height: []
+    # initial state: standing on both feet at the static pad compression, at rest
+    initial:
+      hip_height: 0.58          # hip axis height [m]
+      foot_x: [0.0, 0.0]        # sole-centre x of left, right foot [m]
+      base_x: 0.0               # hip axis x [m]
+      center_com: false         # true: put the centre of mass above the feet instead
+      drop_height: 0.0          # > 0: start this much higher and drop onto the pads [m]
+    # lockstep protocol
+    command_timeout: 1.0        # wall s without an answer (after the first) -> timeout
+    timeout_fallback: hold_last # zero_torque | hold_last | damped_hold
+    fallback_damping: 5.0       # damped_hold joint damping [N m s/rad]
+    startup_republish_period: 0.5  # re-publish state 0 until the first command [s wall]
+    duration: 0.0               # simulated seconds, then exit 0; 0 = run forever
+    # realtime mode
+    real_time_factor: 1.0       # simulated s per wall s
+    realtime_wait_for_command: true
+    status_period: 0.5          # /sim/status period [s wall]

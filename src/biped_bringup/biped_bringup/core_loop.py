@@ -1,0 +1,83 @@
+"""The closed loop without ROS: simulator, gait-phase detector and controller called in order.
+
+This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
+minus DDS. Tests use it for fast acceptance checks of the control law and the benchmarks for the
+pure-core real-time factor. No rclpy import.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_gait_phase.detector import DetectorParams, GaitPhaseDetector
+from biped_impedance_controller.controller import (
+    ControllerInput, ControllerParams, WalkingController,
+)
+from biped_impedance_controller.gait import GaitParams
+from biped_model.dynamics import BipedModel
+from biped_sim.contact import PadParams
+from biped_sim.ground import GroundProfile
+from biped_sim.simulator import SimParams, Simulator
+from biped_bringup.scenarios import Scenario
+
+
+@dataclass
+class CoreLog:
+    """Per-step record of a core-loop run (arrays of shape (n,) or (n, k))."""
+
+    t: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    compression: list = field(default_factory=list)      # (n, 4)
+    vertical_force: list = field(default_factory=list)   # (n, 4)
+    phase: list = field(default_factory=list)            # (n, 2) strings
+    tau: list = field(default_factory=list)              # (n, 6)
+    timing: dict = field(default_factory=lambda: {'physics': [], 'detector': [],
+                                                  'controller': []})
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {'t': np.array(self.t), 'q': np.array(self.q),
+                'compression': np.array(self.compression),
+                'vertical_force': np.array(self.vertical_force),
+                'phase': np.array(self.phase), 'tau': np.array(self.tau)}
+
+
+def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool = True,
+                  controller_overrides: dict | None = None) -> tuple[CoreLog, WalkingController]:
+    """Run ``scenario`` with controller ``mode`` for ``duration`` simulated seconds."""
+    model = BipedModel()
+    sim = Simulator(model=model, pad=PadParams(), ground=scenario.ground,
+                    params=SimParams())
+    detector = GaitPhaseDetector(DetectorParams())
+    overrides = dict(controller_overrides or {})
+    controller = WalkingController(ControllerParams(mode=mode, **overrides), scenario.gait,
+                                   BipedModel())
+    log = CoreLog()
+    n_ticks = int(round(duration / sim.params.control_period))
+    perf = time.perf_counter
+    for _ in range(n_ticks):
+        reading = sim.contact_reading()
+        t0 = perf()
+        out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
+        t1 = perf()
+        phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
+        tau = controller.update(ControllerInput(sim.t, sim.q, sim.v, reading.wrench, phase))
+        t2 = perf()
+        if record:
+            log.t.append(sim.t)
+            log.q.append(sim.q)
+            log.compression.append(reading.compression.copy())
+            log.vertical_force.append(reading.vertical_force.copy())
+            log.phase.append((phase['left'], phase['right']))
+            log.tau.append(tau.copy())
+        sim.advance(tau)
+        t3 = perf()
+        log.timing['detector'].append(t1 - t0)
+        log.timing['controller'].append(t2 - t1)
+        log.timing['physics'].append(t3 - t2)
+    return log, controller
+
+
+__all__ = ['run_core_loop', 'CoreLog', 'GaitParams', 'GroundProfile']

@@ -1,0 +1,275 @@
+"""``biped-record``: record the system's topics to a rosbag2 MCAP bag (sim-time stamps).
+
+Thin rclpy node over :mod:`biped_bringup.bagio`: it discovers topics (polling the graph, so
+topics that appear later are recorded too), subscribes to each with ``raw=True`` and writes the
+serialized bytes unchanged. Log time of a message = its ``header.stamp`` if the type starts with
+a ``std_msgs/Header``, the clock value for ``rosgraph_msgs/Clock``, else the latest ``/clock``.
+
+SIGINT/SIGTERM: stop subscribing new topics, drain what DDS still holds, close the bag (summary
++ metadata.yaml) and write the stats. SIGKILL: every chunk closed so far is on disk (chunks are
+closed at ``--chunk-size`` bytes or every ``--chunk-interval`` seconds, then flushed); rebuild the
+bag with ``biped-bag-recover``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
+
+from . import bagio
+
+#: ROS infrastructure topics left out unless asked for (not the system's data).
+DEFAULT_EXCLUDE = r'^/(rosout|parameter_events)$'
+
+
+def qos_to_bag(profile: QoSProfile) -> bagio.Qos:
+    """rclpy QoS (as offered by a discovered publisher) -> rosbags QoS for metadata.yaml."""
+    return bagio.make_qos(
+        history=int(profile.history), depth=int(profile.depth),
+        reliability=int(profile.reliability), durability=int(profile.durability),
+        deadline_ns=profile.deadline.nanoseconds, lifespan_ns=profile.lifespan.nanoseconds,
+        liveliness=int(profile.liveliness),
+        liveliness_lease_ns=profile.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
+class Recorder(Node):
+    """Subscribe to topics as they appear and write every message to a :class:`BagWriter`."""
+
+    def __init__(self, args: argparse.Namespace, out: Path) -> None:
+        super().__init__('biped_recorder')
+        self._args = args
+        self._requested = set(args.topics or ())
+        self._exclude = re.compile(args.exclude) if args.exclude else None
+        self.writer = bagio.BagWriter(out, chunk_bytes=args.chunk_size)
+        self._stamper = bagio.SimTimeStamper()
+        self._subs: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        self.stopping = False
+        self.received = 0
+        self.lost: dict[str, int] = {}  # messages DDS knows it lost (rmw message_lost event)
+        self.done = Future()
+        self._ready_written = False
+        self._t_start = time.monotonic()
+        self._discover()
+        self.create_timer(args.discovery_interval, self._discover)
+        self.create_timer(args.chunk_interval, self.writer.close_chunk)
+        self.create_timer(0.05, self._check_stop)
+        self.get_logger().info(f'recording to {out}')
+
+    def _wanted(self, topic: str) -> bool:
+        if self._requested:
+            return topic in self._requested
+        return not (self._exclude and self._exclude.search(topic))
+
+    def _discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher now (called periodically)."""
+        if self.stopping:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped or not self._wanted(topic):
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue  # only subscribers so far: nothing to record, look again later
+            self._subscribe(topic, types, pubs)
+        self._maybe_ready()
+
+    def _subscribe(self, topic: str, types: list[str], pubs: list[Any]) -> None:
+        msgtype = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(f'{topic} has types {types}: recording {msgtype}')
+        if not self.writer.knows_type(msgtype):
+            self.get_logger().warning(
+                f'skipping {topic}: type {msgtype} is unknown to the rosbags Jazzy typestore')
+            self._skipped.add(topic)
+            return
+        offered = [p.qos_profile for p in pubs]
+        self.writer.add_topic(topic, msgtype, [qos_to_bag(q) for q in offered])
+        rel, dur = bagio.playback_qos(qos_to_bag(q) for q in offered)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self._args.depth,
+            reliability=(ReliabilityPolicy.BEST_EFFORT if rel == 'best_effort'
+                         else ReliabilityPolicy.RELIABLE),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if dur == 'transient_local'
+                        else DurabilityPolicy.VOLATILE))
+        source = bagio.stamp_source(msgtype)
+        write, stamp = self.writer.write, self._stamper
+
+        def on_message(data: bytes) -> None:
+            write(topic, stamp(source, data), data)
+            self.received += 1
+
+        def on_lost(info: Any, topic: str = topic) -> None:
+            self.lost[topic] = self.lost.get(topic, 0) + int(info.total_count_change)
+            self.get_logger().warning(f'DDS reports {info.total_count_change} message(s) '
+                                      f'lost on {topic}')
+
+        self._subs[topic] = self.create_subscription(
+            self._msg_class(msgtype), topic, on_message, qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
+        self.get_logger().info(f'recording {topic} [{msgtype}] {rel}/{dur}')
+
+    @staticmethod
+    def _msg_class(msgtype: str) -> type:
+        pkg, _, name = msgtype.split('/')
+        module = __import__(f'{pkg}.msg', fromlist=[name])
+        return getattr(module, name)
+
+    def _maybe_ready(self) -> None:
+        if self._ready_written or not self._args.ready_file:
+            return
+        if self._requested and not self._requested <= set(self._subs):
+            return
+        if not self._subs or any(s.get_publisher_count() == 0 for s in self._subs.values()):
+            return
+        Path(self._args.ready_file).write_text(json.dumps(sorted(self._subs)) + '\n')
+        self._ready_written = True
+
+    def _check_stop(self) -> None:
+        self._maybe_ready()
+        duration = self._args.duration
+        if not self.stopping and duration and time.monotonic() - self._t_start >= duration:
+            self.stopping = True
+        if self.stopping and not self.done.done():
+            self.done.set_result(True)
+
+
+def _drain(node: Recorder, executor: Any, quiet_s: float = 0.5, max_s: float = 10.0) -> None:
+    """Keep taking messages until none arrived for ``quiet_s`` (bounded by ``max_s``)."""
+    t_end = time.monotonic() + max_s
+    last, t_quiet = node.received, time.monotonic()
+    while time.monotonic() < t_end:
+        executor.spin_once(timeout_sec=0.02)
+        if node.received != last:
+            last, t_quiet = node.received, time.monotonic()
+        elif time.monotonic() - t_quiet >= quiet_s:
+            return
+
+
+def default_output(name: str | None) -> Path:
+    """``bags/<name>`` (relative to the working directory); name defaults to a timestamp."""
+    return Path('bags') / (name or datetime.now().strftime('run_%Y%m%d_%H%M%S'))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Command-line options of ``biped-record``."""
+    p = argparse.ArgumentParser(prog='biped-record', description=__doc__.split('\n')[0])
+    p.add_argument('--topics', nargs='+', metavar='TOPIC',
+                   help='record only these topics (default: every topic that has a publisher)')
+    p.add_argument('--exclude', default=DEFAULT_EXCLUDE, metavar='REGEX',
+                   help=f'topics not to record when --topics is not given '
+                        f'(default {DEFAULT_EXCLUDE!r}; "" records everything)')
+    where = p.add_mutually_exclusive_group()
+    where.add_argument('--name', help='bag name: writes bags/NAME (default: a timestamp)')
+    where.add_argument('--output', type=Path, metavar='DIR', help='bag directory to create')
+    p.add_argument('--duration', type=float, default=0.0,
+                   help='stop after this many wall seconds (default: until SIGINT/SIGTERM)')
+    p.add_argument('--stats', type=Path, metavar='FILE',
+                   help='write per-topic message counts as JSON when the bag is closed')
+    p.add_argument('--ready-file', type=Path, metavar='FILE',
+                   help='written (topic list) once every requested topic is subscribed and '
+                        'matched to a publisher')
+    p.add_argument('--depth', type=int, default=1000,
+                   help='subscription queue depth per topic (default 1000: 1 s at 1 kHz)')
+    p.add_argument('--chunk-size', type=int, default=bagio.ROSBAGS_MAX_CHUNK_BYTES,
+                   help='close an MCAP chunk at this many bytes (1024..1048576)')
+    p.add_argument('--chunk-interval', type=float, default=1.0,
+                   help='close the pending chunk at least this often [s]; bounds what a '
+                        'SIGKILL loses (default 1.0)')
+    p.add_argument('--discovery-interval', type=float, default=0.2,
+                   help='how often to look for new topics [s] (default 0.2)')
+    p.add_argument('--executor', choices=('events', 'single'), default='events',
+                   help='rclpy executor (events: rclpy.experimental.EventsExecutor, faster)')
+    return p
+
+
+def _error(msg: str) -> int:
+    print(f'biped-record: error: {msg}', file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point."""
+    argv = sys.argv if argv is None else argv
+    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    out = args.output if args.output is not None else default_output(args.name)
+    if out.exists():
+        return _error(f'{out} exists already, refusing to overwrite it '
+                      '(choose another --name or --output)')
+    if not 1024 <= args.chunk_size <= bagio.ROSBAGS_MAX_CHUNK_BYTES:
+        return _error(f'--chunk-size {args.chunk_size}: must be in [1024, '
+                      f'{bagio.ROSBAGS_MAX_CHUNK_BYTES}]')
+    for name in ('depth', 'chunk_interval', 'discovery_interval'):
+        if getattr(args, name) <= 0:
+            return _error(f'--{name.replace("_", "-")} {getattr(args, name)}: must be > 0')
+
+    # Our own handlers: rclpy's would shut the context down before the queues are drained.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node: Recorder | None = None
+    try:
+        node = Recorder(args, out)
+    except bagio.BagError as err:
+        rclpy.try_shutdown()
+        return _error(str(err))
+
+    def on_signal(_signum: int, _frame: Any) -> None:
+        node.stopping = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    if args.executor == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    t0 = time.monotonic()
+    try:
+        while not node.done.done():
+            # Always with a timeout: the Jazzy EventsExecutor never returns without one.
+            executor.spin_until_future_complete(node.done, timeout_sec=0.5)
+        _drain(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        # A second signal during closing must not leave a half-written summary.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        counts = node.writer.close()
+        wall = time.monotonic() - t0
+        total = sum(counts.values())
+        if args.stats:
+            args.stats.write_text(json.dumps({
+                'bag': str(out), 'wall_s': round(wall, 3), 'total': total,
+                'lost_reported_by_dds': dict(sorted(node.lost.items())),
+                'topics': {t: {'type': node.writer.topics[t], 'count': n}
+                           for t, n in sorted(counts.items())}}, indent=1) + '\n')
+        summary = ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
+        print(f'biped-record: wrote {total} messages on {len(counts)} topics to {out} '
+              f'in {wall:.1f} s ({summary})'
+              + (f'; DDS reported lost: {node.lost}' if node.lost else ''), file=sys.stderr)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

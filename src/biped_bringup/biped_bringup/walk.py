@@ -1,0 +1,303 @@
+"""biped-walk: run the whole system (simulator, gait phase, controller, recorder) for one scenario.
+
+Each node is a separate process on a private DDS domain (localhost only), so two walks on one
+machine never hear each other. The simulator runs lockstep for ``--duration`` simulated seconds
+and exits; the others are then stopped with SIGINT. The run is recorded to an MCAP bag
+(``bags/<scenario>_<controller>_<time>/`` unless ``--bag`` says otherwise) together with a
+``run.yaml`` describing it, and the metrics of ``biped-analyze`` are printed at the end.
+
+Example::
+
+    biped-walk --scenario flat --controller impedance --duration 12
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from biped_bringup.paths import config_dir
+from biped_bringup.scenarios import SCENARIOS, Scenario, get_scenario
+from biped_common.dds import allocate_domain_id, isolated_env
+from biped_impedance_controller.controller import MODES
+
+NODE_EXECUTABLES = {
+    'sim': ('biped_sim', 'biped_sim_node'),
+    'gait_phase': ('biped_gait_phase', 'biped_gait_phase_node'),
+    'controller': ('biped_impedance_controller', 'biped_impedance_controller_node'),
+    'recorder': ('biped_bringup', 'biped-record'),
+}
+
+
+def find_executable(key: str) -> str:
+    """Path of a node executable: next to this Python (venv), on PATH, or in lib/<pkg>/."""
+    package, name = NODE_EXECUTABLES[key]
+    candidate = Path(sys.executable).parent / name
+    if candidate.is_file():
+        return str(candidate)
+    found = shutil.which(name)
+    if found:
+        return found
+    try:  # colcon install: ros2 run's layout
+        from ament_index_python.packages import get_package_prefix
+        candidate = Path(get_package_prefix(package)) / 'lib' / package / name
+        if candidate.is_file():
+            return str(candidate)
+    except Exception:  # noqa: BLE001 -- package not in an ament index
+        pass
+    raise WalkError(f"executable '{name}' of package {package} not found; install the "
+                    'workspace (make venv, or colcon build and source install/setup.bash)')
+
+
+class WalkError(Exception):
+    """A run could not be completed; the message is one line for the user."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='biped-walk', description=__doc__.split('\n')[0])
+    p.add_argument('--scenario', default='flat', choices=sorted(SCENARIOS),
+                   help='ground and gait (default flat)')
+    p.add_argument('--controller', default='impedance', choices=MODES,
+                   help='control mode (default impedance: the paper\'s modulated impedance)')
+    p.add_argument('--duration', type=float, default=12.0,
+                   help='simulated seconds to run (default 12)')
+    p.add_argument('--bag', type=Path, metavar='DIR',
+                   help='bag directory to create (default bags/<scenario>_<controller>_<time>)')
+    p.add_argument('--no-record', action='store_true', help='do not record a bag')
+    p.add_argument('--sim-mode', default='lockstep', choices=('lockstep', 'realtime'),
+                   help='simulator pacing (default lockstep: deterministic, as fast as possible)')
+    p.add_argument('--timeout', type=float, default=0.0,
+                   help='wall-clock limit [s] (default 60 + 30 x duration)')
+    p.add_argument('--json', action='store_true', help='print the metrics as JSON')
+    p.add_argument('--quiet', action='store_true', help='no progress lines')
+    p.add_argument('--set', action='append', default=[], metavar='NODE:PARAM:=VALUE',
+                   help='extra parameter, e.g. controller:ct_natural_frequency:=30.0')
+    return p
+
+
+def scenario_params(scenario: Scenario, controller: str, duration: float,
+                    sim_mode: str) -> dict[str, Any]:
+    """Parameter overrides (rosparam YAML) that put every node on ``scenario``."""
+    steps = scenario.ground.steps
+    gait = {k: getattr(scenario.gait, k) for k in scenario.gait.__dataclass_fields__}
+    return {
+        'biped_sim': {'ros__parameters': {
+            'mode': sim_mode,
+            'duration': float(duration),
+            'ground_step_x': [float(x) for x, _ in steps],
+            'ground_step_height': [float(h) for _, h in steps],
+            'initial': {'hip_height': float(scenario.gait.hip_height_m), 'center_com': True},
+        }},
+        'biped_impedance_controller': {'ros__parameters': {'mode': controller, 'gait': gait}},
+    }
+
+
+def _yaml_scalar(text: str) -> Any:
+    return yaml.safe_load(text)
+
+
+def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
+    """Merge ``--set node:param:=value`` items into ``params`` (WalkError on bad syntax)."""
+    nodes = {'sim': 'biped_sim', 'controller': 'biped_impedance_controller',
+             'gait_phase': 'biped_gait_phase'}
+    for item in sets:
+        try:
+            node, rest = item.split(':', 1)
+            name, value = rest.split(':=', 1)
+        except ValueError:
+            raise WalkError(f"--set {item!r}: expected NODE:PARAM:=VALUE") from None
+        if node not in nodes:
+            raise WalkError(f"--set {item!r}: unknown node '{node}' (expected "
+                            f"{', '.join(nodes)})")
+        block = params.setdefault(nodes[node], {'ros__parameters': {}})['ros__parameters']
+        *groups, leaf = name.split('.')
+        for g in groups:
+            block = block.setdefault(g, {})
+        block[leaf] = _yaml_scalar(value)
+
+
+def default_bag(scenario: str, controller: str) -> Path:
+    stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
+    return Path('bags') / f'{scenario}_{controller}_{stamp}'
+
+
+class Walk:
+    """Start, watch and stop the processes of one run."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.scenario = get_scenario(args.scenario)
+        self.domain = allocate_domain_id()
+        self.env = isolated_env(self.domain)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, Path] = {}
+        self.tmp = Path(tempfile.mkdtemp(prefix='biped_walk_'))
+        self.bag = None if args.no_record else (args.bag or default_bag(args.scenario,
+                                                                        args.controller))
+
+    # -------------------------------------------------------------- processes
+    def _start(self, key: str, argv: list[str]) -> None:
+        log = self.tmp / f'{key}.log'
+        self.logs[key] = log
+        with open(log, 'wb') as fh:
+            self.procs[key] = subprocess.Popen(argv, env=self.env, stdout=fh,
+                                               stderr=subprocess.STDOUT,
+                                               start_new_session=True)
+
+    def _tail(self, key: str, lines: int = 5) -> str:
+        try:
+            text = self.logs[key].read_text(errors='replace').strip().splitlines()
+        except OSError:
+            return ''
+        return ' | '.join(text[-lines:])
+
+    def _node_argv(self, key: str, node_yaml: str, overrides: Path) -> list[str]:
+        return [find_executable(key), '--ros-args', '--params-file',
+                str(config_dir() / node_yaml), '--params-file', str(overrides)]
+
+    def start(self) -> None:
+        if self.bag is not None and self.bag.exists():
+            raise WalkError(f'{self.bag} exists already; choose another --bag')
+        params = scenario_params(self.scenario, self.args.controller, self.args.duration,
+                                 self.args.sim_mode)
+        apply_sets(params, self.args.set)
+        overrides = self.tmp / 'scenario.yaml'
+        overrides.write_text(yaml.safe_dump(params, sort_keys=False))
+        self.params = params
+        if self.bag is not None:
+            self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
+                                     '--stats', str(self.tmp / 'recorder_stats.json'),
+                                     '--ros-args', '-p', 'use_sim_time:=false'])
+        self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml',
+                                                  overrides))
+        self._start('controller', self._node_argv('controller',
+                                                  'biped_impedance_controller.yaml', overrides))
+        # The recorder subscribes to topics as they appear; give it the subscribers' head start.
+        time.sleep(0.5)
+        self._start('sim', self._node_argv('sim', 'biped_sim.yaml', overrides))
+
+    def wait(self) -> None:
+        args = self.args
+        limit = args.timeout if args.timeout > 0 else 60.0 + 30.0 * args.duration
+        t0 = time.monotonic()
+        last_print = t0
+        sim = self.procs['sim']
+        while sim.poll() is None:
+            now = time.monotonic()
+            for key, proc in self.procs.items():
+                if key != 'sim' and proc.poll() is not None:
+                    raise WalkError(f'{key} exited early with code {proc.returncode}: '
+                                    f'{self._tail(key)}')
+            if now - t0 > limit:
+                raise WalkError(f'the run did not finish within {limit:.0f} s wall '
+                                f'(simulator log: {self._tail("sim", 2)})')
+            if not args.quiet and now - last_print >= 2.0:
+                last_print = now
+                t_sim = self._sim_time()
+                if t_sim is not None:
+                    print(f'biped-walk: t_sim {t_sim:6.2f} / {args.duration:.2f} s, '
+                          f'real-time factor {t_sim / (now - t0):.2f}', flush=True)
+            time.sleep(0.1)
+        self.wall_s = time.monotonic() - t0
+        if sim.returncode != 0:
+            raise WalkError(f'simulator exited with code {sim.returncode}: '
+                            f'{self._tail("sim")}')
+
+    def _sim_time(self) -> float | None:
+        """Latest simulated time the simulator logged (its progress lines), if any."""
+        text = self._tail('sim', 3)
+        marker = 't_sim='
+        if marker in text:
+            try:
+                return float(text.rsplit(marker, 1)[1].split()[0].rstrip(','))
+            except (ValueError, IndexError):
+                return None
+        return None
+
+    def stop(self) -> None:
+        order = ['sim', 'controller', 'gait_phase', 'recorder']
+        for key in order:
+            proc = self.procs.get(key)
+            if proc is None or proc.poll() is not None:
+                continue
+            if key == 'recorder':
+                time.sleep(0.3)  # let the last messages of the run reach the recorder
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                continue
+            try:
+                proc.wait(timeout=15.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+    def write_run_yaml(self) -> None:
+        if self.bag is None or not self.bag.is_dir():
+            return
+        info = {'scenario': self.args.scenario, 'controller': self.args.controller,
+                'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
+                'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
+                'parameters': self.params}
+        (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point of ``biped-walk``."""
+    args = build_parser().parse_args(argv)
+    if not (0.0 < args.duration <= 3600.0):
+        print(f'biped-walk: error: --duration {args.duration}: must be in (0, 3600] s',
+              file=sys.stderr)
+        return 2
+    walk = None
+    try:
+        walk = Walk(args)
+        walk.start()
+        walk.wait()
+    except WalkError as exc:
+        print(f'biped-walk: error: {exc}', file=sys.stderr)
+        if walk is not None:
+            walk.stop()
+        return 1
+    except KeyboardInterrupt:
+        print('biped-walk: interrupted, stopping the nodes', file=sys.stderr)
+        walk.stop()
+        walk.write_run_yaml()
+        return 130
+    walk.stop()
+    walk.write_run_yaml()
+    if walk.bag is None:
+        print(f'biped-walk: done in {walk.wall_s:.1f} s wall (not recorded)')
+        return 0
+    from biped_bringup.analyze import analyze_bag, format_table
+    from biped_bringup.bagio import BagError
+    try:
+        metrics = analyze_bag(walk.bag)
+    except BagError as exc:
+        print(f'biped-walk: error: the run finished but its bag is unreadable: {exc}',
+              file=sys.stderr)
+        return 1
+    metrics['wall_s'] = round(walk.wall_s, 2)
+    metrics['real_time_factor'] = round(args.duration / walk.wall_s, 3)
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        print(format_table(metrics))
+        print(f'bag: {walk.bag}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

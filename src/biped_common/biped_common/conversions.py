@@ -1,0 +1,283 @@
+"""Message <-> numpy conversion for live (rclpy) and recorded (rosbags) messages alike.
+
+Both libraries give messages the same field names, so every reader here is duck-typed and never
+imports rclpy: the analysis of a bag and the live nodes share one code path. Writers fill a
+message instance the caller created (``msg = JointState(); fill_joint_state(msg, ...)``), so the
+module stays free of message-class imports too.
+
+Planar conventions (docs/interfaces.md, REP 103): the base pitch ``theta`` is a right-handed
+rotation about +y, i.e. the quaternion ``(x, y, z, w) = (0, sin(theta/2), 0, cos(theta/2))``;
+the odometry twist is expressed in ``base_link``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from biped_common.topics import CONTACT_POINT_NAMES, LEG_STATUS_NAME
+
+NS_PER_S = 1_000_000_000
+
+
+# ----------------------------------------------------------------------------- time stamps
+def stamp_to_ns(stamp: Any) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (exact; use it to pair stamps)."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def stamp_to_sec(stamp: Any) -> float:
+    """builtin_interfaces/Time -> seconds (one correctly rounded division: 150 ms -> 0.15)."""
+    return stamp_to_ns(stamp) / NS_PER_S
+
+
+def set_stamp(stamp: Any, ns: int) -> None:
+    """Write integer nanoseconds into a builtin_interfaces/Time (in place)."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    stamp.sec = sec
+    stamp.nanosec = nanosec
+
+
+def sec_to_ns(t: float) -> int:
+    """Seconds -> nearest integer nanoseconds."""
+    return int(round(t * NS_PER_S))
+
+
+# ----------------------------------------------------------------------------- orientation
+def pitch_to_quaternion(theta: float) -> tuple[float, float, float, float]:
+    """Pitch about +y [rad] -> quaternion ``(x, y, z, w)``."""
+    return (0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta))
+
+
+def quaternion_to_pitch(x: float, y: float, z: float, w: float) -> float:
+    """Pitch about +y [rad] of a quaternion (exact for pure pitch; the y-Euler angle otherwise).
+
+    Uses the full y-rotation angle ``2 atan2(y, w)`` for a pure pitch so that |theta| > pi/2 is
+    recovered, falling back to the ZYX Euler pitch when x or z are not negligible.
+    """
+    if abs(x) < 1e-12 and abs(z) < 1e-12:
+        return math.atan2(math.sin(2.0 * math.atan2(y, w)), math.cos(2.0 * math.atan2(y, w)))
+    s = 2.0 * (w * y - z * x)
+    return math.asin(max(-1.0, min(1.0, s)))
+
+
+def world_to_base_velocity(theta: float, vx: float, vz: float) -> tuple[float, float]:
+    """World-frame planar velocity -> base_link frame (rotate by -theta about +y)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return (c * vx - s * vz, s * vx + c * vz)
+
+
+def base_to_world_velocity(theta: float, vx_b: float, vz_b: float) -> tuple[float, float]:
+    """base_link-frame planar velocity -> world frame (rotate by theta about +y)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return (c * vx_b + s * vz_b, -s * vx_b + c * vz_b)
+
+
+# ----------------------------------------------------------------------------- readers
+def name_index(names: Sequence[str], wanted: Sequence[str]) -> list[int]:
+    """Indices of ``wanted`` in ``names``; KeyError naming the first missing one."""
+    lookup = {n: i for i, n in enumerate(names)}
+    try:
+        return [lookup[w] for w in wanted]
+    except KeyError as exc:
+        raise KeyError(f'name {exc.args[0]!r} not in message names {list(names)}') from None
+
+
+def joint_state_arrays(msg: Any, names: Sequence[str]
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sensor_msgs/JointState -> (position, velocity, effort) in the order of ``names``.
+
+    A field the message leaves empty comes back as NaN.
+    """
+    idx = name_index(list(msg.name), names)
+    out = []
+    for field_name in ('position', 'velocity', 'effort'):
+        values = np.asarray(getattr(msg, field_name), dtype=float)
+        out.append(values[idx] if len(values) else np.full(len(names), np.nan))
+    return out[0], out[1], out[2]
+
+
+def foot_contact_arrays(msg: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """/foot_contacts JointState -> (compression [m], rate [m/s], vertical force [N]), shape (4,)
+    each, in the order l_heel, l_toe, r_heel, r_toe."""
+    return joint_state_arrays(msg, CONTACT_POINT_NAMES)
+
+
+def foot_loads(msg: Any) -> tuple[float, float]:
+    """/foot_contacts JointState -> (left, right) foot load = heel + toe vertical force [N]."""
+    names = list(msg.name)
+    effort = msg.effort
+    if names[:4] == list(CONTACT_POINT_NAMES) and len(effort) >= 4:
+        return (float(effort[0]) + float(effort[1]), float(effort[2]) + float(effort[3]))
+    idx = name_index(names, CONTACT_POINT_NAMES)
+    return (float(effort[idx[0]]) + float(effort[idx[1]]),
+            float(effort[idx[2]]) + float(effort[idx[3]]))
+
+
+def wrench_planar(msg: Any) -> tuple[float, float, float]:
+    """geometry_msgs/WrenchStamped (sole frame) -> (f_x [N], f_z [N], m_y [N m])."""
+    w = msg.wrench
+    return (float(w.force.x), float(w.force.z), float(w.torque.y))
+
+
+def odom_planar(msg: Any) -> tuple[np.ndarray, np.ndarray]:
+    """nav_msgs/Odometry -> (pose (x, z, theta), world velocity (vx, vz, theta_dot)).
+
+    The message twist is in base_link; it is rotated back to the world frame here so that the
+    result is the time derivative of the pose (the floating-base part of ``v``).
+    """
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    theta = quaternion_to_pitch(o.x, o.y, o.z, o.w)
+    lin = msg.twist.twist.linear
+    vx, vz = base_to_world_velocity(theta, float(lin.x), float(lin.z))
+    return (np.array([float(p.x), float(p.z), theta]),
+            np.array([vx, vz, float(msg.twist.twist.angular.y)]))
+
+
+def joint_command_efforts(msg: Any, names: Sequence[str]) -> np.ndarray:
+    """/joint_commands JointState -> efforts in the order of ``names`` (no validation)."""
+    idx = name_index(list(msg.name), names)
+    effort = np.asarray(msg.effort, dtype=float)
+    return effort[idx]
+
+
+def validate_joint_command(msg: Any, names: Sequence[str]) -> tuple[np.ndarray | None, str]:
+    """Check a /joint_commands message; return (efforts in ``names`` order, '') or (None, why).
+
+    Rejected: duplicate, unknown or missing joint names, effort length different from the name
+    count, non-finite efforts.
+    """
+    msg_names = list(msg.name)
+    effort = msg.effort
+    if len(effort) != len(msg_names):
+        return None, f'{len(effort)} efforts for {len(msg_names)} names'
+    if len(set(msg_names)) != len(msg_names):
+        dup = sorted({n for n in msg_names if msg_names.count(n) > 1})
+        return None, f'duplicate joint names {dup}'
+    wanted = set(names)
+    unknown = [n for n in msg_names if n not in wanted]
+    if unknown:
+        return None, f'unknown joint names {unknown}'
+    if len(msg_names) != len(names):
+        missing = [n for n in names if n not in set(msg_names)]
+        return None, f'missing joint names {missing}'
+    lookup = {n: i for i, n in enumerate(msg_names)}
+    tau = np.array([float(effort[lookup[n]]) for n in names])
+    if not np.all(np.isfinite(tau)):
+        return None, f'non-finite efforts {tau.tolist()}'
+    return tau, ''
+
+
+def gait_phase_from_msg(msg: Any) -> dict[str, dict[str, Any]]:
+    """/gait_phase DiagnosticArray -> {'left': {...}, 'right': {...}}.
+
+    Each leg dict has ``phase`` (str) and the typed values ``contact`` (bool), ``load_n``,
+    ``time_in_phase_s`` (float), ``liftoffs`` and ``liftoffs_total`` (int) when present.
+    """
+    legs = {v: k for k, v in LEG_STATUS_NAME.items()}
+    out: dict[str, dict[str, Any]] = {}
+    for status in msg.status:
+        leg = legs.get(status.name)
+        if leg is None:
+            continue
+        entry: dict[str, Any] = {'phase': status.message}
+        for kv in status.values:
+            entry[kv.key] = _parse_value(kv.key, kv.value)
+        out[leg] = entry
+    return out
+
+
+def heel_strikes_from_msg(msg: Any) -> list[tuple[str, float, float]]:
+    """/heel_strike DiagnosticArray -> [(leg, t_strike_s, load_n), ...]."""
+    legs = {v: k for k, v in LEG_STATUS_NAME.items()}
+    events = []
+    for status in msg.status:
+        values = {kv.key: kv.value for kv in status.values}
+        events.append((legs.get(status.name, status.name), float(values['t_strike_s']),
+                       float(values['load_n'])))
+    return events
+
+
+def _parse_value(key: str, text: str) -> Any:
+    if key == 'contact':
+        return text.strip().lower() == 'true'
+    if key in ('liftoffs', 'liftoffs_total'):
+        return int(text)
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def diagnostic_values(status: Any) -> dict[str, str]:
+    """DiagnosticStatus -> {key: value} (strings as published)."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+# ----------------------------------------------------------------------------- writers
+def _floats(values: Any) -> list[float]:
+    # rosidl setters check every element is a float; numpy scalars are not
+    return [float(v) for v in values]
+
+
+def fill_joint_state(msg: Any, ns: int, names: Sequence[str], position: Any = (),
+                     velocity: Any = (), effort: Any = ()) -> Any:
+    """Fill a sensor_msgs/JointState (in place) and return it."""
+    set_stamp(msg.header.stamp, ns)
+    msg.name = list(names)
+    msg.position = _floats(position)
+    msg.velocity = _floats(velocity)
+    msg.effort = _floats(effort)
+    return msg
+
+
+def fill_wrench(msg: Any, ns: int, frame_id: str, fx: float, fz: float, my: float) -> Any:
+    """Fill a geometry_msgs/WrenchStamped with a planar sole-frame wrench (in place)."""
+    set_stamp(msg.header.stamp, ns)
+    msg.header.frame_id = frame_id
+    w = msg.wrench
+    w.force.x = float(fx)
+    w.force.y = 0.0
+    w.force.z = float(fz)
+    w.torque.x = 0.0
+    w.torque.y = float(my)
+    w.torque.z = 0.0
+    return msg
+
+
+def fill_odom(msg: Any, ns: int, frame_id: str, child_frame_id: str, pose: Sequence[float],
+              velocity: Sequence[float]) -> Any:
+    """Fill a nav_msgs/Odometry from the planar base pose (x, z, theta) and its world-frame time
+    derivative (vx, vz, theta_dot); the twist is written in the child (base_link) frame."""
+    set_stamp(msg.header.stamp, ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    x, z, theta = (float(v) for v in pose[:3])
+    p = msg.pose.pose.position
+    p.x, p.y, p.z = x, 0.0, z
+    qx, qy, qz, qw = pitch_to_quaternion(theta)
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = qx, qy, qz, qw
+    vx_b, vz_b = world_to_base_velocity(theta, float(velocity[0]), float(velocity[1]))
+    lin = msg.twist.twist.linear
+    lin.x, lin.y, lin.z = vx_b, 0.0, vz_b
+    ang = msg.twist.twist.angular
+    ang.x, ang.y, ang.z = 0.0, float(velocity[2]), 0.0
+    return msg
+
+
+def key_values(kv_class: type, items: Sequence[tuple[str, Any]]) -> list[Any]:
+    """[(key, value), ...] -> list of diagnostic_msgs/KeyValue (values rendered as strings)."""
+    out = []
+    for key, value in items:
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, float):
+            text = repr(value)
+        else:
+            text = str(value)
+        out.append(kv_class(key=key, value=text))
+    return out

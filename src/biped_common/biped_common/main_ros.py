@@ -1,0 +1,79 @@
+"""The ``main()`` every biped node shares: init, executor, clean exit on signals and bad params.
+
+Jazzy idiom (ros2/demos ``demo_nodes_py/topics/talker.py`` @ jazzy): spin, treat
+``KeyboardInterrupt`` / ``ExternalShutdownException`` as a normal exit, then ``destroy_node`` and
+``rclpy.try_shutdown`` (exit code 0, no traceback). SIGINT and SIGTERM set a flag that ends the
+spin loop.
+A node that finishes by itself (e.g. the simulator after ``duration``) exposes a future ``done``
+whose result is the exit code.
+
+Measured here (rclpy 7.1.6): ``EventsExecutor.spin()`` keeps a core ~35 % busy while idle and
+ignores SIGTERM, so the loop below calls ``spin_once(timeout_sec=0.1)`` instead.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from biped_common.params_ros import ParameterError, exit_on_parameter_error
+
+
+def make_executor(kind: str = 'events'):
+    """``'events'``: rclpy.experimental.EventsExecutor (about 2x lower latency here, see
+    REFERENCE.md); ``'single'``: SingleThreadedExecutor."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind == 'single':
+        return SingleThreadedExecutor()
+    raise ValueError(f"unknown executor kind '{kind}' (expected 'events' or 'single')")
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
+             executor: str = 'events') -> int:
+    """Create the node with ``factory`` and spin it until shutdown or its ``done`` future.
+
+    Returns the exit code (0 unless the node's ``done`` future says otherwise); a
+    :class:`ParameterError` raised by the factory exits with code 2 and one line on stderr.
+    """
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        try:
+            node = factory()
+        except ParameterError as exc:
+            exit_on_parameter_error(exc)
+        ex = make_executor(executor)
+        ex.add_node(node)
+        done = getattr(node, 'done', None)
+        # Our own handlers, installed after the executor (the EventsExecutor sets asio handlers
+        # of its own): the default ones raise KeyboardInterrupt anywhere, even inside a
+        # __del__, which prints "Exception ignored" tracebacks on Ctrl-C.
+        stop: list[int] = []
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, _frame: stop.append(signum))
+        # spin_once in a loop, not spin(): in rclpy 7.1 EventsExecutor.spin() burns ~35 % of a
+        # core while idle and does not return on SIGTERM; spin_once(timeout) is idle-quiet and
+        # lets the signal flag be checked every 0.1 s.
+        while not stop and rclpy.ok() and not (done is not None and done.done()):
+            ex.spin_once(timeout_sec=0.1)
+        if done is not None and done.done():
+            result = done.result()
+            code = int(result) if result is not None else 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 -- tearing down after a signal must not trace
+                pass
+        rclpy.try_shutdown()
+    return code

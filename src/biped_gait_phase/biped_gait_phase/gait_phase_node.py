@@ -1,0 +1,136 @@
+"""Gait-phase node: /foot_contacts -> /gait_phase (every sample) and /heel_strike (events).
+
+A thin shell around :class:`biped_gait_phase.detector.GaitPhaseDetector`. The load of a foot is
+the heel + toe vertical pad force (the ``effort`` of ``/foot_contacts``). ``/gait_phase`` carries
+the stamp of the force sample it was computed from, so in lockstep the controller pairs it with
+the simulator step; a repeated stamp (the simulator re-publishing state 0 at start-up) is answered
+again with the unchanged phases, an older stamp is dropped with a throttled warning.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from biped_common import topics
+from biped_common.conversions import foot_loads, set_stamp, stamp_to_ns
+from biped_common.main_ros import run_node
+from biped_common.params_ros import (build_dataclass, declare_parameters, default_use_sim_time,
+                                     specs_for_dataclass)
+from biped_common.qos import EVENT_QOS, LOCKSTEP_QOS
+from biped_gait_phase.detector import LEGS, DetectorOutput, DetectorParams, GaitPhaseDetector
+
+NODE_NAME = 'biped_gait_phase'
+
+PARAM_TABLE = {
+    'make_threshold_n': dict(description='foot load that starts a contact [N]',
+                             low=0.0, high=1.0e4),
+    'break_threshold_n': dict(description='foot load that ends a contact [N] (< make)',
+                              low=0.0, high=1.0e4),
+    'min_hold_s': dict(description='time a threshold must hold before contact changes [s]',
+                       low=0.0, high=1.0),
+    'bounce_timeout_s': dict(description='weight-accepting foot off longer than this swings '
+                                         'again [s]', low=1.0e-4, high=10.0),
+    'max_gap_s': dict(description='sample spacing counted as a gap [s]', low=1.0e-4, high=10.0),
+}
+PARAM_SPECS = specs_for_dataclass(DetectorParams, PARAM_TABLE)
+_VALUE_KEYS = ('contact', 'load_n', 'time_in_phase_s', 'liftoffs', 'liftoffs_total')
+
+
+class GaitPhaseNode(Node):
+    """ROS shell of the detector (parameters: see ``config/biped_gait_phase.yaml``)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        default_use_sim_time(self, True)
+        values = declare_parameters(self, PARAM_SPECS)
+        self.params: DetectorParams = build_dataclass(DetectorParams, PARAM_SPECS, values)
+        self.detector = GaitPhaseDetector(self.params)
+        self._last_ns: int | None = None
+        self._pub_phase = self.create_publisher(DiagnosticArray, topics.GAIT_PHASE, LOCKSTEP_QOS)
+        self._pub_strike = self.create_publisher(DiagnosticArray, topics.HEEL_STRIKE, EVENT_QOS)
+        # One message reused for every sample: the rosidl setters' checks dominate otherwise.
+        self._phase_msg = DiagnosticArray()
+        self._statuses = {}
+        for leg in LEGS:
+            status = DiagnosticStatus(level=DiagnosticStatus.OK,
+                                      name=topics.LEG_STATUS_NAME[leg],
+                                      hardware_id=f'{leg}_foot_force',
+                                      message='swing')
+            status.values = [KeyValue(key=k, value='') for k in _VALUE_KEYS]
+            self._statuses[leg] = status
+        self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
+        self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts,
+                                 LOCKSTEP_QOS)
+        self.get_logger().info(
+            f'gait phase: make {self.params.make_threshold_n} N, break '
+            f'{self.params.break_threshold_n} N, hold {self.params.min_hold_s} s, bounce timeout '
+            f'{self.params.bounce_timeout_s} s')
+
+    def _on_contacts(self, msg: JointState) -> None:
+        ns = stamp_to_ns(msg.header.stamp)
+        try:
+            left, right = foot_loads(msg)
+        except (KeyError, IndexError, ValueError) as exc:
+            self.get_logger().warning(f'/foot_contacts sample ignored: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        out = self.detector.update(ns / 1e9, left, right)
+        if not out.accepted:
+            if self._last_ns is not None and ns == self._last_ns:
+                self._publish_phase(ns, out)  # answer a re-published state again
+                return
+            s = self.detector.stats
+            self.get_logger().warning(
+                f'/foot_contacts sample at {ns / 1e9:.6f} s ignored (out of order '
+                f'{s.out_of_order}, repeated {s.repeated}, bad stamps {s.bad_stamp})',
+                throttle_duration_sec=1.0)
+            return
+        self._last_ns = ns
+        if not (math.isfinite(left) and math.isfinite(right)):
+            self.get_logger().warning(
+                f'non-finite foot load ignored ({self.detector.stats.nan_loads} so far)',
+                throttle_duration_sec=1.0)
+        self._publish_phase(ns, out)
+        if out.heel_strikes:
+            self._publish_strikes(msg, out)
+
+    def _publish_phase(self, ns: int, out: DetectorOutput) -> None:
+        set_stamp(self._phase_msg.header.stamp, ns)
+        for leg in LEGS:
+            state = out.legs[leg]
+            status = self._statuses[leg]
+            status.message = state.phase.value
+            kv = status.values
+            kv[0].value = 'true' if state.contact else 'false'
+            kv[1].value = repr(state.load_n)
+            kv[2].value = repr(state.time_in_phase_s)
+            kv[3].value = str(state.liftoffs)
+            kv[4].value = str(state.liftoffs_total)
+        self._pub_phase.publish(self._phase_msg)
+
+    def _publish_strikes(self, msg: JointState, out: DetectorOutput) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = msg.header.stamp
+        arr.status = [
+            DiagnosticStatus(level=DiagnosticStatus.OK, name=topics.LEG_STATUS_NAME[e.leg],
+                             message='heel_strike', hardware_id=f'{e.leg}_foot_force',
+                             values=[KeyValue(key='t_strike_s', value=repr(e.t_strike)),
+                                     KeyValue(key='load_n', value=repr(e.load_n))])
+            for e in out.heel_strikes]
+        self._pub_strike.publish(arr)
+        for e in out.heel_strikes:
+            self.get_logger().info(f'heel strike {e.leg} at {e.t_strike:.4f} s, '
+                                   f'load {e.load_n:.1f} N')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``biped_gait_phase_node``."""
+    return run_node(GaitPhaseNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,452 @@
+"""The walking controller (pure): gait events, impedance modulation, and the three control modes.
+
+One :meth:`WalkingController.update` per control tick maps the measured state (joint and base
+state, pad wrenches, gait phases from the detector) to six joint torques.
+
+Leg roles. The *stance* leg is impedance-controlled w.r.t. the base link (Eqs. 16-20); the other
+leg is impedance-controlled at its foot (Eqs. 11-13): swinging to the next foothold, or, after the
+strike, accepting the weight. While the robot stands before the first step, the first stance leg
+is the one lifted second and the other foot holds its place carrying half the weight.
+
+Modulation (Section 3.4), mode ``impedance``: at the strike the foot damping becomes
+``modulation_damping_ratio`` (50) times critical, the vertical reference is forced to the contact
+height with zero velocity (the paper's ``z_c - t_pad`` for the pad bottom, i.e. the sole height at
+the strike for the sole), and the reference force ``f_0`` brings the target weight ``w_t`` onto the
+foot, ramping from 0 to ``target_weight_fraction`` of the robot weight over the weight acceptance.
+Mode ``impedance_no_modulation`` keeps the swing impedance and a position reference that settles
+``stance_compression_m`` below the strike height. Mode ``computed_torque`` (the paper's baseline)
+tracks joint trajectories from inverse kinematics of the same references with
+``tau = [M qdd* + h - J^T f_nominal]_joints`` in every phase, with nominal (planned) contact forces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from math import exp, pi
+
+import numpy as np
+
+from biped_model.dynamics import BipedModel, DynamicsTerms
+from biped_model.kinematics import UnreachableError, leg_inverse_kinematics
+from biped_model.params import LEGS, leg_joint_indices
+
+from biped_impedance_controller.gait import (
+    GaitParams, GaitPlan, other_leg, settle_reference, swing_reference,
+)
+from biped_impedance_controller.impedance import (
+    Impedance, base_impedance_acceleration, critically_damped, impedance_acceleration,
+)
+from biped_impedance_controller.whole_body import (
+    free_leg_torque, leg_acceleration_for_foot, sole_to_world_wrench, stance_leg_torque,
+)
+
+MODES = ('impedance', 'impedance_no_modulation', 'computed_torque')
+#: leg roles
+STANCE, SWING, WEIGHT_ACCEPTANCE, HOLD = 'stance', 'swing', 'weight_acceptance', 'hold'
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Control-law parameters (SI units)."""
+
+    mode: str = 'impedance'
+    control_period_s: float = 0.001
+    swing_mass: tuple[float, float, float] = (1.0, 1.0, 0.02)          # kg, kg, kg m^2
+    swing_natural_frequency: tuple[float, float, float] = (25.0, 25.0, 25.0)  # rad/s
+    swing_damping_ratio: float = 1.0
+    modulation_damping_ratio: float = 50.0
+    #: impedance of the weight-accepting foot (mass, natural frequency): with the damping at 50x
+    #: critical, B = 100 sqrt(M K); B / k_pad sets how fast the pad takes the target weight
+    wa_mass: tuple[float, float, float] = (0.2, 0.2, 0.01)
+    wa_natural_frequency: tuple[float, float, float] = (25.0, 25.0, 25.0)
+    target_weight_fraction: float = 0.9
+    base_mass: tuple[float, float, float] = (16.0, 16.0, 1.0)          # kg, kg, kg m^2
+    base_natural_frequency: tuple[float, float, float] = (8.0, 10.0, 10.0)
+    base_damping_ratio: float = 1.0
+    ct_natural_frequency: float = 40.0    #: joint-space PD of the computed-torque baseline
+    ct_damping_ratio: float = 1.0
+    torque_limit: float = 300.0           #: N m, commanded torques are clipped to this
+    fall_height_m: float = 0.35           #: hip below this: fallen
+    fall_pitch_rad: float = 0.7
+    strike_timeout_s: float = 0.3         #: force weight acceptance this long after the planned land
+    min_weight_acceptance_s: float = 0.05  #: shortest weight acceptance after a late strike
+    force_filter_hz: float = 20.0         #: first-order low-pass of the measured pad wrenches
+    cop_margin_m: float = 0.01            #: stance ankle torque keeps the CoP this far inside the sole
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"ControllerParams.mode must be one of {', '.join(MODES)}, "
+                             f'got {self.mode!r}')
+        for name in ('control_period_s', 'swing_damping_ratio', 'modulation_damping_ratio',
+                     'base_damping_ratio', 'ct_natural_frequency', 'ct_damping_ratio',
+                     'torque_limit', 'fall_height_m', 'fall_pitch_rad', 'strike_timeout_s',
+                     'force_filter_hz', 'cop_margin_m', 'min_weight_acceptance_s'):
+            value = getattr(self, name)
+            if not (0.0 < value < 1e9):
+                raise ValueError(f'ControllerParams.{name} must be positive and finite, '
+                                 f'got {value!r}')
+        if not (0.0 <= self.target_weight_fraction <= 1.0):
+            raise ValueError('ControllerParams.target_weight_fraction must be in [0, 1], got '
+                             f'{self.target_weight_fraction!r}')
+        for name in ('swing_mass', 'swing_natural_frequency', 'wa_mass', 'wa_natural_frequency',
+                     'base_mass',
+                     'base_natural_frequency'):
+            values = getattr(self, name)
+            if len(values) != 3 or not all(0.0 < float(v) < 1e9 for v in values):
+                raise ValueError(f'ControllerParams.{name} needs 3 positive finite values, '
+                                 f'got {values!r}')
+
+
+@dataclass
+class ControllerInput:
+    """Measurements of one control tick.
+
+    Attributes
+    ----------
+    t : float
+        Simulation time of the state [s].
+    q, v : ndarray, shape (9,)
+        Generalized positions and velocities (base from odometry, joints from JointState).
+    sole_wrench : dict[str, ndarray (3,)]
+        Pad wrench (f_x, f_z, m_y) on each foot in its sole frame [N, N, N m].
+    phase : dict[str, str]
+        Gait phase of each leg from the detector ('swing', 'weight_acceptance',
+        'single_support').
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    sole_wrench: dict[str, np.ndarray]
+    phase: dict[str, str]
+
+
+@dataclass
+class Strike:
+    """What the controller remembers of a heel strike."""
+
+    leg: str
+    t: float
+    pose: np.ndarray            # sole pose at the strike (x_c, z_c, pitch)
+    step_index: int
+
+
+@dataclass
+class LegState:
+    role: str
+    start_pose: np.ndarray = field(default_factory=lambda: np.zeros(3))  # hold / swing start
+    start_time: float = 0.0
+    strike: Strike | None = None
+    step_index: int = -1
+    seen_airborne: bool = False  # the detector reported this leg in swing since its lift-off
+    wa_duration: float = 0.1     # weight acceptance length for this strike [s]
+
+
+class WalkingController:
+    """Pure controller; create one per run, call :meth:`update` every control period.
+
+    Parameters
+    ----------
+    params : ControllerParams
+    gait : GaitParams
+    model : BipedModel
+        The controller's own robot model (it never touches the simulator's).
+    """
+
+    def __init__(self, params: ControllerParams | None = None, gait: GaitParams | None = None,
+                 model: BipedModel | None = None) -> None:
+        self.params = params if params is not None else ControllerParams()
+        self.gait = gait if gait is not None else GaitParams()
+        self.model = model if model is not None else BipedModel()
+        self.plan = GaitPlan(self.gait, self.model)
+        p = self.params
+        self.swing_impedance = critically_damped(p.swing_mass, p.swing_natural_frequency,
+                                                 p.swing_damping_ratio)
+        self.modulated_impedance = critically_damped(p.wa_mass, p.wa_natural_frequency,
+                                                     p.modulation_damping_ratio)
+        self.base_impedance = critically_damped(p.base_mass, p.base_natural_frequency,
+                                                p.base_damping_ratio)
+        self.weight = self.model.params.total_mass * self.model.params.gravity
+        self.legs: dict[str, LegState] | None = None
+        self.next_step = 0
+        self.lift_due: float | None = None
+        self.ground = {'left': 0.0, 'right': 0.0}
+        self.base_z_ref = None  # filtered hip height reference [m]
+        self.strikes: list[Strike] = []
+        self.fallen = False
+        self.last_tau = np.zeros(6)
+        self.clipped_ticks = 0
+        self.filtered_wrench: dict[str, np.ndarray] | None = None
+        self._filter_gain = 1.0 - exp(-2.0 * pi * self.params.force_filter_hz
+                                      * self.params.control_period_s)
+
+    # ---------------------------------------------------------------- public
+    def update(self, inp: ControllerInput) -> np.ndarray:
+        """Joint torques (6,) [N m] for the measurements ``inp`` (hips, knees, ankles L then R)."""
+        terms = self.model.terms(inp.q, inp.v)
+        if self.legs is None:
+            self._start(inp, terms)
+        self._filter_wrenches(inp, terms)
+        self._events(inp, terms)
+        if self._check_fall(inp):
+            tau = -5.0 * np.asarray(inp.v[3:], dtype=float)  # damped joint hold
+        elif self.params.mode == 'computed_torque':
+            tau = self._computed_torque(inp, terms)
+        else:
+            tau = self._impedance(inp, terms)
+        if not np.all(np.isfinite(tau)):
+            tau = np.zeros(6)
+        limit = self.params.torque_limit
+        if np.any(np.abs(tau) > limit):
+            self.clipped_ticks += 1
+            tau = np.clip(tau, -limit, limit)
+        self.last_tau = tau
+        return tau
+
+    def _filter_wrenches(self, inp: ControllerInput, terms: DynamicsTerms) -> None:
+        """World-frame pad wrenches, low-passed.
+
+        Eq. 17 cancels the measured stance force through the model. Unfiltered, that cancels the
+        pad's own damping one control period late: the 500 rad/s horizontal pad mode is then
+        unstable under the 1 ms zero-order hold (docs/controller.md). The filter hands the fast
+        pad dynamics back to the physics and keeps the slow load in the law.
+        """
+        world = {leg: sole_to_world_wrench(np.asarray(inp.sole_wrench[leg], dtype=float),
+                                           float(terms.feet[leg].pose[2])) for leg in LEGS}
+        if self.filtered_wrench is None:
+            self.filtered_wrench = world
+            return
+        g = self._filter_gain
+        for leg in LEGS:
+            self.filtered_wrench[leg] = self.filtered_wrench[leg] + g * (
+                world[leg] - self.filtered_wrench[leg])
+
+    @property
+    def stance_leg(self) -> str:
+        assert self.legs is not None
+        return next(leg for leg in LEGS if self.legs[leg].role == STANCE)
+
+    # ---------------------------------------------------------------- events
+    def _start(self, inp: ControllerInput, terms: DynamicsTerms) -> None:
+        first = self.gait.first_leg
+        stance = other_leg(first)
+        self.legs = {
+            stance: LegState(STANCE, terms.feet[stance].pose.copy(), inp.t),
+            first: LegState(HOLD, terms.feet[first].pose.copy(), inp.t),
+        }
+        for leg in LEGS:
+            self.ground[leg] = (float(terms.feet[leg].pose[1]) - self.gait.pad_thickness_m
+                                + self.gait.stance_compression_m)
+        self.base_z_ref = self._base_height_target()
+
+    def _base_height_target(self) -> float:
+        return self.gait.hip_height_m + 0.5 * (self.ground['left'] + self.ground['right'])
+
+    def _events(self, inp: ControllerInput, terms: DynamicsTerms) -> None:
+        assert self.legs is not None
+        t = inp.t
+        steps = self.plan.steps
+        # Lift-off: the first step at its planned time, later ones after weight acceptance.
+        if self.next_step < len(steps):
+            step = steps[self.next_step]
+            due = step.lift_time if self.next_step == 0 else self.lift_due
+            if due is not None and t >= due - 1e-9:
+                leg = step.leg
+                self.legs[other_leg(leg)] = LegState(STANCE, terms.feet[other_leg(leg)]
+                                                     .pose.copy(), t)
+                self.legs[leg] = LegState(SWING, terms.feet[leg].pose.copy(), t,
+                                          step_index=self.next_step)
+                self.next_step += 1
+                self.lift_due = None
+        # Strike: the detector says weight acceptance, or the planned land is long past.
+        for leg in LEGS:
+            state = self.legs[leg]
+            if state.role != SWING:
+                continue
+            step = steps[state.step_index]
+            if inp.phase.get(leg) == 'swing':
+                state.seen_airborne = True
+            # A strike is an off->on contact after this lift-off, never a stale phase.
+            detected = state.seen_airborne and inp.phase.get(leg) == 'weight_acceptance'
+            overdue = t > step.land_time + self.params.strike_timeout_s
+            if detected or overdue:
+                strike = Strike(leg, t, terms.feet[leg].pose.copy(), state.step_index)
+                self.strikes.append(strike)
+                self.legs[leg] = LegState(WEIGHT_ACCEPTANCE, strike.pose.copy(), t, strike,
+                                          state.step_index)
+                self.ground[leg] = float(strike.pose[1]) - self.gait.pad_thickness_m
+                # The other leg lifts when the plan says (weight_acceptance_s after the planned
+                # strike) so the base trajectory stays in step with the feet; a late strike (lower
+                # ground) shortens the weight acceptance down to min_weight_acceptance_s.
+                nominal = step.land_time + self.gait.weight_acceptance_s
+                self.lift_due = max(nominal, t + self.params.min_weight_acceptance_s)
+                self.legs[leg].wa_duration = self.lift_due - t
+        # End of the walk: the last weight-accepting foot keeps holding its share.
+        if self.next_step >= len(steps) and self.lift_due is not None and t >= self.lift_due:
+            for leg in LEGS:
+                if self.legs[leg].role == WEIGHT_ACCEPTANCE:
+                    self.legs[leg].role = HOLD
+            self.lift_due = None
+
+    def _check_fall(self, inp: ControllerInput) -> bool:
+        if not self.fallen:
+            q = inp.q
+            if q[1] - 0.5 * (self.ground['left'] + self.ground['right']) < \
+                    self.params.fall_height_m or abs(q[2]) > self.params.fall_pitch_rad:
+                self.fallen = True
+        return self.fallen
+
+    # ---------------------------------------------------------------- references
+    def _base_reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x, xd, xdd = self.plan.base_reference(t)
+        target = self._base_height_target()
+        period = self.params.control_period_s
+        tau_f = 0.3  # s: hip height follows the ground estimate smoothly
+        zd = (target - self.base_z_ref) / tau_f
+        self.base_z_ref += zd * period
+        return np.array([x, self.base_z_ref, 0.0]), np.array([xd, zd, 0.0]), \
+            np.array([xdd, 0.0, 0.0])
+
+    def _weight_target(self, leg: str, t: float) -> float:
+        """``w_t`` of the reference force f_0 [N]."""
+        state = self.legs[leg]
+        if state.role == HOLD:
+            return 0.5 * self.weight
+        if state.role == WEIGHT_ACCEPTANCE:
+            ramp = min(1.0, (t - state.start_time) / max(state.wa_duration, 1e-3))
+            return ramp * self.params.target_weight_fraction * self.weight
+        return 0.0
+
+    def _foot_reference(self, leg: str, t: float,
+                        modulated: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        state = self.legs[leg]
+        zero = np.zeros(3)
+        if state.role == SWING:
+            step = self.plan.steps[state.step_index]
+            z_touch = self.ground[other_leg(leg)] + self.gait.pad_thickness_m
+            return swing_reference(self.gait, t, state.start_time, step.land_time,
+                                   (float(state.start_pose[0]), float(state.start_pose[1])),
+                                   step.x_to, z_touch, step.height)
+        if state.role == WEIGHT_ACCEPTANCE:
+            pose = state.strike.pose
+            pos = np.array([pose[0], pose[1], 0.0])
+            if modulated:
+                return pos, zero, zero.copy()
+            z, zd, zdd = settle_reference(self.gait, t, state.strike.t, float(pose[1]))
+            pos[1] = z
+            return pos, np.array([0.0, zd, 0.0]), np.array([0.0, zdd, 0.0])
+        pos = state.start_pose.copy()
+        pos[2] = 0.0
+        return pos, zero, zero.copy()
+
+    # ---------------------------------------------------------------- impedance modes
+    def _impedance(self, inp: ControllerInput, terms: DynamicsTerms) -> np.ndarray:
+        period = self.params.control_period_s
+        t = inp.t
+        stance = self.stance_leg
+        free = other_leg(stance)
+        wrench = self.filtered_wrench
+        # Eq. 19: desired base acceleration
+        x0 = np.asarray(inp.q[:3], dtype=float)
+        v0 = np.asarray(inp.v[:3], dtype=float)
+        ref_p, ref_v, ref_a = self._base_reference(t)
+        a0 = base_impedance_acceleration(self.base_impedance, x0 - ref_p, v0 - ref_v, ref_a,
+                                         period)
+        # Eq. 12: desired foot acceleration of the free / weight-accepting leg
+        modulated = self.params.mode == 'impedance'
+        role = self.legs[free].role
+        imp = self.swing_impedance
+        if modulated and role == WEIGHT_ACCEPTANCE:
+            imp = self.modulated_impedance
+        foot = terms.feet[free]
+        fp, fv, fa = self._foot_reference(free, t, modulated)
+        f0 = np.array([0.0, self._weight_target(free, t), 0.0])
+        xdd = impedance_acceleration(imp, foot.pose - fp, foot.velocity - fv,
+                                     wrench[free] - f0, fa, period)
+        qdd_u = leg_acceleration_for_foot(terms, free, xdd, a0)
+        tau_u = free_leg_torque(terms, free, qdd_u, a0, wrench[free])
+        tau_c = stance_leg_torque(terms, stance, a0, wrench[stance], free, qdd_u, wrench[free])
+        tau_c[2] = self._cop_limited_ankle(tau_c[2], wrench[stance])
+        tau = np.zeros(6)
+        tau[np.array(leg_joint_indices(free)) - 3] = tau_u
+        tau[np.array(leg_joint_indices(stance)) - 3] = tau_c
+        return tau
+
+    def _cop_limited_ankle(self, tau_ankle: float, wrench: np.ndarray) -> float:
+        """Clip a stance ankle torque so that the centre of pressure stays on the sole.
+
+        A foot resting on its pads balances the ankle torque with the pad moment about the ankle,
+        ``|tau_a| ~ |f_z x_cop + f_x h_a|``; asking for more only tips the foot over its heel or
+        toe (Eq. 4's m_c cannot exceed what the two vertical springs carry).
+        """
+        half = 0.5 * self.model.params.foot_length - self.params.cop_margin_m
+        fz = max(float(wrench[1]), 0.0)
+        limit = fz * max(half, 0.0) + abs(float(wrench[0])) * self.model.params.ankle_height
+        return float(np.clip(tau_ankle, -limit, limit))
+
+    # ---------------------------------------------------------------- computed torque
+    def _desired_joints(self, t: float, base: np.ndarray) -> np.ndarray:
+        q = np.zeros(9)
+        q[:3] = base
+        for leg in LEGS:
+            state = self.legs[leg]
+            if state.role == STANCE:
+                if state.strike is not None:
+                    pose = state.strike.pose.copy()
+                    pose[1] -= self.gait.stance_compression_m
+                else:
+                    pose = state.start_pose.copy()
+            else:
+                pose = self._foot_reference(leg, t, modulated=False)[0]
+            pose[2] = 0.0
+            q[list(leg_joint_indices(leg))] = leg_inverse_kinematics(
+                self.model.params, tuple(base), tuple(pose))
+        return q
+
+    def _computed_torque(self, inp: ControllerInput, terms: DynamicsTerms) -> np.ndarray:
+        p = self.params
+        t = inp.t
+        period = p.control_period_s
+        ref_p, ref_v, ref_a = self._base_reference(t)
+        delta = period
+        try:
+            q_d = self._desired_joints(t, ref_p)
+            q_p = self._desired_joints(t + delta, ref_p + delta * ref_v)
+            q_m = self._desired_joints(t - delta, ref_p - delta * ref_v)
+        except UnreachableError:
+            return self.last_tau.copy()
+        qd_d = (q_p - q_m) / (2 * delta)
+        qdd_d = (q_p - 2 * q_d + q_m) / (delta * delta)
+        qd_d[:3], qdd_d[:3] = ref_v, ref_a
+        kp = p.ct_natural_frequency ** 2
+        kd = 2.0 * p.ct_damping_ratio * p.ct_natural_frequency
+        q = np.asarray(inp.q, dtype=float)
+        v = np.asarray(inp.v, dtype=float)
+        # Feed-forward: floating-base inverse dynamics along the planned joint accelerations, with
+        # the stance sole as the root (the base acceleration keeps it still). Feedback: joint PD
+        # scaled by each leg chain's inertia H (Eqs. 5-6). Putting the PD inside the root-based
+        # inverse dynamics would reflect the whole robot's inertia onto the light foot resting on
+        # its compliant pad: that loop is unstable at 1 kHz.
+        stance = self.stance_leg
+        free = other_leg(stance)
+        c = list(leg_joint_indices(stance))
+        jac_c = terms.feet[stance].jacobian
+        qdd_star = qdd_d.copy()
+        qdd_star[:3] = -np.linalg.solve(jac_c[:, :3], jac_c[:, c] @ qdd_star[c]
+                                        + terms.feet[stance].bias_acceleration)
+        gen = terms.mass_matrix @ qdd_star + terms.bias
+        # The other foot's contact force is the planned one (no force measurement); the stance
+        # force follows from the base rows.
+        f_free = np.zeros(3)
+        if self.legs[free].role != SWING:
+            f_free[1] = self._weight_target(free, t)
+        jac_u = terms.feet[free].jacobian
+        gen -= jac_u.T @ f_free
+        f_stance = np.linalg.solve(jac_c[:, :3].T, gen[:3])
+        gen -= jac_c.T @ f_stance
+        tau = gen[3:].copy()
+        pd = kp * (q_d - q) + kd * (qd_d - v)
+        for leg in LEGS:
+            idx = list(leg_joint_indices(leg))
+            tau[np.array(idx) - 3] += terms.mass_matrix[np.ix_(idx, idx)] @ pd[idx]
+        return tau

@@ -1,0 +1,404 @@
+"""Simulator node: the pure :class:`biped_sim.simulator.Simulator` behind the lockstep protocol.
+
+Publishes (docs/interfaces.md; all stamped with the simulation time of state k, ``/clock`` first)
+``/clock``, ``/joint_states``, ``/l_foot/wrench``, ``/r_foot/wrench``, ``/foot_contacts``,
+``/ground_truth/odom`` after every control period, and ``/sim/status`` (~2 Hz wall and on change).
+Subscribes ``/joint_commands`` (sensor_msgs/JointState: name + effort, header.stamp = the stamp of
+the state it answers).
+
+Modes
+-----
+``lockstep`` (default)
+    Publish state k, wait for the command stamped t_k, integrate one control period, publish
+    k+1 ... The step runs inside the command callback (no executor hop, no sleep), so the loop
+    is as fast as the round trip allows and the run is deterministic: the same commands give
+    the same states. Until the first answering command arrives state 0 is re-published every
+    ``startup_republish_period`` wall seconds, without timeout. Afterwards, if no answer arrives
+    within ``command_timeout`` wall seconds, the timeout is logged and counted, the
+    ``timeout_fallback`` torque is applied for one period and the loop goes on.
+``realtime``
+    Paced by the wall clock (times ``real_time_factor``); the latest valid command is held (its
+    stamp is not checked); when no command arrived for ``command_timeout`` the fallback applies
+    until one does. Like lockstep it starts when the first command arrives, unless
+    ``realtime_wait_for_command`` is false.
+
+Timeout fallbacks: ``zero_torque`` (all joints limp), ``hold_last`` (keep the last valid command:
+a zero-order hold), ``damped_hold`` (the last command plus joint damping
+``-fallback_damping * qdot``, which bleeds energy out of a robot whose controller stalled).
+
+A command with non-finite efforts, unknown, missing or duplicate joint names, or an effort
+count different from the name count is rejected and counted (throttled warning); the physics
+never sees it. Stale commands (a stamp other than the awaited one, e.g. a second answer to a
+re-published state 0) are counted and ignored.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+from biped_common import topics
+from biped_common.conversions import (fill_odom, fill_wrench, key_values, set_stamp,
+                                      stamp_to_ns, validate_joint_command)
+from biped_common.main_ros import run_node
+from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
+                                     declare_parameters, specs_for_dataclass)
+from biped_common.qos import CLOCK_QOS, LOCKSTEP_QOS, STATUS_QOS
+from biped_model.dynamics import BipedModel
+from biped_model.params import JOINT_NAMES, NJ
+from biped_sim.contact import PadParams
+from biped_sim.ground import GroundProfile
+from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standing_state
+
+NODE_NAME = 'biped_sim'
+MODES = ('lockstep', 'realtime')
+FALLBACKS = ('zero_torque', 'hold_last', 'damped_hold')
+
+SIM_TABLE = {
+    'dt': dict(description='physics step [s]', low=1.0e-6, high=0.01),
+    'steps_per_control': dict(description='physics steps per control period (torque held)',
+                              low=1, high=1000),
+    'torque_limit': dict(description='joint torque saturation |tau| <= limit [N m]',
+                         low=1.0e-3, high=1.0e4),
+    'gravity': dict(description='gravitational acceleration [m/s^2]', low=0.0, high=100.0),
+    'implicit_stiffness': dict(description='0 = symplectic pad springs, 1 = implicit Euler',
+                               low=0.0, high=1.0),
+}
+PAD_TABLE = {
+    'alpha': dict(description='Eq. 1 nonlinear damping (restitution) constant [s/m]',
+                  low=1.0e-6, high=100.0),
+    'k_v': dict(description='vertical pad stiffness at heel and toe [N/m]', low=1.0, high=1.0e8),
+    'k_h': dict(description='horizontal pad stiffness at the toe [N/m]', low=1.0, high=1.0e9),
+    'b_h': dict(description='horizontal pad damping at the toe [N s/m]', low=1.0e-6, high=1.0e7),
+    't_pad': dict(description='undeformed pad thickness [m]', low=1.0e-4, high=0.1),
+}
+NODE_SPECS = [
+    ParamSpec('mode', 'lockstep', 'lockstep: wait for the command answering each state; '
+              'realtime: wall-clock paced, latest command held', choices=MODES),
+    ParamSpec('ground_step_x', (), 'x where each ground step starts [m], strictly increasing',
+              low=-1.0e3, high=1.0e3, element=float),
+    ParamSpec('ground_step_height', (), 'ground height from the matching ground_step_x on [m]',
+              low=-1.0, high=1.0, element=float),
+    ParamSpec('initial.hip_height', 0.58, 'initial hip axis height above z = 0 [m]',
+              low=0.05, high=2.0),
+    ParamSpec('initial.foot_x', (0.0, 0.0), 'initial sole-centre x of the left, right foot [m]',
+              low=-10.0, high=10.0, length=2),
+    ParamSpec('initial.base_x', 0.0, 'initial hip axis x [m] (ignored if center_com)',
+              low=-10.0, high=10.0),
+    ParamSpec('initial.center_com', False, 'place the hip so the centre of mass is above the '
+              'middle of the feet (static equilibrium)'),
+    ParamSpec('initial.drop_height', 0.0, 'lift the standing pose by this much: the robot '
+              'drops onto its pads [m]', low=0.0, high=1.0),
+    ParamSpec('command_timeout', 1.0, 'wall time to wait for a command after the first one [s]',
+              low=1.0e-3, high=3600.0),
+    ParamSpec('timeout_fallback', 'hold_last', 'torque applied when a command is missing: '
+              'zero_torque | hold_last | damped_hold', choices=FALLBACKS),
+    ParamSpec('fallback_damping', 5.0, 'joint damping of damped_hold [N m s/rad]',
+              low=0.0, high=1.0e3),
+    ParamSpec('duration', 0.0, 'simulated time after which the node exits 0 [s]; 0 = forever',
+              low=0.0, high=1.0e7),
+    ParamSpec('real_time_factor', 1.0, 'realtime mode: simulated seconds per wall second',
+              low=0.01, high=100.0),
+    ParamSpec('realtime_wait_for_command', True, 'realtime mode: hold state 0 until the first '
+              'command arrives'),
+    ParamSpec('startup_republish_period', 0.5, 're-publish state 0 this often until the first '
+              'command [s]', low=0.01, high=60.0),
+    ParamSpec('status_period', 0.5, 'period of /sim/status [s]', low=0.05, high=60.0),
+]
+SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
+PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
+ALL_SPECS = SIM_SPECS + PAD_SPECS + NODE_SPECS
+#: wall time kept alive after the last state so subscribers receive it before the node exits [s]
+_LINGER_S = 0.3
+_MAX_CATCHUP = 50
+
+
+class SimNode(Node):
+    """ROS shell of the simulator; see the module docstring and ``config/biped_sim.yaml``."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        values = declare_parameters(self, ALL_SPECS)
+        self.values = values
+        self.sim_params: SimParams = build_dataclass(SimParams, SIM_SPECS, values)
+        self.pad: PadParams = build_dataclass(PadParams, PAD_SPECS, values)
+        ground_specs = [s for s in NODE_SPECS if s.name.startswith('ground_step')]
+        xs, hs = values['ground_step_x'], values['ground_step_height']
+        if len(xs) != len(hs):
+            raise ParameterError('ground_step_height', hs,
+                                 f'expected {len(xs)} elements (one per ground_step_x), '
+                                 f'got {len(hs)}')
+        try:
+            self.ground = GroundProfile.from_lists(xs, hs)
+        except ValueError as exc:
+            raise ParameterError(ground_specs[0].name, xs, str(exc)) from None
+        self.mode: str = values['mode']
+        self.fallback: str = values['timeout_fallback']
+        self.command_timeout: float = values['command_timeout']
+        self.model = BipedModel()
+        q0, v0 = self._initial_state(values)
+        self.sim = Simulator(self.model, self.pad, self.ground, self.sim_params, q0, v0)
+
+        period = self.sim_params.control_period
+        self.period_ns = int(round(period * 1e9))
+        if abs(self.period_ns * 1e-9 - period) > 1e-12:
+            raise ParameterError('dt', self.sim_params.dt,
+                                 f'control period dt * steps_per_control = {period!r} s is not '
+                                 'a whole number of nanoseconds')
+        duration = values['duration']
+        self.final_k = int(math.floor(duration / period + 1e-9)) if duration > 0.0 else None
+        self.k = 0
+        self.started = False
+        self.finished = False
+        self.done = Future()
+        self.last_tau = np.zeros(NJ)
+        self.counters = {'steps': 0, 'timeouts': 0, 'rejected_commands': 0,
+                         'stale_commands': 0, 'overruns': 0}
+        self._status_snapshot: tuple = ()
+        self._last_status_wall = -math.inf
+        self._last_publish_wall = time.monotonic()
+        self._last_command_wall = -math.inf
+        self._rt_lost = False
+        self._finish_wall = math.inf
+        self._wall_start = math.nan
+        self._k_start = 0
+
+        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
+        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, LOCKSTEP_QOS)
+        self._pub_wrench = {leg: self.create_publisher(WrenchStamped, topics.FOOT_WRENCH[leg],
+                                                       LOCKSTEP_QOS)
+                            for leg in ('left', 'right')}
+        self._pub_contacts = self.create_publisher(JointState, topics.FOOT_CONTACTS,
+                                                   LOCKSTEP_QOS)
+        self._pub_odom = self.create_publisher(Odometry, topics.GROUND_TRUTH_ODOM, LOCKSTEP_QOS)
+        self._pub_status = self.create_publisher(DiagnosticArray, topics.SIM_STATUS, STATUS_QOS)
+        self._msg_clock = ClockMsg()
+        self._msg_joints = JointState()
+        self._msg_joints.name = list(JOINT_NAMES)
+        self._msg_contacts = JointState()
+        self._msg_contacts.name = list(topics.CONTACT_POINT_NAMES)
+        self._msg_wrench = {leg: WrenchStamped() for leg in ('left', 'right')}
+        self._msg_odom = Odometry()
+
+        self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command,
+                                 LOCKSTEP_QOS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        watch = min(0.05, self.command_timeout / 4.0, values['startup_republish_period'] / 2.0)
+        self.create_timer(watch, self._on_watchdog, clock=steady)
+        if self.mode == 'realtime':
+            self.create_timer(period / values['real_time_factor'], self._on_realtime_tick,
+                              clock=steady)
+            if not values['realtime_wait_for_command']:
+                self._start_realtime()
+        self.get_logger().info(
+            f'{self.mode} simulator: dt {self.sim_params.dt} s x {self.sim_params.steps_per_control}'
+            f' = control period {period} s, duration '
+            f"{duration if duration > 0.0 else 'unlimited'} s, fallback {self.fallback}, "
+            f'ground steps {list(self.ground.steps)}')
+        self._publish_state()
+        self._publish_status(force=True)
+
+    # ------------------------------------------------------------------ set-up
+    def _initial_state(self, values: dict) -> tuple[np.ndarray, np.ndarray]:
+        base_x = None if values['initial.center_com'] else values['initial.base_x']
+        try:
+            q0, v0 = standing_state(self.model, self.pad, self.ground,
+                                    hip_height=values['initial.hip_height'],
+                                    foot_x=tuple(values['initial.foot_x']), base_x=base_x,
+                                    gravity=self.sim_params.gravity)
+        except ValueError as exc:
+            name = 'initial.foot_x' if 'straddle' in str(exc) else 'initial.hip_height'
+            raise ParameterError(name, values[name], str(exc)) from None
+        q0 = np.array(q0, dtype=float)
+        q0[1] += values['initial.drop_height']
+        return q0, v0
+
+    # ------------------------------------------------------------------ commands
+    def _on_command(self, msg: JointState) -> None:
+        if self.finished:
+            return
+        tau, why = validate_joint_command(msg, JOINT_NAMES)
+        if tau is None:
+            self.counters['rejected_commands'] += 1
+            self.get_logger().warning(
+                f"rejected /joint_commands: {why} "
+                f"({self.counters['rejected_commands']} rejected so far)",
+                throttle_duration_sec=1.0)
+            self._publish_status()
+            return
+        if self.mode == 'realtime':
+            self.last_tau = tau
+            self._last_command_wall = time.monotonic()
+            if self._rt_lost:
+                self._rt_lost = False
+                self.get_logger().info('commands are back')
+            if not self.started:
+                self._start_realtime()
+            return
+        if stamp_to_ns(msg.header.stamp) != self.k * self.period_ns:
+            self.counters['stale_commands'] += 1
+            return
+        self.started = True
+        self.last_tau = tau
+        self._step(tau)
+
+    def _fallback_torque(self) -> np.ndarray:
+        if self.fallback == 'zero_torque':
+            return np.zeros(NJ)
+        if self.fallback == 'hold_last':
+            return self.last_tau
+        return self.last_tau - self.values['fallback_damping'] * self.sim.v[3:]
+
+    # ------------------------------------------------------------------ stepping
+    def _step(self, tau: np.ndarray) -> None:
+        try:
+            self.sim.advance(tau)
+        except SimulationDiverged as exc:
+            self.get_logger().error(f'simulation diverged: {exc}')
+            self._finish(1)
+            return
+        self.k += 1
+        self.counters['steps'] += 1
+        self._publish_state()
+        if self.final_k is not None and self.k >= self.final_k:
+            self.get_logger().info(f'duration reached at t = {self.k * self.period_ns / 1e9} s')
+            self._finish(0)
+
+    def _finish(self, code: int) -> None:
+        self.finished = True
+        self._exit_code = code
+        self._finish_wall = time.monotonic()
+        self._publish_status(force=True)
+
+    def _start_realtime(self) -> None:
+        self.started = True
+        self._wall_start = time.monotonic()
+        self._k_start = self.k
+        self._last_command_wall = max(self._last_command_wall, self._wall_start)
+
+    def _on_realtime_tick(self) -> None:
+        if not self.started or self.finished:
+            return
+        now = time.monotonic()
+        if now - self._last_command_wall > self.command_timeout and not self._rt_lost:
+            self._rt_lost = True
+            self.counters['timeouts'] += 1
+            self.get_logger().warning(
+                f'no /joint_commands for {self.command_timeout} s: applying {self.fallback} '
+                f"(timeout {self.counters['timeouts']})")
+        rate = self.values['real_time_factor'] / (self.period_ns * 1e-9)
+        target = self._k_start + int((now - self._wall_start) * rate)
+        behind = target - self.k
+        if behind > _MAX_CATCHUP:
+            # Physics slower than the wall clock: drop the backlog rather than spiral.
+            self.counters['overruns'] += 1
+            self._wall_start = now
+            self._k_start = self.k
+            behind = 1
+        for _ in range(max(0, behind)):
+            self._step(self._fallback_torque() if self._rt_lost else self.last_tau)
+            if self.finished:
+                break
+
+    def _on_watchdog(self) -> None:
+        now = time.monotonic()
+        if self.finished:
+            if now - self._finish_wall >= _LINGER_S and not self.done.done():
+                self.done.set_result(self._exit_code)
+            return
+        self._publish_status()
+        if self.mode != 'lockstep':
+            return
+        quiet = now - self._last_publish_wall
+        if not self.started:
+            if quiet >= self.values['startup_republish_period']:
+                self._publish_state()
+        elif quiet >= self.command_timeout:
+            self.counters['timeouts'] += 1
+            self.get_logger().warning(
+                f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s within '
+                f"{self.command_timeout} s: applying {self.fallback} "
+                f"(timeout {self.counters['timeouts']})")
+            self._step(self._fallback_torque())
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_state(self) -> None:
+        ns = self.k * self.period_ns
+        sim = self.sim
+        q, v = sim.q, sim.v
+        reading = sim.contact_reading()
+        clock = self._msg_clock
+        set_stamp(clock.clock, ns)
+        self._pub_clock.publish(clock)
+
+        js = self._msg_joints
+        set_stamp(js.header.stamp, ns)
+        js.position = q[3:].tolist()
+        js.velocity = v[3:].tolist()
+        js.effort = sim.applied_torque.tolist()
+        self._pub_joints.publish(js)
+
+        for leg in ('left', 'right'):
+            fx, fz, my = reading.wrench[leg].tolist()
+            msg = fill_wrench(self._msg_wrench[leg], ns, topics.SOLE_FRAME[leg], fx, fz, my)
+            self._pub_wrench[leg].publish(msg)
+
+        fc = self._msg_contacts
+        set_stamp(fc.header.stamp, ns)
+        fc.position = reading.compression.tolist()
+        fc.velocity = reading.compression_rate.tolist()
+        fc.effort = reading.vertical_force.tolist()
+        self._pub_contacts.publish(fc)
+
+        odom = fill_odom(self._msg_odom, ns, topics.ODOM_FRAME, topics.BASE_FRAME, q[:3], v[:3])
+        self._pub_odom.publish(odom)
+        self._last_publish_wall = time.monotonic()
+
+    def _publish_status(self, force: bool = False) -> None:
+        now = time.monotonic()
+        snapshot = tuple(self.counters[k] for k in ('timeouts', 'rejected_commands', 'overruns'))
+        changed = snapshot != self._status_snapshot
+        due = now - self._last_status_wall >= self.values['status_period']
+        if not (force or due or (changed and now - self._last_status_wall >= 0.1)):
+            return
+        self._status_snapshot = snapshot
+        self._last_status_wall = now
+        c = self.counters
+        if self.finished:
+            level, text = DiagnosticStatus.OK, 'finished'
+        elif not self.started:
+            level, text = DiagnosticStatus.OK, 'waiting for the first command'
+        elif c['timeouts'] or c['rejected_commands'] or c['overruns']:
+            level, text = DiagnosticStatus.WARN, 'running with timeouts or rejected commands'
+        else:
+            level, text = DiagnosticStatus.OK, 'running'
+        status = DiagnosticStatus(level=level, name='biped_sim', message=text,
+                                  hardware_id='biped_sim')
+        status.values = key_values(KeyValue, [
+            ('mode', self.mode), ('sim_time_s', self.k * self.period_ns / 1e9),
+            ('steps', c['steps']), ('timeouts', c['timeouts']),
+            ('rejected_commands', c['rejected_commands']),
+            ('stale_commands', c['stale_commands']), ('overruns', c['overruns']),
+            ('timeout_fallback', self.fallback), ('started', self.started)])
+        arr = DiagnosticArray(status=[status])
+        set_stamp(arr.header.stamp, self.k * self.period_ns)
+        self._pub_status.publish(arr)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``biped_sim_node``."""
+    return run_node(SimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

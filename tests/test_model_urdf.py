@@ -1,0 +1,55 @@
+"""The URDF generated from RobotParams carries the same masses, lengths and frames."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from biped_model.params import JOINT_NAMES, RobotParams
+from biped_model.urdf import robot_urdf
+
+
+def _xyz(elem) -> list[float]:
+    return [float(x) for x in elem.find('origin').get('xyz').split()]
+
+
+@pytest.mark.parametrize('params', [RobotParams(), RobotParams(thigh_length=0.35, foot_mass=1.5)])
+def test_urdf_matches_params(params):
+    root = ET.fromstring(robot_urdf(params))
+    links = {link.get('name'): link for link in root.findall('link')}
+    joints = {j.get('name'): j for j in root.findall('joint')}
+    masses = {n: float(link.find('inertial/mass').get('value'))
+              for n, link in links.items() if link.find('inertial') is not None}
+    assert sum(masses.values()) == pytest.approx(params.total_mass)
+    assert masses['base_link'] == pytest.approx(params.base_mass)
+    for prefix in ('l', 'r'):
+        assert masses[f'{prefix}_thigh'] == pytest.approx(params.thigh_mass)
+        assert masses[f'{prefix}_foot'] == pytest.approx(params.foot_mass)
+        iyy = float(links[f'{prefix}_foot'].find('inertial/inertia').get('iyy'))
+        assert iyy == pytest.approx(params.foot_inertia, rel=1e-5)
+        assert _xyz(joints[f'{prefix}_knee_pitch'])[2] == pytest.approx(-params.thigh_length)
+        assert _xyz(joints[f'{prefix}_ankle_pitch'])[2] == pytest.approx(-params.shank_length)
+        toe, heel = _xyz(joints[f'{prefix}_toe_fixed']), _xyz(joints[f'{prefix}_heel_fixed'])
+        assert toe[0] - heel[0] == pytest.approx(params.foot_length)
+        assert toe[2] == heel[2] == pytest.approx(-params.ankle_height)
+        assert _xyz(joints[f'{prefix}_sole_fixed']) == pytest.approx([0, 0, -params.ankle_height])
+    revolute = [n for n, j in joints.items() if j.get('type') == 'revolute']
+    assert sorted(revolute) == sorted(JOINT_NAMES)
+    for name in revolute:
+        assert joints[name].find('axis').get('xyz') == '0 1 0'
+        limit = joints[name].find('limit')
+        assert float(limit.get('lower')) < float(limit.get('upper'))
+    for frame in ('l_sole', 'r_sole', 'l_toe', 'r_toe', 'l_heel', 'r_heel', 'base_link'):
+        assert frame in links
+    # a tree: every link but the root is the child of exactly one joint
+    children = [j.find('child').get('link') for j in joints.values()]
+    assert sorted(children) == sorted(n for n in links if n != 'base_link')
+
+
+def test_console_script_prints_urdf():
+    out = subprocess.run([sys.executable, '-m', 'biped_model.urdf'], check=True,
+                         capture_output=True, text=True, timeout=60).stdout
+    assert ET.fromstring(out.split('\n', 1)[1]).get('name') == 'biped'

@@ -1,0 +1,52 @@
+"""Bad parameters make the real executables exit 2 with one line naming the parameter."""
+
+from __future__ import annotations
+
+import pytest
+
+from ros_helpers import CONFIG, run_to_exit, ros_args
+
+SIM_CASES = [
+    ({'pad.k_v': -1.0}, "error: parameter 'pad.k_v' = -1.0: out of range"),
+    ({'dt': 0.0}, "error: parameter 'dt' = 0.0: out of range"),
+    ({'mode': 'turbo'}, "error: parameter 'mode' = 'turbo': unknown value, expected one of "
+                        'lockstep, realtime'),
+    ({'initial.foot_x': [0.0]}, "error: parameter 'initial.foot_x' = [0.0]: expected exactly 2 "
+                                'elements, got 1'),
+    ({'ground_step_x': [0.1, 0.2], 'ground_step_height': [0.01]},
+     "error: parameter 'ground_step_height' = [0.01]: expected 2 elements"),
+    ({'torque_limit': 100}, "error: parameter 'torque_limit' = 100: expected a double"),
+    ({'timeout_fallback': 'panic'}, "error: parameter 'timeout_fallback' = 'panic': unknown"),
+]
+
+
+def check_one_line(proc, expected: str) -> None:
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and 'RTPS_TRANSPORT_SHM' not in ln]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith(expected), lines[0]
+    assert 'Traceback' not in proc.stderr
+
+
+@pytest.mark.parametrize('params, expected', SIM_CASES, ids=[next(iter(c[0])) for c in SIM_CASES])
+def test_sim_node_rejects_bad_parameter(ros_env, params, expected):
+    proc = run_to_exit('biped_sim_node', ros_args(params, CONFIG / 'biped_sim.yaml'), ros_env)
+    check_one_line(proc, expected)
+
+
+def test_sim_node_rejects_bad_yaml_file(ros_env, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('biped_sim:\n  ros__parameters:\n    pad:\n      alpha: -0.5\n')
+    proc = run_to_exit('biped_sim_node', ros_args(params_file=bad), ros_env)
+    check_one_line(proc, "error: parameter 'pad.alpha' = -0.5: out of range")
+
+
+@pytest.mark.parametrize('params, expected', [
+    ({'make_threshold_n': 2.0}, "error: parameter 'make_threshold_n' = 2.0: "
+                                'DetectorParams.make_threshold_n (2.0) must exceed'),
+    ({'min_hold_s': -0.1}, "error: parameter 'min_hold_s' = -0.1: out of range"),
+])
+def test_gait_phase_node_rejects_bad_parameter(ros_env, params, expected):
+    proc = run_to_exit('biped_gait_phase_node',
+                       ros_args(params, CONFIG / 'biped_gait_phase.yaml'), ros_env)
+    check_one_line(proc, expected)

@@ -1,0 +1,204 @@
+"""biped-record against live publishers: no loss at 1 kHz, sim-time stamps, interop, signals."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.context import Context
+
+from biped_bringup import bagio
+from biped_bringup.traffic import JOINTS, TrafficNode, expected_position
+from biped_common.dds import allocate_domain_id, isolated_env, release_domain_id
+
+TICKS = 2000       # 2 s at 1 kHz, 5 messages per tick
+DT_NS = 1_000_000
+RECORD = [sys.executable, '-m', 'biped_bringup.recorder']
+
+
+def _stop(proc: subprocess.Popen, sig: int = signal.SIGTERM, timeout: float = 20.0) -> None:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope='module')
+def ros():
+    """Own domain + context for this module's in-test node and recorder subprocesses."""
+    domain = allocate_domain_id()
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        yield isolated_env(domain), ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        release_domain_id(domain)
+
+
+def _wait_ready(path: Path, proc: subprocess.Popen, timeout: float = 20.0) -> None:
+    t_end = time.monotonic() + timeout
+    while not path.exists():
+        assert proc.poll() is None, 'recorder exited early'
+        assert time.monotonic() < t_end, 'recorder never became ready'
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope='module')
+def recording(ros, tmp_path_factory):
+    """Record TICKS ticks of 5 topics plus a topic that appears late; stop with SIGTERM."""
+    env, ctx = ros
+    tmp = tmp_path_factory.mktemp('rec')
+    bag, stats = tmp / 'run', tmp / 'stats.json'
+    node = TrafficNode(context=ctx, name='traffic_main')
+    proc = subprocess.Popen(RECORD + ['--output', str(bag), '--stats', str(stats)], env=env,
+                            stderr=subprocess.PIPE, text=True)
+    late = None
+    try:
+        assert node.wait_for_subscribers(20.0), 'recorder did not subscribe'
+        node.run(TICKS // 2, 1000.0)
+        # A topic that appears while recording is discovered and recorded from then on.
+        from diagnostic_msgs.msg import DiagnosticArray
+        late = node.create_publisher(DiagnosticArray, '/sim/status', 10)
+        t_end = time.monotonic() + 10.0
+        while late.get_subscription_count() == 0 and time.monotonic() < t_end:
+            node.run(1, 1000.0, start=node.sent['/clock'])
+        for _ in range(10):
+            msg = DiagnosticArray()
+            msg.header.stamp.sec = 100  # a stamp that cannot be mistaken for the clock's
+            late.publish(msg)
+        node.sent['/sim/status'] = 10
+        rest = TICKS - node.sent['/clock']
+        node.run(rest, 1000.0, start=node.sent['/clock'])
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        _stop(proc, signal.SIGTERM)
+        stop_s = time.monotonic() - t0
+        err = proc.stderr.read()
+    finally:
+        _stop(proc, signal.SIGKILL)
+        node.destroy_node()
+    return {'bag': bag, 'stats': json.loads(stats.read_text()), 'sent': dict(node.sent),
+            'rc': proc.returncode, 'stderr': err, 'stop_s': stop_s}
+
+
+def test_sigterm_closes_a_complete_bag(recording):
+    assert recording['rc'] == 0, recording['stderr']
+    assert recording['stop_s'] < 5.0
+    assert 'Traceback' not in recording['stderr']
+    info = bagio.open_bag(recording['bag'])  # footer, summary and metadata present
+    assert info.version == 9
+
+
+def test_no_message_lost_at_1khz(recording):
+    recorded = {t: v['count'] for t, v in recording['stats']['topics'].items()}
+    assert recording['stats']['lost_reported_by_dds'] == {}
+    assert recorded == recording['sent']
+    assert recording['sent']['/joint_states'] == TICKS
+    info = bagio.open_bag(recording['bag'])
+    assert {t: i.count for t, i in info.topics.items()} == recording['sent']
+
+
+def test_metadata_is_rosbag2_jazzy_v9_with_offered_qos(recording):
+    meta = yaml.safe_load((recording['bag'] / 'metadata.yaml').read_text())
+    info = meta['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    assert len(info['relative_file_paths']) == 1
+    assert info['relative_file_paths'][0].endswith('.mcap')
+    assert list(recording['bag'].iterdir()) and len(list(recording['bag'].glob('*.mcap'))) == 1
+    for entry in info['topics_with_message_count']:
+        topic = entry['topic_metadata']
+        assert topic['serialization_format'] == 'cdr'
+        assert topic['type_description_hash'].startswith('RIHS01_')
+        (qos,) = topic['offered_qos_profiles']
+        assert qos['reliability'] == 'reliable' and qos['durability'] == 'volatile'
+    assert '/rosout' not in {e['topic_metadata']['name']
+                             for e in info['topics_with_message_count']}
+
+
+def test_log_times_are_simulation_time(recording):
+    per_topic: dict[str, list[int]] = {}
+    for topic, t_ns, msg in bagio.read_messages(recording['bag']):
+        per_topic.setdefault(topic, []).append(t_ns)
+        if topic == '/joint_states':
+            k = round(msg.header.stamp.nanosec / DT_NS) + 1000 * msg.header.stamp.sec - 1
+            assert list(msg.name) == list(JOINTS)
+            assert msg.position[2] == pytest.approx(expected_position(k, 2))
+            assert t_ns == (k + 1) * DT_NS
+        elif topic == '/clock':
+            assert t_ns == msg.clock.sec * 10**9 + msg.clock.nanosec
+    expected = [(k + 1) * DT_NS for k in range(TICKS)]
+    for topic in ('/clock', '/joint_states', '/l_foot/wrench', '/r_foot/wrench', '/gait_phase'):
+        assert per_topic[topic] == expected, topic
+    assert per_topic['/sim/status'] == [100 * 10**9] * 10
+
+
+def test_rosbags_and_mcap_readers_agree(recording):
+    ours = [(t, ts, raw) for t, ts, raw, _ in bagio.read_raw(recording['bag'])]
+    (mcap_file,) = recording['bag'].glob('*.mcap')
+    with mcap_file.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        theirs, decoded = [], []
+        for schema, channel, message, msg in reader.iter_decoded_messages(log_time_order=True):
+            assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
+            theirs.append((channel.topic, message.log_time, bytes(message.data)))
+            decoded.append(msg)
+    assert sorted(theirs) == sorted(ours)
+    by_rosbags = {(t, ts): m for t, ts, m in bagio.read_messages(recording['bag'],
+                                                                  ['/joint_states'])}
+    for (topic, ts, _), msg in zip(theirs, decoded):
+        if topic == '/joint_states':
+            assert list(msg.position) == list(by_rosbags[(topic, ts)].position)
+            assert msg.header.stamp.nanosec == by_rosbags[(topic, ts)].header.stamp.nanosec
+
+
+def test_refuses_to_overwrite_an_existing_bag(tmp_path, ros):
+    env, _ = ros
+    (tmp_path / 'taken').mkdir()
+    res = subprocess.run(RECORD + ['--output', str(tmp_path / 'taken')], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.count('\n') == 1 and 'refusing to overwrite' in res.stderr
+
+
+def test_sigkill_then_recover_keeps_all_but_the_tail(ros, tmp_path):
+    env, ctx = ros
+    bag, ready = tmp_path / 'killed', tmp_path / 'ready'
+    node = TrafficNode(context=ctx, name='traffic_kill')
+    proc = subprocess.Popen(
+        RECORD + ['--output', str(bag), '--topics', '/clock', '/joint_states',
+                  '--chunk-size', '16384', '--chunk-interval', '0.2', '--ready-file', str(ready)],
+        env=env, stderr=subprocess.DEVNULL)
+    try:
+        _wait_ready(ready, proc)
+        assert json.loads(ready.read_text()) == ['/clock', '/joint_states']
+        node.run(1500, 1000.0)
+        time.sleep(0.1)
+        proc.kill()
+        proc.wait(10)
+    finally:
+        _stop(proc, signal.SIGKILL)
+        node.destroy_node()
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(bagio.BagError, match='biped-bag-recover'):
+        bagio.open_bag(bag)
+    res = subprocess.run([sys.executable, '-m', 'biped_bringup.bag_recover', str(bag)],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    stamps = [t for topic, t, _ in bagio.read_messages(bag, ['/joint_states'])]
+    # An exact prefix of what was published; at most ~0.3 s (chunk interval + drain) lost.
+    assert stamps == [(k + 1) * DT_NS for k in range(len(stamps))]
+    assert len(stamps) >= 1500 - 400
