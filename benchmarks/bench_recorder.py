@@ -63,10 +63,11 @@ def _children_cpu() -> float:
 
 
 def bench_live(ctx: Context, env: dict[str, str], executor: str, ticks: int, rate_hz: float,
-               tmp: Path) -> dict[str, float]:
+               tmp: Path, depth: int = 1000) -> dict[str, float]:
     """Record ``ticks`` ticks of the full topic set; recorder CPU and losses."""
-    node = TrafficNode(context=ctx, full=True, name=f'bench_{executor}_{int(rate_hz)}')
-    bag, stats = tmp / f'{executor}_{int(rate_hz)}', tmp / f'{executor}_{int(rate_hz)}.json'
+    tag = f'{executor}_{int(rate_hz)}_{depth}'
+    node = TrafficNode(context=ctx, full=True, name=f'bench_{tag}', depth=depth)
+    bag, stats = tmp / tag, tmp / f'{tag}.json'
     cpu0 = _children_cpu()
     proc = subprocess.Popen([sys.executable, '-m', 'biped_bringup.recorder', '--output',
                              str(bag), '--stats', str(stats), '--executor', executor],
@@ -141,10 +142,10 @@ def main() -> int:
         write_us = bench_write_path()
         with tempfile.TemporaryDirectory() as tmpdir:
             tmp = Path(tmpdir)
-            for executor in ('events', 'single'):
-                rows.append((executor, '1 kHz', bench_live(ctx, env, executor, ticks, 1000.0,
-                                                           tmp)))
-                rows.append((executor, 'max', bench_live(ctx, env, executor, ticks, 0.0, tmp)))
+            for executor, rate, depth in (('events', 1000.0, 1000), ('events', 0.0, 1000),
+                                          ('single', 1000.0, 1000), ('events', 1000.0, 100)):
+                rows.append((executor, rate, depth,
+                             bench_live(ctx, env, executor, ticks, rate, tmp, depth)))
             without, with_rec = bench_publish_cost(ctx, env, 2000, tmp)
     finally:
         rclpy.try_shutdown(context=ctx)
@@ -160,18 +161,22 @@ def main() -> int:
         f'- Publisher side, one tick of 8 topics (median): {without:.0f} µs with no '
         f'subscriber, {with_rec:.0f} µs with the recorder subscribed.',
         '',
-        '| executor | traffic | messages | lost | publish rate [msg/s] '
-        '| recorder CPU [µs/msg] | recorder CPU [% of one core] |',
-        '|---|---|---|---|---|---|---|',
+        '| recorder executor | ticks (8 topics each) | publisher depth | messages | lost '
+        '| publish rate [msg/s] | recorder CPU [µs/msg] | recorder CPU [% of one core] |',
+        '|---|---|---|---|---|---|---|---|',
     ]
-    for executor, traffic, r in rows:
-        lines.append(f'| {executor} | 8 topics/tick, {traffic} | {r["sent"]} | {r["lost"]} '
+    for executor, rate, depth, r in rows:
+        traffic = '1 kHz' if rate else 'back to back'
+        lines.append(f'| {executor} | {traffic} | {depth} | {r["sent"]} | {r["lost"]} '
                      f'| {r["msgs_per_s"]:.0f} | {r["cpu_us_per_msg"]:.1f} '
                      f'| {100 * r["cpu_fraction"]:.0f} |')
-    lines += ['', '"max" publishes ticks back to back from one Python process (the publisher, '
-              'not the recorder, sets that rate); "lost" = published - recorded (from '
-              '`--stats`). Recorder CPU is measured from /proc while the traffic runs '
-              '(start-up and discovery excluded).', '']
+    load = os.getloadavg()[0]
+    lines += ['', '"back to back" publishes ticks as fast as one Python process can (the '
+              'publisher, not the recorder, sets that rate); "lost" = published - recorded '
+              '(from `--stats`); publisher depth = keep-last history of the publishing node. '
+              'Recorder CPU is measured from /proc while the traffic runs (start-up and '
+              f'discovery excluded). Load average during the run: {load:.1f} (other work on '
+              'the machine competes for the 2 cores).', '']
     args.out.write_text('\n'.join(lines))
     print('\n'.join(lines))
     return 0

@@ -22,7 +22,9 @@ SIM_CASES = [
 
 def check_one_line(proc, expected: str) -> None:
     assert proc.returncode == 2, proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and 'RTPS_TRANSPORT_SHM' not in ln]
+    # Fast DDS may print shared-memory port warnings of its own; everything else is ours
+    lines = [ln for ln in proc.stderr.splitlines()
+             if ln.strip() and 'RTPS_TRANSPORT_SHM' not in ln]
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith(expected), lines[0]
     assert 'Traceback' not in proc.stderr

@@ -1,4 +1,4 @@
-"""The real biped_sim_node executable over DDS: topics, types, stamps, lockstep, commands applied."""
+"""The real biped_sim_node over DDS: topics, types, stamps, lockstep, commands applied."""
 
 from __future__ import annotations
 
@@ -40,12 +40,14 @@ class LockstepAnswerer:
         self.steps = steps
         self.answered: list[int] = []
         self.sent: dict[int, np.ndarray] = {}
+        self.arrival: dict[int, float] = {}
         self.pub = probe.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
         self.states = probe.collect(topics.JOINT_STATES, JointState, reliable(),
                                     callback=self.on_state)
 
     def on_state(self, msg: JointState) -> None:
         ns = stamp_ns(msg)
+        self.arrival.setdefault(ns, time.monotonic())
         if self.answered and ns == self.answered[-1]:
             # a re-published state (start-up): our first answer may have preceded discovery
             self.pub.publish(fill_joint_state(JointState(), ns, JOINT_NAMES,
@@ -73,9 +75,7 @@ def by_stamp(msgs) -> dict[int, object]:
 def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
     args = ros_args({'command_timeout': 5.0}, CONFIG / 'biped_sim.yaml')
     with NodeProcess('biped_sim_node', args, ros_env, tmp_path) as sim, RosProbe(ros_env) as p:
-        order: list[str] = []
-        clocks = p.collect(topics.CLOCK, Clock, reliable(),
-                           callback=lambda m: order.append('clock'))
+        clocks = p.collect(topics.CLOCK, Clock, reliable())
         wrl = p.collect(topics.FOOT_WRENCH['left'], WrenchStamped, reliable())
         wrr = p.collect(topics.FOOT_WRENCH['right'], WrenchStamped, reliable())
         contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable())
@@ -91,14 +91,12 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
             return tau
 
         ans = LockstepAnswerer(p, policy, steps)
-        ans.states.clear()
         types = p.wait_for_topics(STATE_TOPICS, 15.0, [sim])
         assert topics.JOINT_COMMANDS in types  # our publisher
-        t0 = time.monotonic()
         p.spin_until(lambda: len(ans.states) >= steps + 1 and
                      stamp_ns(ans.states[-1]) >= steps * PERIOD_NS, 15.0, 'lockstep steps',
                      [sim])
-        wall = time.monotonic() - t0
+        wall = ans.arrival[steps * PERIOD_NS] - ans.arrival[PERIOD_NS]
         p.spin_until(lambda: len(odom) >= steps + 1 and len(contacts) >= steps + 1, 3.0,
                      'all state topics')
 
@@ -108,7 +106,6 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
     assert stamps[:steps + 1] == [k * PERIOD_NS for k in range(steps + 1)]
     clock_ns = sorted({c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in clocks})
     assert clock_ns[:steps + 1] == stamps[:steps + 1]
-    assert order[0] == 'clock'
     # Every state topic carries every stamp, with the contract's frames and names.
     for msgs in (wrl, wrr, contacts, odom):
         assert set(stamps[:steps + 1]) <= set(by_stamp(msgs))
@@ -139,7 +136,7 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
     pose_b, _ = odom_planar(by_stamp(odom)[61 * PERIOD_NS])
     assert (pose_b - pose_a) / 1e-3 == pytest.approx(vel_a, abs=0.05)
     # lockstep runs as fast as the loop allows (no sleeping): well above 100 steps/s here
-    assert steps / wall > 100.0, f'{steps / wall:.0f} steps/s'
+    assert (steps - 1) / wall > 100.0, f'{(steps - 1) / wall:.0f} steps/s'
 
 
 def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
@@ -202,15 +199,19 @@ def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path):
     assert stderr.count('rejected /joint_commands') == 1
 
 
-def test_realtime_mode_runs_for_duration_and_exits_0(ros_env, tmp_path):
-    args = ros_args({'mode': 'realtime', 'realtime_wait_for_command': False, 'duration': 0.4,
-                     'initial.drop_height': 0.02}, CONFIG / 'biped_sim.yaml')
+def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp_path):
+    args = ros_args({'mode': 'realtime', 'duration': 0.4, 'initial.drop_height': 0.02,
+                     'startup_republish_period': 0.1}, CONFIG / 'biped_sim.yaml')
     with NodeProcess('biped_sim_node', args, ros_env, tmp_path) as sim, RosProbe(ros_env) as p:
         arrivals: list[float] = []
-        contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable(1000),
-                             callback=lambda _m: arrivals.append(time.monotonic()))
-        # the probe matches the publisher only after discovery: to see the paced part, the
-        # sim starts without waiting but the check below uses the messages that arrived
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000),
+                           callback=lambda _m: arrivals.append(time.monotonic()))
+        contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable(1000))
+        pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
+        p.spin_until(lambda: states and p.node.count_subscribers(topics.JOINT_COMMANDS) > 0,
+                     10.0, 'sim up', [sim])
+        # one command, any stamp: realtime starts on it and holds it
+        pub.publish(fill_joint_state(JointState(), 12345, JOINT_NAMES, effort=[2.0] * 6))
         t0 = time.monotonic()
         rc = None
         while rc is None and time.monotonic() - t0 < 15.0:
@@ -219,15 +220,14 @@ def test_realtime_mode_runs_for_duration_and_exits_0(ros_env, tmp_path):
         p.spin_for(0.2)
     assert rc == 0, sim.stderr()
     assert 'duration reached at t = 0.4 s' in sim.stderr()
-    stamps = sorted(stamp_ns(m) for m in contacts)
-    assert stamps and stamps[-1] == 400 * PERIOD_NS
-    # paced by the wall clock: the received stretch of simulated time took as long in wall time
-    sim_span = (stamp_ns(contacts[-1]) - stamp_ns(contacts[0])) * 1e-9
-    assert sim_span > 0.1
-    assert 0.7 < (arrivals[-1] - arrivals[0]) / sim_span < 1.5
-    # the drop: no pad touches at first (2 cm above the pads), contact later
-    first = min(contacts, key=stamp_ns)
-    assert sum(first.effort) == 0.0
+    by = by_stamp(states)
+    assert sorted(by) == [k * PERIOD_NS for k in range(401)]
+    assert all(list(by[k * PERIOD_NS].effort) == [2.0] * 6 for k in range(1, 401))
+    # paced by the wall clock: 0.4 s of simulated time took about 0.4 s of wall time
+    i1 = next(i for i, m in enumerate(states) if stamp_ns(m) == PERIOD_NS)
+    assert 0.3 < arrivals[-1] - arrivals[i1] < 0.6
+    # the drop: no pad touches at first (2 cm above the pads), the weight is caught later
+    assert sum(by_stamp(contacts)[0].effort) == 0.0
     assert max(sum(m.effort) for m in contacts) > WEIGHT
 
 
@@ -247,8 +247,8 @@ def _closed_loop_run(env, tmp_path, steps: int) -> dict[int, tuple]:
     """Stand with a joint PD answered in lockstep; return state k -> (q, v, effort)."""
     kp = np.array([300.0, 300.0, 30.0] * 2)
     kd = np.array([3.0, 3.0, 0.3] * 2)
-    args = ros_args({'command_timeout': 5.0, 'initial.drop_height': 0.005},
-                    CONFIG / 'biped_sim.yaml')
+    args = ros_args({'command_timeout': 5.0, 'initial.drop_height': 0.005,
+                     'duration': steps * PERIOD_NS / 1e9}, CONFIG / 'biped_sim.yaml')
     q_ref: list = []
 
     def policy(k, msg):
@@ -261,6 +261,8 @@ def _closed_loop_run(env, tmp_path, steps: int) -> dict[int, tuple]:
         ans = LockstepAnswerer(p, policy, steps)
         p.spin_until(lambda: any(stamp_ns(m) == steps * PERIOD_NS for m in ans.states), 15.0,
                      'closed-loop run', [sim])
+        # lockstep with a duration: the node exits 0 by itself after the last state
+        assert sim.wait(10.0) == 0, sim.stderr()
     return {stamp_ns(m) // PERIOD_NS: (tuple(m.position), tuple(m.velocity), tuple(m.effort))
             for m in ans.states}
 

@@ -7,6 +7,7 @@
   <maintainer email="maintainers@biped-impedance.invalid">biped_impedance maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>biped_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -101,9 +101,12 @@ def _play_once(info: bagio.BagInfo, selected: list[str], pubs: dict[str, Any],
             continue
         if wall0 is None:
             wall0 = time.perf_counter()
-        delay = wall0 + (t_ns - t_first) * 1e-9 / args.rate - time.perf_counter()
-        if delay > 0:
-            time.sleep(delay)
+        due = wall0 + (t_ns - t_first) * 1e-9 / args.rate
+        # Sleep in slices so that a signal during a long gap in the bag stops us promptly.
+        while not stop.requested and (delay := due - time.perf_counter()) > 0:
+            time.sleep(min(delay, 0.1))
+        if stop.requested:
+            break
         if clock_cls is not None and t_ns != last_clock:
             sec, nsec = divmod(t_ns, 1_000_000_000)
             clock_pub.publish(clock_cls(clock=time_cls(sec=sec, nanosec=nsec)))

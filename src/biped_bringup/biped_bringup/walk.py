@@ -208,7 +208,8 @@ class Walk:
                 t_sim = self._sim_time()
                 if t_sim is not None:
                     print(f'biped-walk: t_sim {t_sim:6.2f} / {args.duration:.2f} s, '
-                          f'real-time factor {t_sim / (now - t0):.2f}', flush=True)
+                          f'real-time factor {t_sim / (now - t0):.2f}', file=sys.stderr,
+                          flush=True)
             time.sleep(0.1)
         self.wall_s = time.monotonic() - t0
         if sim.returncode != 0:

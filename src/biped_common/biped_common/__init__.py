@@ -1,1 +1,4 @@
-"""Shared ROS 2 plumbing of the biped nodes: topic names, QoS, parameter declaration, message conversion."""
+"""Shared ROS 2 plumbing of the biped nodes: topics, QoS, parameters, message conversion.
+
+Pure (no rclpy): ``topics``, ``dds``, ``conversions``. ROS: ``qos``, ``params_ros``, ``main_ros``.
+"""

@@ -2,9 +2,9 @@
 
 CLOCK = '/clock'
 JOINT_STATES = '/joint_states'            # sensor_msgs/JointState, 6 actuated joints
-JOINT_COMMANDS = '/joint_commands'        # sensor_msgs/JointState, name + effort, stamp echoes state
-FOOT_WRENCH = {'left': '/l_foot/wrench', 'right': '/r_foot/wrench'}  # WrenchStamped, sole frame
-FOOT_CONTACTS = '/foot_contacts'          # sensor_msgs/JointState over l_heel, l_toe, r_heel, r_toe
+JOINT_COMMANDS = '/joint_commands'        # sensor_msgs/JointState: name + effort, stamp of state
+FOOT_WRENCH = {'left': '/l_foot/wrench', 'right': '/r_foot/wrench'}  # WrenchStamped, sole
+FOOT_CONTACTS = '/foot_contacts'          # sensor_msgs/JointState: l_heel, l_toe, r_heel, r_toe
 GROUND_TRUTH_ODOM = '/ground_truth/odom'  # nav_msgs/Odometry, odom -> base_link, ground truth
 GAIT_PHASE = '/gait_phase'                # diagnostic_msgs/DiagnosticArray, one status per leg
 HEEL_STRIKE = '/heel_strike'              # diagnostic_msgs/DiagnosticArray, one status per event

@@ -7,17 +7,18 @@ pad forces ``f_v`` (Eq. 1), what a force sensor under the sole would measure.
 
 Contact per leg is a Schmitt trigger with a hold time (the practice of ami-iit's
 ``SchmittTriggerDetector``): off -> on when the load stays >= ``make_threshold_n`` for
-``min_hold_s``, on -> off when it stays <= ``break_threshold_n`` for ``min_hold_s``. A transition is
-dated at the first sample of the run that confirmed it, so a heel strike carries the time the
-foot really touched down, not the time the hold expired.
+``min_hold_s``, on -> off when it stays <= ``break_threshold_n`` for ``min_hold_s``. A
+transition is dated at the first sample of the run that confirmed it, so a heel strike carries
+the time the foot really touched down, not the time the hold expired.
 
 Phase rules (the controller relies on them exactly):
 
 * first sample: a loaded leg is ``SINGLE_SUPPORT`` (a robot standing on both feet has both legs in
   single support until one lifts), an unloaded leg is ``SWING``;
 * contact on -> off of a ``SINGLE_SUPPORT`` leg: lift-off, the leg enters ``SWING``;
-* a leg entering ``SWING`` ends the other leg's ``WEIGHT_ACCEPTANCE`` (-> ``SINGLE_SUPPORT``) if that
-  leg is in contact; a weight-accepting leg that is itself bouncing stays in weight acceptance;
+* a leg entering ``SWING`` ends the other leg's ``WEIGHT_ACCEPTANCE`` (-> ``SINGLE_SUPPORT``)
+  if that leg is in contact; a weight-accepting leg that is itself bouncing stays in weight
+  acceptance (it cannot support while off the ground);
 * contact off -> on of a ``SWING`` leg: ``WEIGHT_ACCEPTANCE`` and a :class:`HeelStrike` event;
 * contact on -> off of a ``WEIGHT_ACCEPTANCE`` leg is a bounce: the phase stays, ``contact`` turns
   false, a lift-off is counted for that strike, and no new strike is emitted when contact returns;

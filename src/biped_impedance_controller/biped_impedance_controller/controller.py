@@ -63,7 +63,9 @@ class ControllerParams:
     base_mass: tuple[float, float, float] = (16.0, 16.0, 1.0)          # kg, kg, kg m^2
     base_natural_frequency: tuple[float, float, float] = (8.0, 10.0, 10.0)
     base_damping_ratio: float = 1.0
-    ct_natural_frequency: float = 40.0    #: joint-space PD of the computed-torque baseline
+    #: joint-space PD bandwidth of the computed-torque baseline (hip, knee, ankle) [rad/s]; the
+    #: gains are scaled by each leg's inertia H, and the foot's is tiny: the ankle needs more
+    ct_natural_frequency: tuple[float, float, float] = (40.0, 40.0, 250.0)
     ct_damping_ratio: float = 1.0
     torque_limit: float = 300.0           #: N m, commanded torques are clipped to this
     fall_height_m: float = 0.35           #: hip below this: fallen
@@ -78,7 +80,7 @@ class ControllerParams:
             raise ValueError(f"ControllerParams.mode must be one of {', '.join(MODES)}, "
                              f'got {self.mode!r}')
         for name in ('control_period_s', 'swing_damping_ratio', 'modulation_damping_ratio',
-                     'base_damping_ratio', 'ct_natural_frequency', 'ct_damping_ratio',
+                     'base_damping_ratio', 'ct_damping_ratio',
                      'torque_limit', 'fall_height_m', 'fall_pitch_rad', 'strike_timeout_s',
                      'force_filter_hz', 'cop_margin_m', 'min_weight_acceptance_s'):
             value = getattr(self, name)
@@ -89,7 +91,7 @@ class ControllerParams:
             raise ValueError('ControllerParams.target_weight_fraction must be in [0, 1], got '
                              f'{self.target_weight_fraction!r}')
         for name in ('swing_mass', 'swing_natural_frequency', 'wa_mass', 'wa_natural_frequency',
-                     'base_mass',
+                     'ct_natural_frequency', 'base_mass',
                      'base_natural_frequency'):
             values = getattr(self, name)
             if len(values) != 3 or not all(0.0 < float(v) < 1e9 for v in values):
@@ -385,20 +387,23 @@ class WalkingController:
         return float(np.clip(tau_ankle, -limit, limit))
 
     # ---------------------------------------------------------------- computed torque
-    def _desired_joints(self, t: float, base: np.ndarray) -> np.ndarray:
+    def _desired_joints(self, t: float, base: np.ndarray,
+                        stance_pose: np.ndarray) -> np.ndarray:
+        """Joint references: inverse kinematics of the planned base and feet.
+
+        The stance foot is taken where it is (measured ``stance_pose``): the joint targets then
+        carry the base-pose error, which the joints alone cannot see when the whole robot tips
+        on its compliant pads.
+        """
         q = np.zeros(9)
         q[:3] = base
         for leg in LEGS:
             state = self.legs[leg]
             if state.role == STANCE:
-                if state.strike is not None:
-                    pose = state.strike.pose.copy()
-                    pose[1] -= self.gait.stance_compression_m
-                else:
-                    pose = state.start_pose.copy()
+                pose = stance_pose.copy()
             else:
                 pose = self._foot_reference(leg, t, modulated=False)[0]
-            pose[2] = 0.0
+                pose[2] = 0.0
             q[list(leg_joint_indices(leg))] = leg_inverse_kinematics(
                 self.model.params, tuple(base), tuple(pose))
         return q
@@ -410,16 +415,18 @@ class WalkingController:
         ref_p, ref_v, ref_a = self._base_reference(t)
         delta = period
         try:
-            q_d = self._desired_joints(t, ref_p)
-            q_p = self._desired_joints(t + delta, ref_p + delta * ref_v)
-            q_m = self._desired_joints(t - delta, ref_p - delta * ref_v)
+            stance_pose = terms.feet[self.stance_leg].pose
+            q_d = self._desired_joints(t, ref_p, stance_pose)
+            q_p = self._desired_joints(t + delta, ref_p + delta * ref_v, stance_pose)
+            q_m = self._desired_joints(t - delta, ref_p - delta * ref_v, stance_pose)
         except UnreachableError:
             return self.last_tau.copy()
         qd_d = (q_p - q_m) / (2 * delta)
         qdd_d = (q_p - 2 * q_d + q_m) / (delta * delta)
         qd_d[:3], qdd_d[:3] = ref_v, ref_a
-        kp = p.ct_natural_frequency ** 2
-        kd = 2.0 * p.ct_damping_ratio * p.ct_natural_frequency
+        w = np.array((0.0, 0.0, 0.0) + tuple(p.ct_natural_frequency) * 2)
+        kp = w * w
+        kd = 2.0 * p.ct_damping_ratio * w
         q = np.asarray(inp.q, dtype=float)
         v = np.asarray(inp.v, dtype=float)
         # Feed-forward: floating-base inverse dynamics along the planned joint accelerations, with

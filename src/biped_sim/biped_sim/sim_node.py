@@ -201,8 +201,8 @@ class SimNode(Node):
             if not values['realtime_wait_for_command']:
                 self._start_realtime()
         self.get_logger().info(
-            f'{self.mode} simulator: dt {self.sim_params.dt} s x {self.sim_params.steps_per_control}'
-            f' = control period {period} s, duration '
+            f'{self.mode} simulator: dt {self.sim_params.dt} s x '
+            f'{self.sim_params.steps_per_control} = control period {period} s, duration '
             f"{duration if duration > 0.0 else 'unlimited'} s, fallback {self.fallback}, "
             f'ground steps {list(self.ground.steps)}')
         self._publish_state()
@@ -317,13 +317,11 @@ class SimNode(Node):
                 self.done.set_result(self._exit_code)
             return
         self._publish_status()
-        if self.mode != 'lockstep':
-            return
         quiet = now - self._last_publish_wall
         if not self.started:
             if quiet >= self.values['startup_republish_period']:
                 self._publish_state()
-        elif quiet >= self.command_timeout:
+        elif self.mode == 'lockstep' and quiet >= self.command_timeout:
             self.counters['timeouts'] += 1
             self.get_logger().warning(
                 f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s within '

@@ -1,0 +1,280 @@
+"""biped-plot: the paper's figures (Section 4, Figs. 3-6) from a recorded run (MCAP bag).
+
+Usage::
+
+    biped-plot BAG [--out DIR] [--strike N] [--animate]
+    biped-plot --compare BAG_A BAG_B [--out DIR] [--strike N]
+
+Writes PNGs into ``DIR`` (default ``BAG/figures``):
+
+    fig3_foot_heights.png        vertical motion of both feet over the walk (Fig. 3)
+    fig4_impact.png              close view of strike N (default 2) in weight acceptance (Fig. 4);
+                                 named fig5_impact_computed_torque.png for a computed-torque run
+    fig6_uneven_walk.png         the walk over the ground profile (uneven scenario only)
+    pad_forces_strikes.png       heel/toe vertical pad forces around every strike
+    walk.gif                     (--animate) stick figure, ground, pad forces as arrows
+    compare_<A>_vs_<B>.png       (--compare) the same strike of two runs, and peak forces
+
+The feet come from the kinematics of the recorded ``/joint_states`` and ``/ground_truth/odom``
+(paired by stamp), forces from ``/foot_contacts``, phases from ``/gait_phase``, strikes from
+``/heel_strike``, scenario and ground from the ``run.yaml`` that biped-walk writes beside the bag.
+A missing or corrupt bag, or one without the needed topics, gives one line on stderr and exit 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+from biped_bringup.bagio import BagError, open_bag, read_messages
+from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
+                                   figure_impact, figure_strike_forces, figure_uneven_walk,
+                                   phase_code, save_figure)
+from biped_common import topics
+from biped_common.conversions import (foot_contact_arrays, gait_phase_from_msg,
+                                      heel_strikes_from_msg, joint_state_arrays, odom_planar,
+                                      stamp_to_ns)
+
+#: topics without which no figure can be drawn
+REQUIRED_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_CONTACTS)
+#: topics that add phases and strikes (figures are drawn without them, with a warning)
+OPTIONAL_TOPICS = (topics.GAIT_PHASE, topics.HEEL_STRIKE)
+DEFAULT_PAD_THICKNESS_M = 0.01
+CT_CONTROLLER = 'computed_torque'
+
+
+def _run_info(bag: Path) -> dict[str, Any]:
+    path = bag / 'run.yaml'
+    if not path.is_file():
+        return {}
+    try:
+        info = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError):
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
+def _ros_params(info: dict[str, Any], node: str) -> dict[str, Any]:
+    block = (info.get('parameters') or {}).get(node) or {}
+    return block.get('ros__parameters') or {}
+
+
+def ground_steps_of_run(info: dict[str, Any]) -> tuple[tuple[float, float], ...]:
+    """Ground steps ``((x_start, height), ...)`` [m] the simulator of the run used.
+
+    The simulator's own parameters in ``run.yaml`` win (they are what it simulated); without
+    them the named scenario's profile is used; with neither the ground is flat.
+    """
+    sim = _ros_params(info, 'biped_sim')
+    xs, zs = sim.get('ground_step_x'), sim.get('ground_step_height')
+    if xs and zs and len(xs) == len(zs):
+        return tuple((float(x), float(z)) for x, z in zip(xs, zs))
+    if xs == [] and zs == []:
+        return ()
+    name = info.get('scenario')
+    if name:
+        from biped_bringup.scenarios import get_scenario
+        try:
+            return tuple(get_scenario(str(name)).ground.steps)
+        except ValueError:
+            pass
+    return ()
+
+
+def _pad_thickness(info: dict[str, Any]) -> float:
+    sim = _ros_params(info, 'biped_sim')
+    pad = sim.get('pad') or {}
+    gait = _ros_params(info, 'biped_impedance_controller').get('gait') or {}
+    for value in (pad.get('t_pad'), gait.get('pad_thickness_m')):
+        if isinstance(value, (int, float)) and value > 0:
+            return float(value)
+    return DEFAULT_PAD_THICKNESS_M
+
+
+def _fall_time(t: np.ndarray, q: np.ndarray) -> float | None:
+    # the same rule as biped-analyze, so figures and the metrics table agree
+    from biped_bringup.analyze import FALL_HEIGHT_M, FALL_PITCH_RAD
+    fallen = (q[:, 1] < FALL_HEIGHT_M) | (np.abs(q[:, 2]) > FALL_PITCH_RAD)
+    return float(t[int(np.argmax(fallen))]) if fallen.any() else None
+
+
+def _sorted_unique(stamps: dict[int, Any]) -> tuple[np.ndarray, list[Any]]:
+    keys = sorted(stamps)
+    return np.array(keys, dtype=np.int64), [stamps[k] for k in keys]
+
+
+def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> RunSeries:
+    """Read one run from its bag into a :class:`RunSeries`.
+
+    Messages are keyed by their header stamp, so a state the simulator re-published at start-up
+    counts once; joint states and odometry are paired on equal stamps.
+
+    Raises
+    ------
+    BagError
+        Missing, empty, truncated or corrupt bag, or one lacking a topic of
+        :data:`REQUIRED_TOPICS` (or any message on it).
+    """
+    from biped_model.dynamics import BipedModel
+    from biped_model.params import JOINT_NAMES
+
+    info_bag = open_bag(bag_dir)
+    bag = info_bag.path
+    missing = [t for t in REQUIRED_TOPICS if t not in info_bag.topics]
+    if missing:
+        raise BagError(f'{bag}: the bag lacks {", ".join(missing)} (needed for the figures)')
+    for t in OPTIONAL_TOPICS:
+        if t not in info_bag.topics and warn is not None:
+            warn(f'{bag}: no {t} in the bag; figures are drawn without it')
+    joints: dict[int, np.ndarray] = {}
+    odom: dict[int, np.ndarray] = {}
+    contacts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    phases: dict[int, tuple[int, int]] = {}
+    strikes: dict[tuple[str, float], Strike] = {}
+    try:
+        for topic, _t_ns, msg in read_messages(bag, REQUIRED_TOPICS + OPTIONAL_TOPICS):
+            ns = stamp_to_ns(msg.header.stamp)
+            if topic == topics.JOINT_STATES:
+                joints[ns] = joint_state_arrays(msg, JOINT_NAMES)[0]
+            elif topic == topics.GROUND_TRUTH_ODOM:
+                odom[ns] = odom_planar(msg)[0]
+            elif topic == topics.FOOT_CONTACTS:
+                comp, _rate, force = foot_contact_arrays(msg)
+                contacts[ns] = (comp, force)
+            elif topic == topics.GAIT_PHASE:
+                legs = gait_phase_from_msg(msg)
+                phases[ns] = tuple(phase_code(legs.get(leg, {}).get('phase', ''))
+                                   for leg in ('left', 'right'))
+            elif topic == topics.HEEL_STRIKE:
+                for leg, t_s, load in heel_strikes_from_msg(msg):
+                    strikes[(leg, round(t_s, 6))] = Strike(leg, t_s, load)
+    except (KeyError, IndexError, ValueError, AttributeError) as err:
+        raise BagError(f'{bag}: unexpected message content ({err})') from None
+    stamps = sorted(set(joints) & set(odom))
+    if not stamps or not contacts:
+        raise BagError(f'{bag}: no joint states with matching odometry, or no foot contacts')
+    t = np.array(stamps, dtype=np.int64) * 1e-9
+    q = np.array([np.concatenate([odom[s], joints[s]]) for s in stamps])
+    model = BipedModel()
+    per_state = [model.joint_positions(row) for row in q]
+    points = {name: np.array([p[name] for p in per_state]) for name in per_state[0]}
+    tc, cvals = _sorted_unique(contacts)
+    tp, pvals = _sorted_unique(phases)
+    info = _run_info(bag)
+    return RunSeries(
+        t=t, q=q, points=points,
+        t_contact=tc * 1e-9,
+        compression=np.array([c for c, _ in cvals]).reshape(-1, 4),
+        force=np.array([f for _, f in cvals]).reshape(-1, 4),
+        t_phase=tp * 1e-9, phase=np.array(pvals, dtype=int).reshape(-1, 2),
+        strikes=tuple(sorted(strikes.values(), key=lambda s: s.t)),
+        ground_steps=ground_steps_of_run(info),
+        pad_thickness_m=_pad_thickness(info),
+        fall_time_s=_fall_time(t, q),
+        scenario=str(info.get('scenario') or ''),
+        controller=str(info.get('controller') or ''),
+        name=bag.name)
+
+
+def impact_figure_name(run: RunSeries) -> str:
+    """``fig5_impact_computed_torque.png`` for a computed-torque run, else ``fig4_impact.png``."""
+    if run.controller == CT_CONTROLLER:
+        return 'fig5_impact_computed_torque.png'
+    return 'fig4_impact.png'
+
+
+def write_figures(run: RunSeries, out: Path, strike: int = 2,
+                  warn: Callable[[str], None] | None = None) -> list[Path]:
+    """Write the figures of one run into ``out`` (created); return the paths written."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def emit(fig: Any, name: str) -> None:
+        path = out / name
+        save_figure(fig, path)
+        written.append(path)
+
+    emit(figure_foot_heights(run), 'fig3_foot_heights.png')
+    if run.strikes:
+        emit(figure_impact(run, strike), impact_figure_name(run))
+        if strike > len(run.strikes) and warn is not None:
+            warn(f'only {len(run.strikes)} strikes: the close view shows strike '
+                 f'{len(run.strikes)}')
+    elif warn is not None:
+        warn('no heel strike in the run: no close view of an impact')
+    if run.scenario == 'uneven' or any(z != 0.0 for _, z in run.ground_steps):
+        emit(figure_uneven_walk(run), 'fig6_uneven_walk.png')
+    emit(figure_strike_forces(run), 'pad_forces_strikes.png')
+    return written
+
+
+def _safe(name: str) -> str:
+    return ''.join(c if c.isalnum() or c in '-_' else '_' for c in name) or 'run'
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point of ``biped-plot``."""
+    import matplotlib
+    matplotlib.use('Agg')  # never a display, even if a GUI backend is configured
+
+    p = argparse.ArgumentParser(prog='biped-plot', description=__doc__.split('\n')[0])
+    p.add_argument('bag', type=Path, nargs='?', help='bag directory of the run')
+    p.add_argument('--out', type=Path, help='output directory (default BAG/figures)')
+    p.add_argument('--strike', type=int, default=2,
+                   help='strike number (1-based) of the close view (default 2)')
+    p.add_argument('--animate', action='store_true', help='also write walk.gif')
+    p.add_argument('--fps', type=float, default=20.0, help='GIF frames per second (default 20)')
+    p.add_argument('--speed', type=float, default=1.0,
+                   help='GIF playback speed relative to simulation time (default 1)')
+    p.add_argument('--compare', type=Path, nargs=2, metavar=('BAG_A', 'BAG_B'),
+                   help='compare two runs at the same strike')
+    args = p.parse_args(argv)
+
+    def warn(text: str) -> None:
+        print(f'biped-plot: warning: {text}', file=sys.stderr)
+
+    def fail(text: str) -> int:
+        print(f'biped-plot: error: {text}', file=sys.stderr)
+        return 1
+
+    if args.strike < 1:
+        return fail(f'--strike {args.strike}: strike numbers start at 1')
+    if args.fps <= 0 or args.speed <= 0:
+        return fail('--fps and --speed must be positive')
+    if (args.compare is None) == (args.bag is None):
+        return fail('give one BAG, or --compare BAG_A BAG_B')
+    try:
+        if args.compare is not None:
+            run_a, run_b = (load_run(b, warn) for b in args.compare)
+            for run in (run_a, run_b):
+                if not run.strikes:
+                    return fail(f'{run.name}: no heel strike to compare')
+            out = args.out or args.compare[0] / 'figures'
+            out.mkdir(parents=True, exist_ok=True)
+            path = out / f'compare_{_safe(run_a.name)}_vs_{_safe(run_b.name)}.png'
+            save_figure(figure_compare(run_a, run_b, args.strike), path)
+            print(path)
+            return 0
+        run = load_run(args.bag, warn)
+        out = args.out or args.bag / 'figures'
+        for path in write_figures(run, out, args.strike, warn):
+            print(path)
+        if args.animate:
+            from biped_bringup.animate import write_gif
+            path = out / 'walk.gif'
+            write_gif(run, path, fps=args.fps, speed=args.speed)
+            print(path)
+    except BagError as err:
+        return fail(str(err))
+    except OSError as err:
+        return fail(f'cannot write the figures: {err}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

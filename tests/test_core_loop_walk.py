@@ -1,0 +1,63 @@
+"""The paper's claim on the pure closed loop (simulator + detector + controller, no ROS).
+
+Fast versions of the acceptance runs: the same code the nodes call, in one process.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biped_bringup.core_loop import run_core_loop
+from biped_bringup.scenarios import get_scenario
+
+
+def strike_stats(log, controller):
+    a = log.arrays()
+    t = a['t']
+    out = []
+    for s in controller.strikes:
+        k = 0 if s.leg == 'left' else 1
+        w = (t >= s.t) & (t <= s.t + 0.1)
+        contact = a['compression'][w][:, 2 * k:2 * k + 2].max(axis=1) > 0
+        load = a['vertical_force'][w][:, 2 * k] + a['vertical_force'][w][:, 2 * k + 1]
+        # impact: the first 30 ms after the strike
+        impact = load[: int(np.sum(t[w] <= s.t + 0.03))]
+        out.append({'liftoffs': int(np.sum(contact[:-1] & ~contact[1:])),
+                    'impact_peak': float(impact.max())})
+    return out
+
+
+@pytest.fixture(scope='module')
+def flat_impedance():
+    return run_core_loop(get_scenario('flat'), 'impedance', 5.0)
+
+
+@pytest.fixture(scope='module')
+def flat_ct():
+    return run_core_loop(get_scenario('flat'), 'computed_torque', 3.0)
+
+
+def test_modulated_impedance_walks_without_bouncing(flat_impedance):
+    log, controller = flat_impedance
+    assert not controller.fallen
+    stats = strike_stats(log, controller)
+    assert len(stats) >= 5
+    assert all(s['liftoffs'] == 0 for s in stats)
+    q = log.arrays()['q']
+    assert q[-1, 0] > 0.35                      # it moved forward
+    assert np.max(np.abs(q[:, 2])) < 0.05       # upright base
+
+
+def test_computed_torque_bounces_and_hits_harder(flat_impedance, flat_ct):
+    stats_ct = strike_stats(*flat_ct)
+    stats_imp = strike_stats(*flat_impedance)
+    assert stats_ct, 'computed torque never struck the ground'
+    assert sum(s['liftoffs'] > 0 for s in stats_ct) > len(stats_ct) / 2
+    assert max(s['impact_peak'] for s in stats_ct) > 2 * max(s['impact_peak'] for s in stats_imp)
+
+
+def test_without_modulation_the_foot_bounces():
+    log, controller = run_core_loop(get_scenario('flat'), 'impedance_no_modulation', 2.0)
+    stats = strike_stats(log, controller)
+    assert stats and all(s['liftoffs'] >= 1 for s in stats)

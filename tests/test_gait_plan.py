@@ -1,0 +1,82 @@
+"""The walking pattern: the paper's gait numbers, a ZMP inside the sole, real impacts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biped_impedance_controller.gait import (
+    GaitParams, GaitPlan, eval_quintic, quintic, swing_reference,
+)
+from biped_impedance_controller.zmp import preview_control_com
+from biped_model.dynamics import BipedModel
+
+
+@pytest.fixture(scope='module')
+def plan() -> GaitPlan:
+    return GaitPlan(GaitParams(), BipedModel())
+
+
+def test_first_gait_then_twice_the_stride_height_and_period(plan):
+    p = plan.params
+    first, second, third = plan.steps[:3]
+    assert first.leg == 'left' and second.leg == 'right' and third.leg == 'left'
+    assert first.x_to - first.x_from == pytest.approx(0.1)
+    assert first.land_time - first.lift_time == pytest.approx(0.4)
+    for step in plan.steps[1:]:
+        assert step.x_to - step.x_from == pytest.approx(2 * (first.x_to - first.x_from))
+        assert step.land_time - step.lift_time == pytest.approx(2 * 0.4)
+        assert step.height == pytest.approx(2 * first.height)
+    # weight acceptance of 0.1 s between a strike and the next lift-off
+    assert second.lift_time - first.land_time == pytest.approx(p.weight_acceptance_s)
+
+
+def test_planned_zmp_stays_inside_the_stance_sole(plan):
+    """Single support: the cart-table ZMP of the planned COM is within 1 cm of the sole centre
+    (the sole is 0.1 m long), so the stance foot is never asked to tip."""
+    t = plan.times
+    worst = 0.0
+    for step in plan.steps:
+        w = (t >= step.lift_time) & (t < step.land_time)
+        worst = max(worst, float(np.max(np.abs(plan.zmp_planned[w] - plan.zmp_ref[w]))))
+    assert worst < 0.01
+    # and it really follows the feet: the COM ends over the last support
+    assert plan.com_x[-1] == pytest.approx(np.mean(list(plan.final_foot_x.values())), abs=0.01)
+
+
+def test_preview_control_tracks_a_step_after_its_preview():
+    dt = 0.01
+    ref = np.where(np.arange(0, 5, dt) < 1.0, 0.0, 0.1)
+    x, xd, xdd, zmp = preview_control_com(ref, dt, 0.55, 9.81, 0.0)
+    assert np.max(np.abs(zmp - ref)[250:]) < 1e-3
+    assert x[0] == 0.0 and x[-1] == pytest.approx(0.1, abs=1e-3)
+    assert x[90] > 0.005  # the COM starts moving before the ZMP step (preview)
+
+
+def test_quintic_meets_boundary_conditions():
+    c = quintic(0.1, -0.2, 0.3, 0.5, 0.25, -1.0, 0.7)
+    assert np.allclose(eval_quintic(c, 0.0), (0.1, -0.2, 0.3))
+    assert np.allclose(eval_quintic(c, 0.7), (0.5, 0.25, -1.0))
+
+
+def test_swing_touches_down_with_vertical_speed_and_keeps_descending():
+    p = GaitParams()
+    args = dict(t_lift=1.0, t_land=1.8, start=(0.0, 0.008), x_target=0.2, z_touch=0.01,
+                height=0.05)
+    pos, vel, _ = swing_reference(p, 1.8 - 1e-9, **args)
+    assert pos[0] == pytest.approx(0.2)
+    assert pos[1] == pytest.approx(0.01, abs=1e-6)
+    assert vel[1] == pytest.approx(-p.touchdown_speed_m_s, rel=1e-3)   # a real impact
+    pos_late, vel_late, _ = swing_reference(p, 1.84, **args)           # lower ground
+    assert pos_late[1] == pytest.approx(0.01 - 0.04 * p.touchdown_speed_m_s)
+    pos_apex, _, _ = swing_reference(p, 1.4, **args)
+    assert pos_apex[1] == pytest.approx(0.06)
+    floor, _, _ = swing_reference(p, 5.0, **args)
+    assert floor[1] == pytest.approx(0.01 - p.max_reach_below_m)
+
+
+@pytest.mark.parametrize('field,value', [('first_leg', 'middle'), ('swing_s', 0.0),
+                                         ('n_steps', -1), ('horizontal_fraction', 2.0)])
+def test_gait_params_reject_bad_values(field, value):
+    with pytest.raises(ValueError, match=field):
+        GaitParams(**{field: value})

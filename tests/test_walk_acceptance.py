@@ -1,0 +1,68 @@
+"""Issue 4 acceptance: real three-process runs (simulator, gait phase, controller) over DDS.
+
+Each run is `biped-walk` as a user would start it, recorded to an MCAP bag, analysed from the bag.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BIN = Path(sys.executable).parent
+
+
+def walk(tmp_path: Path, env: dict, scenario: str, controller: str, duration: float) -> dict:
+    bag = tmp_path / f'{scenario}_{controller}'
+    proc = subprocess.run(
+        [str(BIN / 'biped-walk'), '--scenario', scenario, '--controller', controller,
+         '--duration', str(duration), '--bag', str(bag), '--json', '--quiet'],
+        env=env, capture_output=True, text=True, timeout=60 + 40 * duration)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    metrics = json.loads(proc.stdout)
+    assert (bag / 'metadata.yaml').is_file()
+    return metrics
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+    from biped_common.dds import allocate_domain_id, isolated_env
+    env = isolated_env(allocate_domain_id())
+    tmp = tmp_path_factory.mktemp('walks')
+    return {
+        'flat_impedance': walk(tmp, env, 'flat', 'impedance', 9.5),
+        'flat_ct': walk(tmp, env, 'flat', 'computed_torque', 4.0),
+        'uneven_impedance': walk(tmp, env, 'uneven', 'impedance', 7.0),
+    }
+
+
+def test_impedance_flat_ten_steps_no_fall_no_bounce(runs):
+    m = runs['flat_impedance']
+    assert m['steps'] >= 10
+    assert m['fallen'] is False
+    assert all(s['liftoffs'] == 0 for s in m['strikes'])
+    assert m['base_tracking_rms_m'] < 0.02
+    assert {s['leg'] for s in m['strikes']} == {'left', 'right'}
+
+
+def test_computed_torque_flat_bounces_on_most_strikes(runs):
+    m = runs['flat_ct']
+    assert m['strikes']
+    bounced = sum(1 for s in m['strikes'] if s['liftoffs'] >= 1)
+    assert bounced > len(m['strikes']) / 2
+
+
+def test_impedance_uneven_no_fall_no_liftoff(runs):
+    m = runs['uneven_impedance']
+    assert m['fallen'] is False
+    assert m['steps'] >= 6          # past the -1 cm (2nd) and +2 cm (3rd) gaits
+    assert all(s['liftoffs'] == 0 for s in m['strikes'])
+
+
+def test_peak_impact_force_lower_with_impedance(runs):
+    peak_imp = max(s['peak_force_n'] for s in runs['flat_impedance']['strikes'])
+    peak_ct = max(s['peak_force_n'] for s in runs['flat_ct']['strikes'])
+    assert peak_imp < peak_ct
