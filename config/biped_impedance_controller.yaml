@@ -15,7 +15,8 @@ biped_impedance_controller:
     base_mass: [16.0, 16.0, 1.0]
     base_natural_frequency: [8.0, 10.0, 10.0]
     base_damping_ratio: 1.0
-    ct_natural_frequency: 40.0
+    ct_natural_frequency: [50.0, 50.0, 400.0]  # stance leg: hip, knee, ankle [rad/s]
+    ct_swing_natural_frequency: [100.0, 100.0, 400.0]  # swinging / weight-accepting leg
     ct_damping_ratio: 1.0
     torque_limit: 300.0
     fall_height_m: 0.35

@@ -25,7 +25,7 @@ biped_sim:
       hip_height: 0.58          # hip axis height [m]
       foot_x: [0.0, 0.0]        # sole-centre x of left, right foot [m]
       base_x: 0.0               # hip axis x [m]
-      center_com: false         # true: put the centre of mass above the feet instead
+      center_com: true          # true: put the centre of mass above the feet instead
       drop_height: 0.0          # > 0: start this much higher and drop onto the pads [m]
     # lockstep protocol
     command_timeout: 1.0        # wall s without an answer (after the first) -> timeout
@@ -37,3 +37,6 @@ biped_sim:
     real_time_factor: 1.0       # simulated s per wall s
     realtime_wait_for_command: true
     status_period: 0.5          # /sim/status period [s wall]
+    min_subscribers: 0          # hold the first state until each state topic has this many
+    progress_period: 1.0        # log "t_sim=..." every this many simulated seconds
+    

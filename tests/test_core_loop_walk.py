@@ -28,6 +28,10 @@ def strike_stats(log, controller):
     return out
 
 
+def controller_fell(run) -> bool:
+    return run[1].fallen
+
+
 @pytest.fixture(scope='module')
 def flat_impedance():
     return run_core_loop(get_scenario('flat'), 'impedance', 5.0)
@@ -55,6 +59,7 @@ def test_computed_torque_bounces_and_hits_harder(flat_impedance, flat_ct):
     assert stats_ct, 'computed torque never struck the ground'
     assert sum(s['liftoffs'] > 0 for s in stats_ct) > len(stats_ct) / 2
     assert max(s['impact_peak'] for s in stats_ct) > 2 * max(s['impact_peak'] for s in stats_imp)
+    assert controller_fell(flat_ct)  # 'the entire supporting state becomes unstable'
 
 
 def test_without_modulation_the_foot_bounces():

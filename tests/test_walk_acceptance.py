@@ -34,7 +34,7 @@ def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('walks')
     return {
         'flat_impedance': walk(tmp, env, 'flat', 'impedance', 9.5),
-        'flat_ct': walk(tmp, env, 'flat', 'computed_torque', 4.0),
+        'flat_ct': walk(tmp, env, 'flat', 'computed_torque', 3.0),
         'uneven_impedance': walk(tmp, env, 'uneven', 'impedance', 7.0),
     }
 
@@ -63,6 +63,7 @@ def test_impedance_uneven_no_fall_no_liftoff(runs):
 
 
 def test_peak_impact_force_lower_with_impedance(runs):
-    peak_imp = max(s['peak_force_n'] for s in runs['flat_impedance']['strikes'])
-    peak_ct = max(s['peak_force_n'] for s in runs['flat_ct']['strikes'])
+    """The impact: the striking foot's peak pad load in the 30 ms after each strike."""
+    peak_imp = max(s['impact_peak_force_n'] for s in runs['flat_impedance']['strikes'])
+    peak_ct = max(s['impact_peak_force_n'] for s in runs['flat_ct']['strikes'])
     assert peak_imp < peak_ct

@@ -30,6 +30,8 @@ setup(
             'biped-record = biped_bringup.recorder:main',
             'biped-play = biped_bringup.player:main',
             'biped-bag-recover = biped_bringup.bag_recover:main',
+            'biped-plot = biped_bringup.plot:main',
+            'biped_markers_node = biped_bringup.markers_node:main',
         ],
     },
 )

@@ -7,7 +7,8 @@ Metrics (SI units)::
     base_tracking_rms_m RMS distance of the hip from the planned hip trajectory
     strikes[]           per heel strike: leg, t, liftoffs (contact losses during its weight
                         acceptance, from the raw pad compression: every bounce counts),
-                        peak_force_n (vertical pad load) and max_compression_m in that window
+                        peak_force_n (vertical pad load) and max_compression_m in that window,
+                        impact_peak_force_n: the peak load in the first 30 ms (the impact)
 
 The weight-acceptance window of a strike runs from the strike to the moment the gait-phase node
 reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
@@ -34,6 +35,7 @@ from biped_common.conversions import (
 FALL_HEIGHT_M = 0.35
 FALL_PITCH_RAD = 0.7
 WINDOW_MAX_S = 0.3
+IMPACT_WINDOW_S = 0.03   #: the impact: the first 30 ms after the strike, before the weight comes
 LEGS = ('left', 'right')
 
 
@@ -105,16 +107,20 @@ def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[st
     w = (t >= t_strike) & (t < t_end)
     comp = series['compression'][w][:, 2 * k:2 * k + 2]
     load = series['force'][w][:, 2 * k] + series['force'][w][:, 2 * k + 1]
+    impact = load[t[w] < t_strike + IMPACT_WINDOW_S]
     in_contact = comp.max(axis=1) > 0.0 if len(comp) else np.zeros(0, bool)
     liftoffs = int(np.sum(in_contact[:-1] & ~in_contact[1:])) if len(in_contact) > 1 else 0
     return {'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
             'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
+            'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
             'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
             'weight_acceptance_s': round(float(t_end - t_strike), 4)}
 
 
-def _tracking_rms(series: dict[str, Any], info: dict[str, Any]) -> float | None:
-    """RMS hip distance from the planned hip trajectory (x from the plan, z the hip height)."""
+def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
+                  until: float | None) -> float | None:
+    """RMS hip distance from the planned hip trajectory (x from the plan, z the hip height),
+    up to the fall if there is one."""
     if not len(series['odom_t']) or not info.get('scenario'):
         return None
     from biped_bringup.scenarios import get_scenario
@@ -128,9 +134,12 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any]) -> float | None:
                    .get('ros__parameters', {}).get('gait'))
     gait = GaitParams(**gait_values) if gait_values else scenario.gait
     plan = GaitPlan(gait, BipedModel())
-    t = series['odom_t']
+    keep = series['odom_t'] <= (until if until is not None else np.inf)
+    t = series['odom_t'][keep]
+    if not len(t):
+        return None
     x_ref = np.interp(t, plan.times, plan.base_x)
-    pose = series['pose']
+    pose = series['pose'][keep]
     ground = np.array([scenario.ground.height(float(x)) for x in pose[:, 0]])
     z_ref = gait.hip_height_m + ground
     err = np.hypot(pose[:, 0] - x_ref, pose[:, 1] - z_ref)
@@ -165,7 +174,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
         'steps': len(strikes),
         'fallen': fall_t is not None,
         'fall_time_s': None if fall_t is None else round(fall_t, 3),
-        'base_tracking_rms_m': _tracking_rms(series, info),
+        'base_tracking_rms_m': _tracking_rms(series, info, fall_t),
         'strikes': strikes,
     }
     return metrics
@@ -181,11 +190,12 @@ def format_table(m: dict[str, Any]) -> str:
         f"fallen     {'yes at t = %.2f s' % m['fall_time_s'] if m['fallen'] else 'no'}",
         f"tracking   {'n/a' if rms is None else '%.4f m RMS' % rms}",
         '',
-        '  #  leg    t [s]  liftoffs  peak force [N]  max compression [mm]',
+        '  #  leg    t [s]  liftoffs  impact peak [N]  peak force [N]  max compression [mm]',
     ]
     for i, s in enumerate(m['strikes'], 1):
         lines.append(f"{i:3d}  {s['leg']:<5s} {s['t']:7.3f}  {s['liftoffs']:8d}  "
-                     f"{s['peak_force_n']:14.1f}  {1000 * s['max_compression_m']:20.2f}")
+                     f"{s['impact_peak_force_n']:15.1f}  {s['peak_force_n']:14.1f}  "
+                     f"{1000 * s['max_compression_m']:20.2f}")
     if m['strikes']:
         bounced = sum(1 for s in m['strikes'] if s['liftoffs'] > 0)
         lines.append(f'strikes with a bounce: {bounced} of {len(m["strikes"])}')

@@ -20,10 +20,12 @@ Figures and what they show (SI units on every axis; times in s, heights in mm, f
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn: markers_node needs none
+    from matplotlib.figure import Figure
 
 #: gait phases as published on /gait_phase, in code order (code = index, -1 = unknown)
 PHASES: tuple[str, ...] = ('swing', 'weight_acceptance', 'single_support')
@@ -277,6 +279,7 @@ def _headroom(ax: Any, fraction: float = 0.3) -> None:
 
 
 def _new_figure(width: float, height: float) -> Figure:
+    from matplotlib.figure import Figure
     return Figure(figsize=(width, height), dpi=100, layout='constrained')
 
 
@@ -287,6 +290,25 @@ def _pad_line(ax: Any, run: RunSeries) -> None:
 
 def _nice_time_limits(run: RunSeries) -> tuple[float, float]:
     return float(run.t[0]), float(run.t[-1])
+
+
+def _time_view(ax: Any, run: RunSeries, after_fall_s: float = 0.4,
+               top_mm: float = 120.0) -> tuple[float, float]:
+    """Time limits ``(t_start, t_end)`` [s] of a whole-walk plot: the run, or up to shortly
+    after a fall with the height axis held at the footing scale (a tumbling robot flings its
+    feet up by a metre, which would flatten every step into the baseline)."""
+    t_lo, t_hi = _nice_time_limits(run)
+    if run.fall_time_s is None:
+        return t_lo, t_hi
+    ax.set_ylim(-20.0, top_mm)
+    return t_lo, min(t_hi, run.fall_time_s + after_fall_s)
+
+
+def strikes_before_fall(run: RunSeries) -> tuple[Strike, ...]:
+    """The strikes before the robot fell (all of them if it did not)."""
+    if run.fall_time_s is None:
+        return run.strikes
+    return tuple(s for s in run.strikes if s.t < run.fall_time_s)
 
 
 def select_strike(run: RunSeries, index: int) -> tuple[int, Strike]:
@@ -324,17 +346,20 @@ def figure_foot_heights(run: RunSeries, title: str | None = None) -> Figure:
             ax.plot(run.t, g * MM_PER_M, color=LEG_COLORS[leg], linestyle='--', linewidth=0.8,
                     label=f'ground under {leg} foot')
     _pad_line(ax, run)
-    _mark_strikes(ax, run)
+    t_lo, t_hi = _time_view(ax, run)
+    _mark_strikes(ax, run, t_lo, t_hi)
     _mark_fall(ax, run)
     _headroom(ax)
     ax.set_ylabel('foot height z [mm]')
-    ax.set_title(title or f'Vertical motion of the feet ({run.label})')
+    ax.set_title(title or f'Vertical motion of the feet ({run.label})'
+                 + (f' -- fell at t = {run.fall_time_s:.2f} s (shown to 0.4 s after, '
+                    'z axis at footing scale)' if run.fall_time_s is not None else ''))
     ax.legend(loc='upper left', fontsize=8, ncol=2)
     ax.grid(True, alpha=0.3)
     ax.tick_params(labelbottom=False)
     _phase_strip(strip, run)
     strip.set_xlabel('time t [s]')
-    strip.set_xlim(*_nice_time_limits(run))
+    strip.set_xlim(t_lo, t_hi)
     _phase_legend(fig)
     return fig
 
@@ -506,8 +531,10 @@ def figure_strike_forces(run: RunSeries, before_s: float = 0.05, after_s: float 
         ax.axvline(0.0, color='0.5', linestyle=':', linewidth=0.8)
         ax.axvspan(0.0, (weight_acceptance_end(run, s) - s.t) * MM_PER_M,
                    color=PHASE_COLORS['weight_acceptance'], alpha=0.25, linewidth=0)
+        fallen = run.fall_time_s is not None and s.t >= run.fall_time_s
         ax.set_title(f'#{i + 1} {s.leg}, t = {s.t:.2f} s, peak {peaks[i]:.0f} N, '
-                     f'{count_liftoffs(run, s)} liftoffs', fontsize=7)
+                     f'{count_liftoffs(run, s)} liftoffs' + (' (fallen)' if fallen else ''),
+                     fontsize=7, color='0.5' if fallen else 'k')
         ax.grid(True, alpha=0.3)
     for ax in axes[len(strikes):]:
         if strikes:
@@ -544,6 +571,15 @@ def figure_compare(run_a: RunSeries, run_b: RunSeries, strike_index: int = 2,
     _impact_axes(fig, gs[0, 1], run_b, kb, sb, before_s, after_s,
                  f'{run_b.label}: strike {kb} ({sb.leg}, t = {sb.t:.3f} s)', top)
     ax = fig.add_subplot(gs[1, :])
+    # strikes after a fall are a robot lying on the ground, not footing (as in biped-analyze)
+    notes = []
+    for run in (run_a, run_b):
+        dropped = len(run.strikes) - len(strikes_before_fall(run))
+        if dropped:
+            notes.append(f'{run.label}: {dropped} strikes after the fall at '
+                         f't = {run.fall_time_s:.2f} s left out')
+    peaks_a = peaks_a[:len(strikes_before_fall(run_a))]
+    peaks_b = peaks_b[:len(strikes_before_fall(run_b))]
     n = max(len(peaks_a), len(peaks_b), 1)
     idx = np.arange(1, n + 1)
     width = 0.4
@@ -555,6 +591,9 @@ def figure_compare(run_a: RunSeries, run_b: RunSeries, strike_index: int = 2,
             if lo:
                 ax.annotate(f'{lo}x', (i + off, pk), xytext=(0, 2), textcoords='offset points',
                             ha='center', fontsize=7)
+    if notes:
+        ax.annotate('; '.join(notes), (0.99, 0.7), xycoords='axes fraction', ha='right',
+                    fontsize=7, color='0.3')
     ax.set_xticks(idx)
     ax.set_xlabel('strike number')
     ax.set_ylabel('peak foot load [N]')

@@ -13,6 +13,9 @@ Writes PNGs into ``DIR`` (default ``BAG/figures``):
     fig6_uneven_walk.png         the walk over the ground profile (uneven scenario only)
     pad_forces_strikes.png       heel/toe vertical pad forces around every strike
     walk.gif                     (--animate) stick figure, ground, pad forces as arrows
+    markers/                     (--markers) a rosbag2 MCAP bag with /robot_markers and
+                                 /foot_heights computed offline, to open beside the run's
+                                 .mcap in Foxglove (same topics as biped_markers_node)
     compare_<A>_vs_<B>.png       (--compare) the same strike of two runs, and peak forces
 
 The feet come from the kinematics of the recorded ``/joint_states`` and ``/ground_truth/odom``
@@ -24,6 +27,7 @@ A missing or corrupt bag, or one without the needed topics, gives one line on st
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any, Callable
@@ -181,6 +185,95 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
         name=bag.name)
 
 
+# ------------------------------------------------------------------ offline markers
+
+_NUMPY_TYPES = {'float32': np.float32, 'float64': np.float64, 'int8': np.int8,
+                'uint8': np.uint8, 'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32,
+                'uint32': np.uint32, 'int64': np.int64, 'uint64': np.uint64, 'byte': np.uint8,
+                'char': np.uint8}
+
+
+def _base_default(typ: str) -> Any:
+    if typ == 'string':
+        return ''
+    if typ == 'bool':
+        return False
+    return 0.0 if typ.startswith('float') else 0
+
+
+def default_message(typestore: Any, msgtype: str) -> Any:
+    """A rosbags message of ``msgtype`` with every field at its ROS default (zeros, empty)."""
+    from rosbags.typesys.base import Nodetype
+    kwargs = {}
+    for name, (node, desc) in typestore.fielddefs[msgtype][1]:
+        if node == Nodetype.BASE:
+            kwargs[name] = _base_default(desc[0])
+        elif node == Nodetype.NAME:
+            kwargs[name] = default_message(typestore, desc)
+        else:  # array or sequence
+            (inner_node, inner), length = desc
+            if inner_node == Nodetype.BASE and inner[0] in _NUMPY_TYPES:
+                kwargs[name] = np.zeros(length, dtype=_NUMPY_TYPES[inner[0]])
+            elif inner_node == Nodetype.BASE:
+                kwargs[name] = [_base_default(inner[0])] * length
+            else:
+                kwargs[name] = [default_message(typestore, inner) for _ in range(length)]
+    return typestore.types[msgtype](**kwargs)
+
+
+def write_markers_bag(run: RunSeries, path: Path, every: int = 20) -> int:
+    """Write /robot_markers and /foot_heights of every ``every``-th state of ``run`` into a new
+    rosbag2 MCAP bag at ``path`` (what biped_markers_node publishes live); return the number of
+    MarkerArrays."""
+    from biped_bringup.bagio import BagWriter, jazzy_typestore, make_qos
+    from biped_bringup.markers import MarkerParams, foot_point_heights, robot_markers
+    ts = jazzy_typestore()
+    params = MarkerParams(publish_every=every,
+                          ground_step_x=tuple(x for x, _ in run.ground_steps),
+                          ground_step_height=tuple(z for _, z in run.ground_steps))
+    kinds = {'line_strip': 4, 'sphere_list': 7, 'arrow': 0}
+    types = {name: ts.types[name] for name in (
+        'std_msgs/msg/Header', 'builtin_interfaces/msg/Time', 'geometry_msgs/msg/Point',
+        'std_msgs/msg/ColorRGBA', 'geometry_msgs/msg/Vector3')}
+    time_t, point_t = types['builtin_interfaces/msg/Time'], types['geometry_msgs/msg/Point']
+    color_t, vec_t = types['std_msgs/msg/ColorRGBA'], types['geometry_msgs/msg/Vector3']
+    template = default_message(ts, 'visualization_msgs/msg/Marker')
+    qos = make_qos(reliability=1, durability=2, history=1, depth=10)
+    writer = BagWriter(path)
+    writer.add_topic('/robot_markers', 'visualization_msgs/msg/MarkerArray', [qos])
+    writer.add_topic('/foot_heights', 'sensor_msgs/msg/JointState', [qos])
+    marker_array_t = ts.types['visualization_msgs/msg/MarkerArray']
+    joint_state_t = ts.types['sensor_msgs/msg/JointState']
+    count = 0
+    try:
+        for i in range(0, len(run.t), every):
+            ns = int(round(run.t[i] * 1e9))
+            header = types['std_msgs/msg/Header'](time_t(ns // 1_000_000_000,
+                                                         ns % 1_000_000_000), 'odom')
+            pts = {name: xz[i] for name, xz in run.points.items()}
+            j = min(int(np.searchsorted(run.t_contact, run.t[i])), len(run.t_contact) - 1)
+            markers = []
+            for spec in robot_markers(pts, run.force[j], run.compression[j], params):
+                m = dataclasses.replace(
+                    template, header=header, ns=spec.ns, id=spec.id, type=kinds[spec.kind],
+                    action=2 if spec.delete else 0, scale=vec_t(*spec.scale),
+                    color=color_t(*spec.rgba), points=[point_t(*p) for p in spec.points],
+                    colors=[color_t(*c) for c in spec.colors])
+                m.pose.orientation.w = 1.0
+                markers.append(m)
+            writer.write('/robot_markers', ns, bytes(ts.serialize_cdr(
+                marker_array_t(markers), marker_array_t.__msgtype__)))
+            heights = foot_point_heights(pts, run.ground_steps)
+            js = joint_state_t(header, list(topics.CONTACT_POINT_NAMES), heights.astype(float),
+                               np.zeros(0), np.asarray(run.force[j], dtype=float))
+            writer.write('/foot_heights', ns, bytes(ts.serialize_cdr(
+                js, joint_state_t.__msgtype__)))
+            count += 1
+    finally:
+        writer.close()
+    return count
+
+
 def impact_figure_name(run: RunSeries) -> str:
     """``fig5_impact_computed_torque.png`` for a computed-torque run, else ``fig4_impact.png``."""
     if run.controller == CT_CONTROLLER:
@@ -231,6 +324,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--fps', type=float, default=20.0, help='GIF frames per second (default 20)')
     p.add_argument('--speed', type=float, default=1.0,
                    help='GIF playback speed relative to simulation time (default 1)')
+    p.add_argument('--markers', action='store_true',
+                   help='also write OUT/markers: /robot_markers + /foot_heights for Foxglove')
+    p.add_argument('--markers-every', type=int, default=20,
+                   help='one MarkerArray per this many states (default 20)')
     p.add_argument('--compare', type=Path, nargs=2, metavar=('BAG_A', 'BAG_B'),
                    help='compare two runs at the same strike')
     args = p.parse_args(argv)
@@ -246,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
         return fail(f'--strike {args.strike}: strike numbers start at 1')
     if args.fps <= 0 or args.speed <= 0:
         return fail('--fps and --speed must be positive')
+    if args.markers_every < 1:
+        return fail('--markers-every must be >= 1')
     if (args.compare is None) == (args.bag is None):
         return fail('give one BAG, or --compare BAG_A BAG_B')
     try:
@@ -268,6 +367,10 @@ def main(argv: list[str] | None = None) -> int:
             from biped_bringup.animate import write_gif
             path = out / 'walk.gif'
             write_gif(run, path, fps=args.fps, speed=args.speed)
+            print(path)
+        if args.markers:
+            path = out / 'markers'
+            write_markers_bag(run, path, args.markers_every)
             print(path)
     except BagError as err:
         return fail(str(err))

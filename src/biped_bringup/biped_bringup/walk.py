@@ -30,6 +30,7 @@ import yaml
 
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, Scenario, get_scenario
+from biped_common import topics
 from biped_common.dds import allocate_domain_id, isolated_env
 from biped_impedance_controller.controller import MODES
 
@@ -59,6 +60,13 @@ def find_executable(key: str) -> str:
         pass
     raise WalkError(f"executable '{name}' of package {package} not found; install the "
                     'workspace (make venv, or colcon build and source install/setup.bash)')
+
+
+RECORDED_TOPICS = (
+    topics.CLOCK, topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.FOOT_WRENCH['left'],
+    topics.FOOT_WRENCH['right'], topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM,
+    topics.GAIT_PHASE, topics.HEEL_STRIKE, topics.SIM_STATUS, topics.CONTROLLER_STATUS,
+)
 
 
 class WalkError(Exception):
@@ -177,9 +185,13 @@ class Walk:
         overrides.write_text(yaml.safe_dump(params, sort_keys=False))
         self.params = params
         if self.bag is not None:
+            # The simulator holds its first state until the recorder (2nd subscriber) listens.
+            params['biped_sim']['ros__parameters']['min_subscribers'] = 2
+            overrides.write_text(yaml.safe_dump(params, sort_keys=False))
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
+                                     '--topics', *RECORDED_TOPICS,
                                      '--stats', str(self.tmp / 'recorder_stats.json'),
-                                     '--ros-args', '-p', 'use_sim_time:=false'])
+                                     '--ready-file', str(self.tmp / 'recorder.ready')])
         self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml',
                                                   overrides))
         self._start('controller', self._node_argv('controller',
@@ -222,7 +234,7 @@ class Walk:
         marker = 't_sim='
         if marker in text:
             try:
-                return float(text.rsplit(marker, 1)[1].split()[0].rstrip(','))
+                return float(text.rsplit(marker, 1)[1].split()[0])
             except (ValueError, IndexError):
                 return None
         return None
@@ -233,10 +245,12 @@ class Walk:
             proc = self.procs.get(key)
             if proc is None or proc.poll() is not None:
                 continue
+            sig = signal.SIGINT
             if key == 'recorder':
                 time.sleep(0.3)  # let the last messages of the run reach the recorder
+                sig = signal.SIGTERM
             try:
-                os.killpg(proc.pid, signal.SIGINT)
+                os.killpg(proc.pid, sig)
             except ProcessLookupError:
                 continue
             try:
@@ -245,10 +259,18 @@ class Walk:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
 
+    def recorder_stats(self) -> dict[str, Any] | None:
+        path = self.tmp / 'recorder_stats.json'
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+
     def write_run_yaml(self) -> None:
         if self.bag is None or not self.bag.is_dir():
             return
         info = {'scenario': self.args.scenario, 'controller': self.args.controller,
+                'recorder': self.recorder_stats(),
                 'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
                 'parameters': self.params}

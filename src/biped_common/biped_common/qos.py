@@ -2,7 +2,9 @@
 
 Lockstep needs every state and every command delivered: best-effort (sensor-data QoS) would drop
 samples silently and a best-effort subscriber would not even connect to a reliable publisher's
-peer expectations. Depth 100 absorbs a burst while a subscriber is busy.
+peer expectations. Depth 1000 (1 s at 1 kHz) absorbs a burst while a subscriber (the
+recorder) is busy: with 100, a loaded machine was seen to lose blocks of samples to a slow
+reliable reader.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: depth of the lockstep topics (states, commands, gait phase)
-LOCKSTEP_DEPTH = 100
+LOCKSTEP_DEPTH = 1000
 
 #: every stamped state / command topic of the lockstep loop
 LOCKSTEP_QOS = QoSProfile(

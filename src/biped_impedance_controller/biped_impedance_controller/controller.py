@@ -65,7 +65,10 @@ class ControllerParams:
     base_damping_ratio: float = 1.0
     #: joint-space PD bandwidth of the computed-torque baseline (hip, knee, ankle) [rad/s]; the
     #: gains are scaled by each leg's inertia H, and the foot's is tiny: the ankle needs more
-    ct_natural_frequency: tuple[float, float, float] = (40.0, 40.0, 250.0)
+    ct_natural_frequency: tuple[float, float, float] = (50.0, 50.0, 400.0)
+    #: the same for the swinging / weight-accepting leg: a stiff position servo (the baseline's
+    #: point: it tracks the foot trajectory through the impact)
+    ct_swing_natural_frequency: tuple[float, float, float] = (100.0, 100.0, 400.0)
     ct_damping_ratio: float = 1.0
     torque_limit: float = 300.0           #: N m, commanded torques are clipped to this
     fall_height_m: float = 0.35           #: hip below this: fallen
@@ -91,7 +94,7 @@ class ControllerParams:
             raise ValueError('ControllerParams.target_weight_fraction must be in [0, 1], got '
                              f'{self.target_weight_fraction!r}')
         for name in ('swing_mass', 'swing_natural_frequency', 'wa_mass', 'wa_natural_frequency',
-                     'ct_natural_frequency', 'base_mass',
+                     'ct_natural_frequency', 'ct_swing_natural_frequency', 'base_mass',
                      'base_natural_frequency'):
             values = getattr(self, name)
             if len(values) != 3 or not all(0.0 < float(v) < 1e9 for v in values):
@@ -401,6 +404,7 @@ class WalkingController:
             state = self.legs[leg]
             if state.role == STANCE:
                 pose = stance_pose.copy()
+                pose[2] = 0.0  # the sole should be flat: its tilt on the pads is an error
             else:
                 pose = self._foot_reference(leg, t, modulated=False)[0]
                 pose[2] = 0.0
@@ -424,7 +428,11 @@ class WalkingController:
         qd_d = (q_p - q_m) / (2 * delta)
         qdd_d = (q_p - 2 * q_d + q_m) / (delta * delta)
         qd_d[:3], qdd_d[:3] = ref_v, ref_a
-        w = np.array((0.0, 0.0, 0.0) + tuple(p.ct_natural_frequency) * 2)
+        w = np.zeros(9)
+        for leg in LEGS:
+            w[list(leg_joint_indices(leg))] = (p.ct_natural_frequency
+                                               if self.legs[leg].role == STANCE
+                                               else p.ct_swing_natural_frequency)
         kp = w * w
         kd = 2.0 * p.ct_damping_ratio * w
         q = np.asarray(inp.q, dtype=float)

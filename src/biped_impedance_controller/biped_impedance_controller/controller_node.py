@@ -59,8 +59,11 @@ CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
     'base_natural_frequency': {'description': 'base impedance sqrt(K/M) [rad/s]', 'length': 3,
                                **_POS},
     'base_damping_ratio': {'description': 'base impedance damping ratio', **_POS},
-    'ct_natural_frequency': {'description': 'computed-torque joint PD bandwidth [rad/s]',
-                             **_POS},
+    'ct_natural_frequency': {'description': 'computed-torque joint PD bandwidth (hip, knee, '
+                                            'ankle) [rad/s]', 'length': 3, **_POS},
+    'ct_swing_natural_frequency': {'description': 'computed-torque joint PD bandwidth of the '
+                                                  'swinging / weight-accepting leg [rad/s]',
+                                   'length': 3, **_POS},
     'ct_damping_ratio': {'description': 'computed-torque joint PD damping ratio', **_POS},
     'torque_limit': {'description': 'commanded torque clip [N m]', **_POS},
     'fall_height_m': {'description': 'hip height below which the robot has fallen [m]',

@@ -114,6 +114,10 @@ NODE_SPECS = [
     ParamSpec('startup_republish_period', 0.5, 're-publish state 0 this often until the first '
               'command [s]', low=0.01, high=60.0),
     ParamSpec('status_period', 0.5, 'period of /sim/status [s]', low=0.05, high=60.0),
+    ParamSpec('min_subscribers', 0, 'lockstep: hold the first state until every state topic has '
+              'this many subscribers (2 with a recorder, so it misses nothing)', low=0, high=100),
+    ParamSpec('progress_period', 1.0, 'log "t_sim=..." every this many simulated seconds '
+              '(0 = never)', low=0.0, high=1e6),
 ]
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
@@ -205,8 +209,27 @@ class SimNode(Node):
             f'{self.sim_params.steps_per_control} = control period {period} s, duration '
             f"{duration if duration > 0.0 else 'unlimited'} s, fallback {self.fallback}, "
             f'ground steps {list(self.ground.steps)}')
-        self._publish_state()
+        self._subscribers_logged = False
+        self._progress_wall = time.monotonic()
+        self._progress_k = 0
+        pk = values['progress_period'] / period
+        self._progress_every = int(round(pk)) if pk > 0 else 0
+        if self._subscribers_ready():
+            self._publish_state()
         self._publish_status(force=True)
+
+    def _subscribers_ready(self) -> bool:
+        """Lockstep start-up gate: every state topic has ``min_subscribers`` subscribers."""
+        need = self.values['min_subscribers']
+        if need <= 0 or self.started:
+            return True
+        pubs = [self._pub_joints, self._pub_contacts, self._pub_odom,
+                *self._pub_wrench.values()]
+        ready = all(pub.get_subscription_count() >= need for pub in pubs)
+        if not ready and not self._subscribers_logged:
+            self._subscribers_logged = True
+            self.get_logger().info(f'waiting for {need} subscriber(s) on every state topic')
+        return ready
 
     # ------------------------------------------------------------------ set-up
     def _initial_state(self, values: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -270,6 +293,13 @@ class SimNode(Node):
         self.k += 1
         self.counters['steps'] += 1
         self._publish_state()
+        if self._progress_every and self.k % self._progress_every == 0:
+            now = time.monotonic()
+            rtf = (self.k - self._progress_k) * self.period_ns * 1e-9 / max(
+                now - self._progress_wall, 1e-9)
+            self._progress_wall, self._progress_k = now, self.k
+            self.get_logger().info(f't_sim={self.k * self.period_ns / 1e9:.2f} s, '
+                                   f'real-time factor {rtf:.2f}')
         if self.final_k is not None and self.k >= self.final_k:
             self.get_logger().info(f'duration reached at t = {self.k * self.period_ns / 1e9} s')
             self._finish(0)
@@ -319,7 +349,7 @@ class SimNode(Node):
         self._publish_status()
         quiet = now - self._last_publish_wall
         if not self.started:
-            if quiet >= self.values['startup_republish_period']:
+            if quiet >= self.values['startup_republish_period'] and self._subscribers_ready():
                 self._publish_state()
         elif self.mode == 'lockstep' and quiet >= self.command_timeout:
             self.counters['timeouts'] += 1
