@@ -11,7 +11,7 @@ biped_impedance_controller:
     modulation_damping_ratio: 50.0  # x critical, at heel strike (Section 3.4)
     wa_mass: [0.2, 0.2, 0.01]
     wa_natural_frequency: [25.0, 25.0, 25.0]
-    target_weight_fraction: 0.9
+    target_weight_fraction: 0.85
     base_mass: [16.0, 16.0, 1.0]
     base_natural_frequency: [8.0, 10.0, 10.0]
     base_damping_ratio: 1.0
@@ -23,6 +23,7 @@ biped_impedance_controller:
     fall_pitch_rad: 0.7
     strike_timeout_s: 0.3
     min_weight_acceptance_s: 0.05
+    min_swing_fraction: 0.3
     force_filter_hz: 20.0
     cop_margin_m: 0.01
     status_period_steps: 500
@@ -41,6 +42,7 @@ biped_impedance_controller:
       n_steps: 12
       touchdown_speed_m_s: 0.25
       max_reach_below_m: 0.04
+      horizontal_start_fraction: 0.1
       horizontal_fraction: 0.8
       pad_thickness_m: 0.01
       stance_compression_m: 0.002

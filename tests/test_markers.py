@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -154,7 +153,6 @@ def test_spec_to_marker_fills_the_message():
 
 
 def test_node_publishes_markers_from_a_replayed_bag(tmp_path, ros_env):
-    from nav_msgs.msg import Odometry
     from ros_helpers import NodeProcess, RosProbe, reliable, ros_args, stamp_ns
     from sensor_msgs.msg import JointState
     from test_plot import DT, DURATION, write_synthetic_walk
@@ -170,30 +168,37 @@ def test_node_publishes_markers_from_a_replayed_bag(tmp_path, ros_env):
         with RosProbe(ros_env) as probe:
             markers = probe.collect('/robot_markers', MarkerArray, reliable())
             heights = probe.collect('/foot_heights', JointState, reliable())
-            odoms = probe.collect('/ground_truth/odom', Odometry, reliable(1000))
-            probe.wait_for_topics({'/robot_markers': 'visualization_msgs/msg/MarkerArray'},
-                                  20.0, [node])
-            player = NodeProcess('biped-play', [str(bag), '--rate', '2.0',
-                                                '--wait-subscribers', '10'],
+            inputs = ('/joint_states', '/ground_truth/odom', '/foot_contacts')
+
+            def node_subscribed() -> bool:
+                return all(any(i.node_name == 'biped_markers'
+                               for i in probe.node.get_subscriptions_info_by_topic(t))
+                           for t in inputs)
+            probe.spin_until(node_subscribed, 20.0, 'the node to subscribe', [node])
+            player = NodeProcess('biped-play', [str(bag), '--wait-subscribers', '10'],
                                  ros_env, tmp_path / 'logs')
             probe.spin_until(lambda: player.poll() is not None, 40.0, 'the replay to end',
                              [node])
             probe.spin_for(1.0)
             assert player.poll() == 0, player.stderr()
-            # best-effort input may lose a sample; the decimation keeps roughly 1 in `every`
+            # Best-effort input may drop a sample on a loaded machine (by design: a viewer
+            # never holds back the loop); the decimation then keeps about 1 in `every`.
             expected = math.ceil(n_states / every)
-            assert expected - 3 <= len(markers) <= expected, len(markers)
-            pose = {stamp_ns(o): (o.pose.pose.position.x, o.pose.pose.position.z)
-                    for o in odoms}
+            assert 0.8 * expected <= len(markers) <= expected, len(markers)
+            stamps = []
             for arr in markers:
                 ns_map = {(m.ns, m.id): m for m in arr.markers}
                 leg = ns_map[('left_leg', 0)]
                 assert leg.header.frame_id == 'odom'
                 stamp = stamp_ns(leg)
-                if stamp in pose:
-                    hip = leg.points[0]
-                    assert (hip.x, hip.z) == pytest.approx(pose[stamp], abs=1e-9)
+                stamps.append(stamp)
+                # the synthetic base moves at 0.1 m/s at 0.58 m: the hip is drawn there
+                hip = leg.points[0]
+                assert (hip.x, hip.z) == pytest.approx((0.1 * stamp * 1e-9, 0.58), abs=1e-9)
                 assert ('ground', 0) in ns_map
+            gaps = np.diff(stamps) / (DT * 1e9)
+            assert np.all(gaps >= every - 1e-6), 'published more often than every state'
+            assert np.median(gaps) == pytest.approx(every)
             assert len(heights) == len(markers)
             assert min(min(h.position[:4]) for h in heights) == pytest.approx(0.006, abs=1e-6)
     finally:

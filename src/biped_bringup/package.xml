@@ -7,6 +7,8 @@
   <maintainer email="maintainers@biped-impedance.invalid">biped_impedance maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>biped_model</exec_depend>
+  <exec_depend>biped_common</exec_depend>
   <exec_depend>biped_sim</exec_depend>
   <exec_depend>biped_gait_phase</exec_depend>
   <exec_depend>biped_impedance_controller</exec_depend>
@@ -14,6 +16,11 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <!-- rosbags, mcap and mcap-ros2-support come from PyPI (requirements.txt): no rosdep keys -->
 
   <test_depend>python3-pytest</test_depend>
 

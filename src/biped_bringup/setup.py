@@ -14,7 +14,9 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         # The workspace-level config/ is the one parameter source for every node.
-        ('share/' + package_name + '/config', glob('../../config/*.yaml')),
+        ('share/' + package_name + '/config', glob('../../config/*.yaml')
+         + glob('../../config/*.json')),
+        ('share/' + package_name + '/config/scenarios', glob('../../config/scenarios/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
@@ -32,6 +34,8 @@ setup(
             'biped-bag-recover = biped_bringup.bag_recover:main',
             'biped-plot = biped_bringup.plot:main',
             'biped_markers_node = biped_bringup.markers_node:main',
+            'biped-system = biped_bringup.composed:main',
+            'biped-sweep = biped_bringup.sweep:main',
         ],
     },
 )

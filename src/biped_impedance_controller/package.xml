@@ -8,8 +8,10 @@
   <license>Apache-2.0</license>
 
   <exec_depend>biped_model</exec_depend>
+  <exec_depend>biped_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

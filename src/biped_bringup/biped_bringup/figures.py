@@ -234,7 +234,8 @@ def _phase_strip(ax: Any, run: RunSeries, t0: float | None = None,
 def _phase_legend(fig: Figure) -> None:
     handles = [_patch(PHASE_COLORS[p], PHASE_LABELS[p]) for p in PHASES]
     fig.legend(handles=handles, loc='outside lower center', ncol=4, fontsize=7,
-               title='gait phase (/gait_phase); light background: weight acceptance of the leg of that colour', title_fontsize=7)
+               title='gait phase (/gait_phase); light background: weight acceptance of the '
+                     'leg of that colour', title_fontsize=7)
 
 
 def _patch(color: str, label: str) -> Any:

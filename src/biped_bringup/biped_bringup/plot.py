@@ -17,6 +17,7 @@ Writes PNGs into ``DIR`` (default ``BAG/figures``):
                                  /foot_heights computed offline, to open beside the run's
                                  .mcap in Foxglove (same topics as biped_markers_node)
     compare_<A>_vs_<B>.png       (--compare) the same strike of two runs, and peak forces
+                                 (or the file --out names, if it ends in .png)
 
 The feet come from the kinematics of the recorded ``/joint_states`` and ``/ground_truth/odom``
 (paired by stamp), forces from ``/foot_contacts``, phases from ``/gait_phase``, strikes from
@@ -354,8 +355,11 @@ def main(argv: list[str] | None = None) -> int:
                 if not run.strikes:
                     return fail(f'{run.name}: no heel strike to compare')
             out = args.out or args.compare[0] / 'figures'
-            out.mkdir(parents=True, exist_ok=True)
-            path = out / f'compare_{_safe(run_a.name)}_vs_{_safe(run_b.name)}.png'
+            if out.suffix.lower() == '.png':  # --out names the file itself
+                path = out
+            else:
+                path = out / f'compare_{_safe(run_a.name)}_vs_{_safe(run_b.name)}.png'
+            path.parent.mkdir(parents=True, exist_ok=True)
             save_figure(figure_compare(run_a, run_b, args.strike), path)
             print(path)
             return 0

@@ -29,7 +29,7 @@ from typing import Any
 import yaml
 
 from biped_bringup.paths import config_dir
-from biped_bringup.scenarios import SCENARIOS, Scenario, get_scenario
+from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
 from biped_common.dds import allocate_domain_id, isolated_env
 from biped_impedance_controller.controller import MODES
@@ -93,23 +93,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--set', action='append', default=[], metavar='NODE:PARAM:=VALUE',
                    help='extra parameter, e.g. controller:ct_natural_frequency:=30.0')
     return p
-
-
-def scenario_params(scenario: Scenario, controller: str, duration: float,
-                    sim_mode: str) -> dict[str, Any]:
-    """Parameter overrides (rosparam YAML) that put every node on ``scenario``."""
-    steps = scenario.ground.steps
-    gait = {k: getattr(scenario.gait, k) for k in scenario.gait.__dataclass_fields__}
-    return {
-        'biped_sim': {'ros__parameters': {
-            'mode': sim_mode,
-            'duration': float(duration),
-            'ground_step_x': [float(x) for x, _ in steps],
-            'ground_step_height': [float(h) for _, h in steps],
-            'initial': {'hip_height': float(scenario.gait.hip_height_m), 'center_com': True},
-        }},
-        'biped_impedance_controller': {'ros__parameters': {'mode': controller, 'gait': gait}},
-    }
 
 
 def _yaml_scalar(text: str) -> Any:

@@ -20,6 +20,20 @@ import numpy as np
 from biped_common.topics import CONTACT_POINT_NAMES, LEG_STATUS_NAME
 
 NS_PER_S = 1_000_000_000
+_CONTACT_LIST = list(CONTACT_POINT_NAMES)
+#: phase strings a /gait_phase status may carry (biped_gait_phase.detector.Phase values)
+GAIT_PHASES = ('swing', 'weight_acceptance', 'single_support')
+
+
+class MessageError(ValueError, KeyError):
+    """A message that cannot be read: missing or duplicate names, wrong lengths, bad values.
+
+    A ValueError with a one-line reason; it is also a KeyError so that callers written for the
+    former ``KeyError`` of a missing name keep working.
+    """
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ''
 
 
 # ----------------------------------------------------------------------------- time stamps
@@ -57,6 +71,8 @@ def quaternion_to_pitch(x: float, y: float, z: float, w: float) -> float:
     Uses the full y-rotation angle ``2 atan2(y, w)`` for a pure pitch so that |theta| > pi/2 is
     recovered, falling back to the ZYX Euler pitch when x or z are not negligible.
     """
+    if not all(math.isfinite(c) for c in (x, y, z, w)):
+        return math.nan  # the Euler branch below would clamp a NaN to +-pi/2
     if abs(x) < 1e-12 and abs(z) < 1e-12:
         return math.atan2(math.sin(2.0 * math.atan2(y, w)), math.cos(2.0 * math.atan2(y, w)))
     s = 2.0 * (w * y - z * x)
@@ -77,25 +93,58 @@ def base_to_world_velocity(theta: float, vx_b: float, vz_b: float) -> tuple[floa
 
 # ----------------------------------------------------------------------------- readers
 def name_index(names: Sequence[str], wanted: Sequence[str]) -> list[int]:
-    """Indices of ``wanted`` in ``names``; KeyError naming the first missing one."""
-    lookup = {n: i for i, n in enumerate(names)}
+    """Indices of ``wanted`` in ``names``.
+
+    Raises
+    ------
+    MessageError
+        Naming the first wanted name that is missing, or a wanted name given twice (which of the
+        two values is meant cannot be known).
+    """
+    lookup: dict[str, int] = {}
+    twice = set()
+    for i, n in enumerate(names):
+        if n in lookup:
+            twice.add(n)
+        lookup[n] = i
+    out = []
+    for w in wanted:
+        if w not in lookup:
+            raise MessageError(f'name {w!r} not in message names {list(names)[:12]}')
+        if w in twice:
+            raise MessageError(f'name {w!r} appears more than once in the message names')
+        out.append(lookup[w])
+    return out
+
+
+def _field_values(msg: Any, field_name: str, idx: list[int], n_names: int) -> np.ndarray:
+    """``msg.<field_name>`` picked at ``idx``; NaN if empty; MessageError if the length or the
+    values are wrong."""
+    raw = getattr(msg, field_name)
     try:
-        return [lookup[w] for w in wanted]
-    except KeyError as exc:
-        raise KeyError(f'name {exc.args[0]!r} not in message names {list(names)}') from None
+        values = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise MessageError(f'{field_name} holds non-numeric values') from None
+    if values.ndim != 1:
+        raise MessageError(f'{field_name} is not a flat array (shape {values.shape})')
+    if not len(values):
+        return np.full(len(idx), np.nan)
+    if len(values) != n_names:
+        raise MessageError(f'{field_name} has {len(values)} values for {n_names} names')
+    return values[idx]
 
 
 def joint_state_arrays(msg: Any, names: Sequence[str]
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """sensor_msgs/JointState -> (position, velocity, effort) in the order of ``names``.
 
-    A field the message leaves empty comes back as NaN.
+    A field the message leaves empty comes back as NaN; non-finite values pass through (the
+    consumer decides). MessageError (a ValueError) for missing or repeated names and for a
+    non-empty field whose length differs from the name count (sensor_msgs/JointState rule).
     """
-    idx = name_index(list(msg.name), names)
-    out = []
-    for field_name in ('position', 'velocity', 'effort'):
-        values = np.asarray(getattr(msg, field_name), dtype=float)
-        out.append(values[idx] if len(values) else np.full(len(names), np.nan))
+    msg_names = list(msg.name)
+    idx = name_index(msg_names, names)
+    out = [_field_values(msg, f, idx, len(msg_names)) for f in ('position', 'velocity', 'effort')]
     return out[0], out[1], out[2]
 
 
@@ -106,14 +155,24 @@ def foot_contact_arrays(msg: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def foot_loads(msg: Any) -> tuple[float, float]:
-    """/foot_contacts JointState -> (left, right) foot load = heel + toe vertical force [N]."""
+    """/foot_contacts JointState -> (left, right) foot load = heel + toe vertical force [N].
+
+    MessageError (a ValueError) for missing contact names or an effort array whose length
+    differs from the name count; a non-finite force passes through (the detector ignores it).
+    """
     names = list(msg.name)
     effort = msg.effort
-    if names[:4] == list(CONTACT_POINT_NAMES) and len(effort) >= 4:
-        return (float(effort[0]) + float(effort[1]), float(effort[2]) + float(effort[3]))
-    idx = name_index(names, CONTACT_POINT_NAMES)
-    return (float(effort[idx[0]]) + float(effort[idx[1]]),
-            float(effort[idx[2]]) + float(effort[idx[3]]))
+    if len(effort) != len(names):
+        raise MessageError(f'effort has {len(effort)} values for {len(names)} names')
+    if names == _CONTACT_LIST:  # the simulator's order: no look-up (every sample)
+        idx = [0, 1, 2, 3]
+    else:
+        idx = name_index(names, CONTACT_POINT_NAMES)
+    try:
+        f = [float(effort[i]) for i in idx]
+    except (TypeError, ValueError, OverflowError):
+        raise MessageError('effort holds non-numeric values') from None
+    return (f[0] + f[1], f[2] + f[3])
 
 
 def wrench_planar(msg: Any) -> tuple[float, float, float]:
@@ -171,6 +230,33 @@ def validate_joint_command(msg: Any, names: Sequence[str]) -> tuple[np.ndarray |
     return tau, ''
 
 
+def gait_phases(msg: Any) -> dict[str, str]:
+    """/gait_phase DiagnosticArray -> {'left': phase, 'right': phase}, validated for control.
+
+    Raises
+    ------
+    MessageError
+        A leg missing or given twice, or a phase that is not one of :data:`GAIT_PHASES`.
+    """
+    legs = {v: k for k, v in LEG_STATUS_NAME.items()}
+    out: dict[str, str] = {}
+    for status in msg.status:
+        leg = legs.get(status.name)
+        if leg is None:
+            continue
+        if leg in out:
+            raise MessageError(f'/gait_phase reports {status.name!r} twice')
+        phase = str(status.message)
+        if phase not in GAIT_PHASES:
+            raise MessageError(f'/gait_phase {status.name!r}: unknown phase {phase[:40]!r} '
+                               f"(expected {', '.join(GAIT_PHASES)})")
+        out[leg] = phase
+    missing = [LEG_STATUS_NAME[leg] for leg in LEG_STATUS_NAME if leg not in out]
+    if missing:
+        raise MessageError(f'/gait_phase lacks the status of {missing}')
+    return out
+
+
 def gait_phase_from_msg(msg: Any) -> dict[str, dict[str, Any]]:
     """/gait_phase DiagnosticArray -> {'left': {...}, 'right': {...}}.
 
@@ -191,13 +277,23 @@ def gait_phase_from_msg(msg: Any) -> dict[str, dict[str, Any]]:
 
 
 def heel_strikes_from_msg(msg: Any) -> list[tuple[str, float, float]]:
-    """/heel_strike DiagnosticArray -> [(leg, t_strike_s, load_n), ...]."""
+    """/heel_strike DiagnosticArray -> [(leg, t_strike_s, load_n), ...].
+
+    MessageError (a ValueError) when a status lacks ``t_strike_s`` / ``load_n`` or they are not
+    numbers.
+    """
     legs = {v: k for k, v in LEG_STATUS_NAME.items()}
     events = []
     for status in msg.status:
         values = {kv.key: kv.value for kv in status.values}
-        events.append((legs.get(status.name, status.name), float(values['t_strike_s']),
-                       float(values['load_n'])))
+        try:
+            events.append((legs.get(status.name, status.name), float(values['t_strike_s']),
+                           float(values['load_n'])))
+        except KeyError as exc:
+            raise MessageError(f'/heel_strike status {status.name!r} lacks {exc}') from None
+        except ValueError:
+            raise MessageError(f'/heel_strike status {status.name!r}: t_strike_s / load_n '
+                               'are not numbers') from None
     return events
 
 
@@ -205,7 +301,10 @@ def _parse_value(key: str, text: str) -> Any:
     if key == 'contact':
         return text.strip().lower() == 'true'
     if key in ('liftoffs', 'liftoffs_total'):
-        return int(text)
+        try:
+            return int(text)
+        except ValueError:
+            raise MessageError(f'value {key!r} = {text[:40]!r} is not an integer') from None
     try:
         return float(text)
     except ValueError:

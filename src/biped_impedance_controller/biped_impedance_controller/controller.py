@@ -59,7 +59,7 @@ class ControllerParams:
     #: critical, B = 100 sqrt(M K); B / k_pad sets how fast the pad takes the target weight
     wa_mass: tuple[float, float, float] = (0.2, 0.2, 0.01)
     wa_natural_frequency: tuple[float, float, float] = (25.0, 25.0, 25.0)
-    target_weight_fraction: float = 0.9
+    target_weight_fraction: float = 0.85
     base_mass: tuple[float, float, float] = (16.0, 16.0, 1.0)          # kg, kg, kg m^2
     base_natural_frequency: tuple[float, float, float] = (8.0, 10.0, 10.0)
     base_damping_ratio: float = 1.0
@@ -75,6 +75,9 @@ class ControllerParams:
     fall_pitch_rad: float = 0.7
     strike_timeout_s: float = 0.3         #: force weight acceptance this long after the planned land
     min_weight_acceptance_s: float = 0.05  #: shortest weight acceptance after a late strike
+    #: contacts earlier than this fraction of the planned swing are the lifting foot touching
+    #: down again (or scuffing), not a strike: the swing goes on
+    min_swing_fraction: float = 0.3
     force_filter_hz: float = 20.0         #: first-order low-pass of the measured pad wrenches
     cop_margin_m: float = 0.01            #: stance ankle torque keeps the CoP this far inside the sole
 
@@ -85,7 +88,8 @@ class ControllerParams:
         for name in ('control_period_s', 'swing_damping_ratio', 'modulation_damping_ratio',
                      'base_damping_ratio', 'ct_damping_ratio',
                      'torque_limit', 'fall_height_m', 'fall_pitch_rad', 'strike_timeout_s',
-                     'force_filter_hz', 'cop_margin_m', 'min_weight_acceptance_s'):
+                     'force_filter_hz', 'cop_margin_m', 'min_weight_acceptance_s',
+                     'min_swing_fraction'):
             value = getattr(self, name)
             if not (0.0 < value < 1e9):
                 raise ValueError(f'ControllerParams.{name} must be positive and finite, '
@@ -272,7 +276,10 @@ class WalkingController:
             if inp.phase.get(leg) == 'swing':
                 state.seen_airborne = True
             # A strike is an off->on contact after this lift-off, never a stale phase.
-            detected = state.seen_airborne and inp.phase.get(leg) == 'weight_acceptance'
+            early = t - state.start_time < self.params.min_swing_fraction * (
+                step.land_time - step.lift_time)
+            detected = (state.seen_airborne and not early
+                        and inp.phase.get(leg) == 'weight_acceptance')
             overdue = t > step.land_time + self.params.strike_timeout_s
             if detected or overdue:
                 strike = Strike(leg, t, terms.feet[leg].pose.copy(), state.step_index)
@@ -364,13 +371,19 @@ class WalkingController:
         if modulated and role == WEIGHT_ACCEPTANCE:
             imp = self.modulated_impedance
         foot = terms.feet[free]
+        f_free = wrench[free]
+        if role == SWING:
+            # A swinging foot has no force to comply with. The only force it meets is the last
+            # of its load at lift-off: yielding to it would fling the foot up and the stiffness
+            # would tap it back down (lift-off chatter). Treated as a disturbance instead.
+            f_free = np.zeros(3)
         fp, fv, fa = self._foot_reference(free, t, modulated)
         f0 = np.array([0.0, self._weight_target(free, t), 0.0])
         xdd = impedance_acceleration(imp, foot.pose - fp, foot.velocity - fv,
-                                     wrench[free] - f0, fa, period)
+                                     f_free - f0, fa, period)
         qdd_u = leg_acceleration_for_foot(terms, free, xdd, a0)
-        tau_u = free_leg_torque(terms, free, qdd_u, a0, wrench[free])
-        tau_c = stance_leg_torque(terms, stance, a0, wrench[stance], free, qdd_u, wrench[free])
+        tau_u = free_leg_torque(terms, free, qdd_u, a0, f_free)
+        tau_c = stance_leg_torque(terms, stance, a0, wrench[stance], free, qdd_u, f_free)
         tau_c[2] = self._cop_limited_ankle(tau_c[2], wrench[stance])
         tau = np.zeros(6)
         tau[np.array(leg_joint_indices(free)) - 3] = tau_u

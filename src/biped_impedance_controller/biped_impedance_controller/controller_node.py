@@ -73,6 +73,8 @@ CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
     'strike_timeout_s': {'description': 'assume the strike this long after the planned '
                                         'touchdown [s]', **_POS},
     'min_weight_acceptance_s': {'description': 'shortest weight acceptance [s]', **_POS},
+    'min_swing_fraction': {'description': 'contacts before this fraction of the swing are not '
+                                          'strikes', 'low': 0.0, 'high': 1.0},
     'force_filter_hz': {'description': 'low-pass cutoff of the pad wrenches [Hz]', **_POS},
     'cop_margin_m': {'description': 'stance CoP margin inside the sole [m]', **_POS},
 }
@@ -91,6 +93,8 @@ GAIT_TABLE: dict[str, dict[str, Any]] = {
     'touchdown_speed_m_s': {'description': 'vertical foot speed at touchdown [m/s]', **_POS},
     'max_reach_below_m': {'description': 'swing keeps descending this far below the '
                                          'expected ground [m]', **_POS},
+    'horizontal_start_fraction': {'description': 'swing fraction at which the horizontal '
+                                                 'motion starts', 'low': 0.0, 'high': 0.9},
     'horizontal_fraction': {'description': 'swing fraction for the horizontal motion',
                             'low': 0.1, 'high': 1.0},
     'pad_thickness_m': {'description': 't_pad known to the controller [m]', **_POS},

@@ -42,6 +42,7 @@ class GaitParams:
     n_steps: int = 12                     #: number of steps, then stand
     touchdown_speed_m_s: float = 0.25     #: vertical foot speed of the reference at touchdown
     max_reach_below_m: float = 0.04       #: how far below the expected ground the swing keeps on
+    horizontal_start_fraction: float = 0.1  #: ... and starts here, once the foot is up
     horizontal_fraction: float = 0.8      #: horizontal swing motion ends at this swing fraction
     pad_thickness_m: float = 0.01         #: t_pad, known to the controller (pads are hardware)
     stance_compression_m: float = 0.002   #: expected static pad compression under load
@@ -66,6 +67,9 @@ class GaitParams:
         if not (0.1 <= self.horizontal_fraction <= 1.0):
             raise ValueError('GaitParams.horizontal_fraction must be in [0.1, 1], got '
                              f'{self.horizontal_fraction!r}')
+        if not (0.0 <= self.horizontal_start_fraction < self.horizontal_fraction):
+            raise ValueError('GaitParams.horizontal_start_fraction must be in [0, '
+                             f'horizontal_fraction), got {self.horizontal_start_fraction!r}')
         if not (0 <= self.n_steps <= 10000):
             raise ValueError(f'GaitParams.n_steps must be in [0, 10000], got {self.n_steps!r}')
 
@@ -118,8 +122,10 @@ def swing_reference(params: GaitParams, t: float, t_lift: float, t_land: float,
                     height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sole-centre reference ``(x, z, pitch)`` of a swinging foot: position, velocity, acceleration.
 
-    The foot moves horizontally to ``x_target`` during the first ``horizontal_fraction`` of the
-    swing, rises ``height`` above the higher of start and touchdown, and comes down to
+    The foot first rises (for ``horizontal_start_fraction`` of the swing, so a toe next to a
+    higher ground edge clears it), moves horizontally to ``x_target`` until
+    ``horizontal_fraction`` of the swing, rises ``height`` above the higher of start and
+    touchdown, and comes down to
     ``z_touch`` (the sole height at which the pad meets the expected ground) at ``t_land`` with
     the vertical speed ``touchdown_speed_m_s``, so that the strike is a real impact. Past
     ``t_land`` it keeps descending at that speed, down to ``max_reach_below_m`` under the
@@ -131,12 +137,16 @@ def swing_reference(params: GaitParams, t: float, t_lift: float, t_land: float,
     pos = np.zeros(3)
     vel = np.zeros(3)
     acc = np.zeros(3)
+    t_0 = params.horizontal_start_fraction * duration
     t_h = params.horizontal_fraction * duration
     if tau <= 0.0:
         pos[0], pos[1] = x0, z0
         return pos, vel, acc
-    if tau < t_h:
-        pos[0], vel[0], acc[0] = eval_quintic(quintic(x0, 0, 0, x_target, 0, 0, t_h), tau)
+    if tau <= t_0:
+        pos[0] = x0
+    elif tau < t_h:
+        pos[0], vel[0], acc[0] = eval_quintic(quintic(x0, 0, 0, x_target, 0, 0, t_h - t_0),
+                                              tau - t_0)
     else:
         pos[0] = x_target
     apex = max(z0, z_touch) + height
@@ -214,7 +224,8 @@ class GaitPlan:
                 break
             if t < step.land_time:
                 frac = (t - step.lift_time) / (step.land_time - step.lift_time)
-                frac = min(1.0, frac / self.params.horizontal_fraction)
+                h0, h1 = self.params.horizontal_start_fraction, self.params.horizontal_fraction
+                frac = min(1.0, max(0.0, (frac - h0) / (h1 - h0)))
                 s = frac * frac * frac * (10 - 15 * frac + 6 * frac * frac)
                 feet[step.leg] = step.x_from + s * (step.x_to - step.x_from)
                 return feet, step.leg
@@ -283,9 +294,27 @@ class GaitPlan:
         self.base_x = base_x
         self.base_xd = np.gradient(base_x, dt)
         self.base_xdd = np.gradient(self.base_xd, dt)
+        self._ref_x = base_x.tolist()
+        self._ref_xd = self.base_xd.tolist()
+        self._ref_xdd = self.base_xdd.tolist()
 
     def base_reference(self, t: float) -> tuple[float, float, float]:
-        """Planned hip-axis x: position [m], velocity [m/s], acceleration [m/s^2] at ``t``."""
-        ts = self.times
-        return (float(np.interp(t, ts, self.base_x)), float(np.interp(t, ts, self.base_xd)),
-                float(np.interp(t, ts, self.base_xdd)))
+        """Planned hip-axis x: position [m], velocity [m/s], acceleration [m/s^2] at ``t``.
+
+        Linear interpolation on the uniform plan grid (np.interp on the whole array costs
+        ~30 us a call; this is a control-tick hot path).
+        """
+        u = t / self.params.plan_dt_s
+        n = len(self._ref_x) - 1
+        if u <= 0.0:
+            k, f = 0, 0.0
+        elif u >= n:
+            k, f = n - 1, 1.0
+        else:
+            k = int(u)
+            f = u - k
+        out = []
+        for arr in (self._ref_x, self._ref_xd, self._ref_xdd):
+            a = arr[k]
+            out.append(a + f * (arr[k + 1] - a))
+        return out[0], out[1], out[2]

@@ -27,6 +27,11 @@ from biped_model.dynamics import DynamicsTerms
 from biped_model.params import leg_joint_indices
 
 BASE = [0, 1, 2]
+# np.ix_ costs ~20 us a call here: index grids are built once.
+_LEG = {leg: list(leg_joint_indices(leg)) for leg in ('left', 'right')}
+_IX = {leg: {'ll': np.ix_(idx, idx), 'lb': np.ix_(idx, BASE), 'bl': np.ix_(BASE, idx)}
+       for leg, idx in _LEG.items()}
+_BB = np.ix_(BASE, BASE)
 
 
 def leg_acceleration_for_foot(terms: DynamicsTerms, leg: str, foot_acceleration: np.ndarray,
@@ -45,7 +50,7 @@ def leg_acceleration_for_foot(terms: DynamicsTerms, leg: str, foot_acceleration:
     ndarray, shape (3,)
         Joint accelerations of ``leg``.
     """
-    idx = list(leg_joint_indices(leg))
+    idx = _LEG[leg]
     foot = terms.feet[leg]
     rhs = foot_acceleration - foot.bias_acceleration - foot.jacobian[:, BASE] @ base_acceleration
     return np.linalg.solve(foot.jacobian[:, idx], rhs)
@@ -54,10 +59,11 @@ def leg_acceleration_for_foot(terms: DynamicsTerms, leg: str, foot_acceleration:
 def free_leg_torque(terms: DynamicsTerms, leg: str, leg_acceleration: np.ndarray,
                     base_acceleration: np.ndarray, foot_wrench: np.ndarray) -> np.ndarray:
     """Eq. 10/13: ``tau_u = H_u qdd_u + G_u a_0 + n_u - J_uu^T f_u`` (shape (3,), N m)."""
-    idx = list(leg_joint_indices(leg))
+    idx = _LEG[leg]
+    ix = _IX[leg]
     m = terms.mass_matrix
     jac = terms.feet[leg].jacobian
-    return (m[np.ix_(idx, idx)] @ leg_acceleration + m[np.ix_(idx, BASE)] @ base_acceleration
+    return (m[ix['ll']] @ leg_acceleration + m[ix['lb']] @ base_acceleration
             + terms.bias[idx] - jac[:, idx].T @ foot_wrench)
 
 
@@ -70,16 +76,16 @@ def stance_leg_torque(terms: DynamicsTerms, stance: str, base_acceleration: np.n
     ``qdd_c = Q_c^-1 (J_c0^T f_c + J_u0^T f_u - g - R a_0 - Q_u qdd_u)``; Eq. 5 then gives
     ``tau_c = H_c qdd_c + G_c a_0 + n_c - J_cc^T f_c``.
     """
-    c = list(leg_joint_indices(stance))
-    u = list(leg_joint_indices(free))
+    c = _LEG[stance]
+    ixc, ixu = _IX[stance], _IX[free]
     m = terms.mass_matrix
     h = terms.bias
     jac_c = terms.feet[stance].jacobian
     jac_u = terms.feet[free].jacobian
-    rhs = (jac_c[:, BASE].T @ stance_wrench + jac_u[:, BASE].T @ free_wrench - h[BASE]
-           - m[np.ix_(BASE, BASE)] @ base_acceleration - m[np.ix_(BASE, u)] @ free_leg_acceleration)
-    qdd_c = np.linalg.solve(m[np.ix_(BASE, c)], rhs)
-    return (m[np.ix_(c, c)] @ qdd_c + m[np.ix_(c, BASE)] @ base_acceleration + h[c]
+    rhs = (jac_c[:, :3].T @ stance_wrench + jac_u[:, :3].T @ free_wrench - h[:3]
+           - m[_BB] @ base_acceleration - m[ixu['bl']] @ free_leg_acceleration)
+    qdd_c = np.linalg.solve(m[ixc['bl']], rhs)
+    return (m[ixc['ll']] @ qdd_c + m[ixc['lb']] @ base_acceleration + h[c]
             - jac_c[:, c].T @ stance_wrench)
 
 

@@ -14,13 +14,25 @@ Modes
     is as fast as the round trip allows and the run is deterministic: the same commands give
     the same states. Until the first answering command arrives state 0 is re-published every
     ``startup_republish_period`` wall seconds, without timeout. Afterwards, if no answer arrives
-    within ``command_timeout`` wall seconds, the timeout is logged and counted, the
-    ``timeout_fallback`` torque is applied for one period and the loop goes on.
+    within ``command_timeout`` wall seconds, the commands are *lost*: logged once, counted
+    (``timeouts`` = loss episodes), and, per ``on_command_loss``, either the node stops (exit
+    code 3, final /sim/status 'stopped: commands lost') or it simulates on with the
+    ``timeout_fallback`` torque, one step every ``lost_step_period`` wall seconds, publishing
+    every state. A command answering the state just published ends the loss (logged once):
+    a restarted controller takes over where the robot is.
 ``realtime``
-    Paced by the wall clock (times ``real_time_factor``); the latest valid command is held (its
-    stamp is not checked); when no command arrived for ``command_timeout`` the fallback applies
-    until one does. Like lockstep it starts when the first command arrives, unless
-    ``realtime_wait_for_command`` is false.
+    Paced by the wall clock (times ``real_time_factor``). A step integrated without the command
+    answering the state before it is a *missed deadline* (counted); the latest valid command is
+    then held, for at most ``realtime_max_hold_steps`` control periods of stamp age (0 = no
+    bound), after which the fallback applies until a fresh command arrives; no command at all
+    for ``command_timeout`` wall seconds is a loss as in lockstep. Like lockstep it starts when
+    the first command arrives, unless ``realtime_wait_for_command`` is false.
+
+At the end (duration reached, loss with ``stop``, divergence) one summary line is logged and a
+final /sim/status published: steps, losses, fallback steps, missed deadlines, held steps,
+rejected and stale commands. A second publisher on ``/joint_commands`` (two controllers) or on
+``/joint_states`` (two simulators on one domain) is warned about once and counted
+(``topic_collisions``).
 
 Timeout fallbacks: ``zero_torque`` (all joints limp), ``hold_last`` (keep the last valid command:
 a zero-order hold), ``damped_hold`` (the last command plus joint damping
@@ -35,6 +47,7 @@ re-published state 0) are counted and ignored.
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -63,6 +76,11 @@ from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standi
 NODE_NAME = 'biped_sim'
 MODES = ('lockstep', 'realtime')
 FALLBACKS = ('zero_torque', 'hold_last', 'damped_hold')
+ON_COMMAND_LOSS = ('continue', 'stop')
+#: exit code of a simulator stopped because its commands were lost (on_command_loss: stop)
+EXIT_COMMAND_LOSS = 3
+#: wall time between checks of the publisher counts (topic collisions) [s]
+_COLLISION_CHECK_S = 1.0
 
 SIM_TABLE = {
     'dt': dict(description='physics step [s]', low=1.0e-6, high=0.01),
@@ -101,8 +119,17 @@ NODE_SPECS = [
               'drops onto its pads [m]', low=0.0, high=1.0),
     ParamSpec('command_timeout', 1.0, 'wall time to wait for a command after the first one [s]',
               low=1.0e-3, high=3600.0),
-    ParamSpec('timeout_fallback', 'hold_last', 'torque applied when a command is missing: '
+    ParamSpec('timeout_fallback', 'damped_hold', 'torque applied when a command is missing: '
               'zero_torque | hold_last | damped_hold', choices=FALLBACKS),
+    ParamSpec('on_command_loss', 'continue', 'after command_timeout without a command: '
+              'continue (simulate on with the fallback) | stop (exit code 3)',
+              choices=ON_COMMAND_LOSS),
+    ParamSpec('lost_step_period', 0.01, 'lockstep, commands lost: wall time between fallback '
+              'steps (a returning controller has this long to answer a state) [s]',
+              low=1.0e-4, high=60.0),
+    ParamSpec('realtime_max_hold_steps', 0, 'realtime: hold a command at most this many control '
+              'periods past its stamp, then apply the fallback (0 = until command_timeout)',
+              low=0, high=10 ** 9),
     ParamSpec('fallback_damping', 5.0, 'joint damping of damped_hold [N m s/rad]',
               low=0.0, high=1.0e3),
     ParamSpec('duration', 0.0, 'simulated time after which the node exits 0 [s]; 0 = forever',
@@ -167,12 +194,23 @@ class SimNode(Node):
         self.done = Future()
         self.last_tau = np.zeros(NJ)
         self.counters = {'steps': 0, 'timeouts': 0, 'rejected_commands': 0,
-                         'stale_commands': 0, 'overruns': 0}
+                         'stale_commands': 0, 'overruns': 0, 'fallback_steps': 0,
+                         'missed_deadlines': 0, 'held_steps': 0, 'recoveries': 0,
+                         'topic_collisions': 0}
+        self.on_command_loss: str = values['on_command_loss']
+        self._lost = False          # no command for command_timeout: fallback until one comes
+        self._lost_since_ns = 0
+        self._lost_steps = 0
+        self._rt_stale = False      # realtime: held command older than realtime_max_hold_steps
+        self._cmd_ns: int | None = None  # stamp of the latest valid command
+        self._publisher_counts = {'command': 0, 'state': 0}
+        self._collision_warned = {'command': False, 'state': False}
+        self._next_collision_check = time.monotonic() + _COLLISION_CHECK_S
+        self._exit_code = 0
         self._status_snapshot: tuple = ()
         self._last_status_wall = -math.inf
         self._last_publish_wall = time.monotonic()
         self._last_command_wall = -math.inf
-        self._rt_lost = False
         self._finish_wall = math.inf
         self._wall_start = math.nan
         self._k_start = 0
@@ -199,6 +237,10 @@ class SimNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         watch = min(0.05, self.command_timeout / 4.0, values['startup_republish_period'] / 2.0)
         self.create_timer(watch, self._on_watchdog, clock=steady)
+        # Paces the fallback steps while commands are lost (lockstep); idle otherwise.
+        self._lost_timer = self.create_timer(values['lost_step_period'], self._on_lost_tick,
+                                             clock=steady)
+        self._lost_timer.cancel()
         if self.mode == 'realtime':
             self.create_timer(period / values['real_time_factor'], self._on_realtime_tick,
                               clock=steady)
@@ -208,6 +250,7 @@ class SimNode(Node):
             f'{self.mode} simulator: dt {self.sim_params.dt} s x '
             f'{self.sim_params.steps_per_control} = control period {period} s, duration '
             f"{duration if duration > 0.0 else 'unlimited'} s, fallback {self.fallback}, "
+            f'on command loss {self.on_command_loss}, '
             f'ground steps {list(self.ground.steps)}')
         self._subscribers_logged = False
         self._progress_wall = time.monotonic()
@@ -259,20 +302,27 @@ class SimNode(Node):
                 throttle_duration_sec=1.0)
             self._publish_status()
             return
+        stamp = stamp_to_ns(msg.header.stamp)
         if self.mode == 'realtime':
             self.last_tau = tau
+            self._cmd_ns = stamp
             self._last_command_wall = time.monotonic()
-            if self._rt_lost:
-                self._rt_lost = False
-                self.get_logger().info('commands are back')
+            if self._lost:
+                self._end_command_loss()
+            if self._rt_stale and stamp == self.k * self.period_ns:
+                self._rt_stale = False
+                self.get_logger().info(f'fresh commands again at t = {self._t_now():.3f} s')
             if not self.started:
                 self._start_realtime()
             return
-        if stamp_to_ns(msg.header.stamp) != self.k * self.period_ns:
+        if stamp != self.k * self.period_ns:
             self.counters['stale_commands'] += 1
             return
         self.started = True
         self.last_tau = tau
+        self._cmd_ns = stamp
+        if self._lost:
+            self._end_command_loss()
         self._step(tau)
 
     def _fallback_torque(self) -> np.ndarray:
@@ -282,13 +332,54 @@ class SimNode(Node):
             return self.last_tau
         return self.last_tau - self.values['fallback_damping'] * self.sim.v[3:]
 
+    def _t_now(self) -> float:
+        return self.k * self.period_ns / 1e9
+
+    # ------------------------------------------------------------------ command loss
+    def _begin_command_loss(self, what: str) -> None:
+        """No command for ``command_timeout``: say so once, then stop or simulate on."""
+        self._lost = True
+        self._lost_since_ns = self.k * self.period_ns
+        self._lost_steps = 0
+        self.counters['timeouts'] += 1
+        then = ('stopping (on_command_loss=stop)' if self.on_command_loss == 'stop' else
+                'simulating on (on_command_loss=continue) until a command answers a state')
+        self.get_logger().warning(
+            f'{what} within {self.command_timeout} s: applying {self.fallback} '
+            f"(timeout {self.counters['timeouts']}); controller lost? {then}")
+        self._publish_status(force=True)
+        if self.on_command_loss == 'stop':
+            self._finish(EXIT_COMMAND_LOSS, 'stopped: commands lost')
+
+    def _end_command_loss(self) -> None:
+        self._lost = False
+        self._lost_timer.cancel()
+        self.counters['recoveries'] += 1
+        lost_s = (self.k * self.period_ns - self._lost_since_ns) / 1e9
+        self.get_logger().info(
+            f'commands are back at t = {self._t_now():.3f} s after {lost_s:.3f} s simulated on '
+            f'{self.fallback} ({self._lost_steps} fallback steps): '
+            f"{'lockstep' if self.mode == 'lockstep' else 'realtime'} control resumed")
+        self._publish_status(force=True)
+
+    def _step_fallback(self) -> None:
+        self.counters['fallback_steps'] += 1
+        self._lost_steps += 1
+        self._step(self._fallback_torque())
+
+    def _on_lost_tick(self) -> None:
+        if self.finished or not self._lost:
+            self._lost_timer.cancel()
+            return
+        self._step_fallback()
+
     # ------------------------------------------------------------------ stepping
     def _step(self, tau: np.ndarray) -> None:
         try:
             self.sim.advance(tau)
         except SimulationDiverged as exc:
             self.get_logger().error(f'simulation diverged: {exc}')
-            self._finish(1)
+            self._finish(1, 'stopped: simulation diverged')
             return
         self.k += 1
         self.counters['steps'] += 1
@@ -302,12 +393,25 @@ class SimNode(Node):
                                    f'real-time factor {rtf:.2f}')
         if self.final_k is not None and self.k >= self.final_k:
             self.get_logger().info(f'duration reached at t = {self.k * self.period_ns / 1e9} s')
-            self._finish(0)
+            self._finish(0, 'finished')
 
-    def _finish(self, code: int) -> None:
+    def _finish(self, code: int, text: str = 'finished') -> None:
         self.finished = True
+        self._finish_text = text
         self._exit_code = code
         self._finish_wall = time.monotonic()
+        self._lost_timer.cancel()
+        c = self.counters
+        summary = (f"run summary: {c['steps']} steps to t = {self._t_now():.3f} s; command "
+                   f"losses {c['timeouts']} ({c['fallback_steps']} fallback steps, "
+                   f"{c['recoveries']} recoveries); rejected {c['rejected_commands']}, stale "
+                   f"{c['stale_commands']}, topic collisions {c['topic_collisions']}")
+        if self.mode == 'realtime':
+            share = 100.0 * c['missed_deadlines'] / max(c['steps'], 1)
+            summary += (f"; realtime: missed deadlines {c['missed_deadlines']} ({share:.1f} % "
+                        f"of steps), held {c['held_steps']}, overruns {c['overruns']}")
+        log = self.get_logger().info if code == 0 else self.get_logger().error
+        log(summary)
         self._publish_status(force=True)
 
     def _start_realtime(self) -> None:
@@ -316,16 +420,39 @@ class SimNode(Node):
         self._k_start = self.k
         self._last_command_wall = max(self._last_command_wall, self._wall_start)
 
+    def _realtime_torque(self) -> np.ndarray:
+        """Torque of the next realtime step: the answer to state k, else the held command while
+        it is young enough, else the fallback (every non-answer is a missed deadline)."""
+        if self._lost:
+            self.counters['fallback_steps'] += 1
+            self._lost_steps += 1
+            return self._fallback_torque()
+        k_ns = self.k * self.period_ns
+        if self._cmd_ns == k_ns:
+            return self.last_tau
+        self.counters['missed_deadlines'] += 1
+        bound = self.values['realtime_max_hold_steps']
+        age = k_ns - self._cmd_ns if self._cmd_ns is not None else 0
+        if bound and not 0 <= age <= bound * self.period_ns:
+            self.counters['fallback_steps'] += 1
+            if not self._rt_stale:
+                self._rt_stale = True
+                self.get_logger().warning(
+                    f'latest command is {age / 1e9:.3f} s older than state t = '
+                    f'{self._t_now():.3f} s (bound realtime_max_hold_steps = {bound}): '
+                    f'applying {self.fallback} until a fresh command arrives')
+            return self._fallback_torque()
+        self.counters['held_steps'] += 1
+        return self.last_tau
+
     def _on_realtime_tick(self) -> None:
         if not self.started or self.finished:
             return
         now = time.monotonic()
-        if now - self._last_command_wall > self.command_timeout and not self._rt_lost:
-            self._rt_lost = True
-            self.counters['timeouts'] += 1
-            self.get_logger().warning(
-                f'no /joint_commands for {self.command_timeout} s: applying {self.fallback} '
-                f"(timeout {self.counters['timeouts']})")
+        if now - self._last_command_wall > self.command_timeout and not self._lost:
+            self._begin_command_loss('no /joint_commands')
+            if self.finished:
+                return
         rate = self.values['real_time_factor'] / (self.period_ns * 1e-9)
         target = self._k_start + int((now - self._wall_start) * rate)
         behind = target - self.k
@@ -336,9 +463,37 @@ class SimNode(Node):
             self._k_start = self.k
             behind = 1
         for _ in range(max(0, behind)):
-            self._step(self._fallback_torque() if self._rt_lost else self.last_tau)
+            self._step(self._realtime_torque())
             if self.finished:
                 break
+
+    def _check_collisions(self, now: float) -> None:
+        """A second controller or simulator on this domain: warn once per episode, count it."""
+        if now < self._next_collision_check:
+            return
+        self._next_collision_check = now + _COLLISION_CHECK_S
+        counts = {'command': self.count_publishers(topics.JOINT_COMMANDS),
+                  'state': self.count_publishers(topics.JOINT_STATES)}
+        limits = {'command': 1, 'state': 1}  # one controller; this simulator itself
+        for key, n in counts.items():
+            if n > limits[key] and not self._collision_warned[key]:
+                self._collision_warned[key] = True
+                self.counters['topic_collisions'] += 1
+                domain = os.environ.get('ROS_DOMAIN_ID', '0')
+                if key == 'command':
+                    text = (f'{n} publishers on {topics.JOINT_COMMANDS}: two controllers '
+                            f'command this simulator (ROS_DOMAIN_ID {domain}); their commands '
+                            'collide')
+                else:
+                    text = (f'{n} publishers on {topics.JOINT_STATES}: another simulator runs '
+                            f'on ROS_DOMAIN_ID {domain}; controllers will mix both states '
+                            '(give each system its own domain)')
+                self.get_logger().warning(text)
+            elif n <= limits[key]:
+                self._collision_warned[key] = False
+        if counts != self._publisher_counts:
+            self._publisher_counts = counts
+            self._publish_status(force=True)
 
     def _on_watchdog(self) -> None:
         now = time.monotonic()
@@ -346,18 +501,18 @@ class SimNode(Node):
             if now - self._finish_wall >= _LINGER_S and not self.done.done():
                 self.done.set_result(self._exit_code)
             return
+        self._check_collisions(now)
         self._publish_status()
         quiet = now - self._last_publish_wall
         if not self.started:
             if quiet >= self.values['startup_republish_period'] and self._subscribers_ready():
                 self._publish_state()
-        elif self.mode == 'lockstep' and quiet >= self.command_timeout:
-            self.counters['timeouts'] += 1
-            self.get_logger().warning(
-                f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s within '
-                f"{self.command_timeout} s: applying {self.fallback} "
-                f"(timeout {self.counters['timeouts']})")
-            self._step(self._fallback_torque())
+        elif self.mode == 'lockstep' and not self._lost and quiet >= self.command_timeout:
+            self._begin_command_loss(
+                f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s')
+            if not self.finished:
+                self._step_fallback()
+                self._lost_timer.reset()
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
@@ -394,18 +549,26 @@ class SimNode(Node):
 
     def _publish_status(self, force: bool = False) -> None:
         now = time.monotonic()
-        snapshot = tuple(self.counters[k] for k in ('timeouts', 'rejected_commands', 'overruns'))
+        c = self.counters
+        snapshot = (c['timeouts'], c['rejected_commands'], c['overruns'], self._lost,
+                    self._rt_stale, c['topic_collisions'], c['recoveries'])
         changed = snapshot != self._status_snapshot
         due = now - self._last_status_wall >= self.values['status_period']
         if not (force or due or (changed and now - self._last_status_wall >= 0.1)):
             return
         self._status_snapshot = snapshot
         self._last_status_wall = now
-        c = self.counters
         if self.finished:
-            level, text = DiagnosticStatus.OK, 'finished'
+            level = DiagnosticStatus.OK if self._exit_code == 0 else DiagnosticStatus.ERROR
+            text = self._finish_text
         elif not self.started:
             level, text = DiagnosticStatus.OK, 'waiting for the first command'
+        elif self._lost:
+            level, text = DiagnosticStatus.ERROR, f'commands lost: applying {self.fallback}'
+        elif self._rt_stale:
+            level, text = DiagnosticStatus.WARN, f'commands stale: applying {self.fallback}'
+        elif self._collision_warned['command'] or self._collision_warned['state']:
+            level, text = DiagnosticStatus.WARN, 'topic collision: more than one publisher'
         elif c['timeouts'] or c['rejected_commands'] or c['overruns']:
             level, text = DiagnosticStatus.WARN, 'running with timeouts or rejected commands'
         else:
@@ -417,7 +580,13 @@ class SimNode(Node):
             ('steps', c['steps']), ('timeouts', c['timeouts']),
             ('rejected_commands', c['rejected_commands']),
             ('stale_commands', c['stale_commands']), ('overruns', c['overruns']),
-            ('timeout_fallback', self.fallback), ('started', self.started)])
+            ('timeout_fallback', self.fallback), ('started', self.started),
+            ('command_lost', self._lost), ('fallback_steps', c['fallback_steps']),
+            ('recoveries', c['recoveries']), ('missed_deadlines', c['missed_deadlines']),
+            ('held_steps', c['held_steps']), ('topic_collisions', c['topic_collisions']),
+            ('command_publishers', self._publisher_counts['command']),
+            ('state_publishers', self._publisher_counts['state']),
+            ('on_command_loss', self.on_command_loss)])
         arr = DiagnosticArray(status=[status])
         set_stamp(arr.header.stamp, self.k * self.period_ns)
         self._pub_status.publish(arr)

@@ -1,0 +1,100 @@
+"""Full lockstep pipeline: real-time factor of 3 processes vs one composed process, recorder on
+and off, and the per-tick breakdown (physics / detector / controller / DDS hops).
+
+    .venv/bin/python benchmarks/bench_pipeline.py [--duration 8] [--breakdown-duration 4]
+        [--only processes,composed] [--json out.json]
+
+Every configuration is one ``biped-walk``-equivalent run (``biped_bringup.pipeline_bench``:
+the same Walk class, lockstep, own DDS domain), flat ground, impedance controller, run one after
+the other so that the ratios come from one session. Reported per run: ``rtf`` = simulated s /
+wall s of the simulator process (start-up included), ``steady_rtf`` = between the simulator's
+first and last progress lines (start-up excluded), ``cpu_s`` = CPU seconds of all child
+processes (a load-independent cost). The breakdown runs are instrumented
+(``pipeline_bench.instrument``) and not recorded. Goals (issue 6): 3 processes >= 1.0,
+composed >= 2.0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+from biped_bringup.pipeline_bench import run_walk
+
+PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
+         'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--duration', type=float, default=8.0)
+    p.add_argument('--breakdown-duration', type=float, default=4.0,
+                   help='simulated s of each instrumented run (0: no breakdown)')
+    p.add_argument('--only', default='processes,composed')
+    p.add_argument('--variants', default='normal',
+                   help="comma list of normal,fast (fast: biped_bringup.fast_paths)")
+    p.add_argument('--recorder', default='off,on', help='comma list of off,on')
+    p.add_argument('--controller', default='impedance')
+    p.add_argument('--json', type=Path)
+    args = p.parse_args()
+    layouts = [s for s in args.only.split(',') if s]
+    tmp = Path(tempfile.mkdtemp(prefix='bench_pipeline_'))
+    base = ['--scenario', 'flat', '--controller', args.controller, '--quiet']
+    variants = [v == 'fast' for v in args.variants.split(',') if v]
+    records = [r == 'on' for r in args.recorder.split(',') if r]
+    runs = []
+    for layout in layouts:
+        for fast in variants:
+            for record in records:
+                tag = f"{layout}{'_fast' if fast else ''}"
+                rec = ['--bag', str(tmp / f'{tag}_bag')] if record else ['--no-record']
+                r = run_walk([*base, '--duration', str(args.duration), *rec], layout,
+                             fast=fast)
+                runs.append(r)
+                print(f"{tag:14s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
+                      f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s", file=sys.stderr,
+                      flush=True)
+    breakdowns = {}
+    if args.breakdown_duration > 0:
+        for layout in layouts:
+            for fast in variants:
+                tag = f"{layout}{'_fast' if fast else ''}"
+                probe = tmp / f'probe_{tag}'
+                probe.mkdir()
+                r = run_walk([*base, '--duration', str(args.breakdown_duration),
+                              '--no-record'], layout, probe, fast)
+                breakdowns[tag] = r
+                print(f"{tag:14s} instrumented: steady {r['steady_rtf']}", file=sys.stderr)
+    load = os.getloadavg()
+    result = {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
+                         f'python {platform.python_version()}',
+              'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
+              'breakdowns': breakdowns}
+    lines = ['| layout | fast paths | recorder | rtf (wall) | steady rtf | child CPU [s] |',
+             '|---|---|---|---|---|---|']
+    for r in runs:
+        lines.append(f"| {r['layout']} | {'yes' if r['fast_paths'] else 'no'} | "
+                     f"{'on' if r['recorded'] else 'off'} | {r['rtf']:.3f} "
+                     f"| {r['steady_rtf']} | {r['cpu_s']} |")
+    if breakdowns:
+        lines += ['', '| per tick [us] median / p99 | ' + ' | '.join(breakdowns) + ' |',
+                  '|---|' + '---|' * len(breakdowns)]
+        for part in PARTS:
+            cells = []
+            for r in breakdowns.values():
+                b = r.get('breakdown_us', {}).get(part)
+                cells.append(f"{b['median_us']:.0f} / {b['p99_us']:.0f}" if b else '-')
+            lines.append(f'| {part} | ' + ' | '.join(cells) + ' |')
+    print('\n'.join(lines))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,137 @@
+"""``biped-system``: simulator, gait-phase detector and controller as three nodes in ONE process.
+
+The same node classes as the three executables (:class:`biped_sim.sim_node.SimNode`,
+:class:`biped_gait_phase.gait_phase_node.GaitPhaseNode`,
+:class:`biped_impedance_controller.controller_node.ControllerNode`), with the same node names,
+parameters and topics, on one executor (ros2/examples ``rclpy/executors/.../composed.py``). Only
+the transport changes: the three nodes share one DDS participant, so the lockstep ring
+state -> phase -> command costs no inter-process hop. The process exits when the simulator's
+``done`` future completes (``duration`` reached: code 0; diverged: 1), like ``biped_sim_node``.
+
+Parameters: give every node's parameter file on one command line. rcl applies a parameter file
+to every node of the context, and each node takes the ``<node_name>: ros__parameters:`` block
+addressed to it (plus ``/**:``), so one file holding the blocks of all three nodes works as well::
+
+    biped-system --ros-args --params-file config/biped_sim.yaml \\
+        --params-file config/biped_gait_phase.yaml \\
+        --params-file config/biped_impedance_controller.yaml --params-file scenario.yaml
+
+Options before ``--ros-args``: ``--executor events|single`` (default events),
+``--nodes sim,gait_phase,controller`` (a subset, e.g. to test a node against a separate one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+
+from biped_common.main_ros import make_executor
+from biped_common.params_ros import ParameterError, exit_on_parameter_error
+
+#: node key -> factory; the simulator comes last so that its first state finds the subscribers
+NODE_ORDER = ('gait_phase', 'controller', 'sim')
+
+
+def _factories() -> dict[str, Callable[[], Node]]:
+    # Imported here so that ``--help`` does not pay for three node modules.
+    from biped_gait_phase.gait_phase_node import GaitPhaseNode
+    from biped_impedance_controller.controller_node import ControllerNode
+    from biped_sim.sim_node import SimNode
+    return {'gait_phase': GaitPhaseNode, 'controller': ControllerNode, 'sim': SimNode}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Options of ``biped-system`` (ROS arguments go after ``--ros-args``)."""
+    p = argparse.ArgumentParser(prog='biped-system', description=__doc__.split('\n')[0])
+    p.add_argument('--executor', choices=('events', 'single'), default='events',
+                   help='rclpy executor (events: rclpy.experimental.EventsExecutor, faster)')
+    p.add_argument('--nodes', default=','.join(NODE_ORDER),
+                   help='comma-separated subset of sim,gait_phase,controller (default: all)')
+    return p
+
+
+def parse_nodes(text: str) -> list[str]:
+    """``'sim,controller'`` -> the keys in start order; ValueError naming an unknown key."""
+    wanted = [s.strip() for s in text.split(',') if s.strip()]
+    unknown = sorted(set(wanted) - set(NODE_ORDER))
+    if unknown or not wanted:
+        raise ValueError(f"--nodes {text!r}: expected a subset of {','.join(NODE_ORDER)}")
+    return [k for k in NODE_ORDER if k in wanted]
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
+              executor: str = 'events') -> int:
+    """Create every node in one context, spin them on one executor, return the exit code.
+
+    The run ends on SIGINT / SIGTERM, on context shutdown, or when a node's ``done`` future
+    completes (its result is the exit code). The same pattern as
+    :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own signal handlers),
+    which it generalises to several nodes.
+    """
+    rclpy.init(args=list(args))
+    nodes: list[Node] = []
+    code = 0
+    ex = None
+    try:
+        try:
+            for factory in factories:
+                nodes.append(factory())
+        except ParameterError as exc:
+            for node in nodes:
+                node.destroy_node()
+            rclpy.try_shutdown()
+            exit_on_parameter_error(exc)
+        ex = make_executor(executor)
+        for node in nodes:
+            ex.add_node(node)
+        futures = [f for f in (getattr(n, 'done', None) for n in nodes) if f is not None]
+        stop: list[int] = []
+        # installed after the executor: the EventsExecutor sets process-wide handlers of its own
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, _frame: stop.append(signum))
+        while not stop and rclpy.ok() and not any(f.done() for f in futures):
+            ex.spin_once(timeout_sec=0.1)
+        for f in futures:
+            if f.done():
+                result = f.result()
+                code = int(result) if result is not None else 0
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in reversed(nodes):
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 -- tearing down after a signal must not trace
+                pass
+        rclpy.try_shutdown()
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point of ``biped-system``."""
+    argv = list(sys.argv if argv is None else argv)
+    ns = build_parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        keys = parse_nodes(ns.nodes)
+    except ValueError as exc:
+        print(f'biped-system: error: {exc}', file=sys.stderr)
+        return 2
+    table = _factories()
+    t0 = time.monotonic()
+    code = run_nodes([table[k] for k in keys], argv, ns.executor)
+    print(f'biped-system: {"+".join(keys)} ran {time.monotonic() - t0:.1f} s wall, exit {code}',
+          file=sys.stderr)
+    return code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,56 @@
+"""Launch the walking system on a ROS 2 Jazzy install (the same processes biped-walk starts).
+
+    ros2 launch biped_bringup biped_walk.launch.py scenario:=flat controller:=impedance \
+        duration:=12.0 record:=true
+
+Parameters: share/biped_bringup/config/<node>.yaml, then config/scenarios/<scenario>.yaml (the
+scenario's ground and gait, generated from biped_bringup.scenarios), then the arguments. With
+record:=true a `ros2 bag record` of every topic runs beside it (storage mcap).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, ExecuteProcess, RegisterEventHandler
+from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    config = os.path.join(get_package_share_directory('biped_bringup'), 'config')
+    scenario = PathJoinSubstitution([config, 'scenarios',
+                                     [LaunchConfiguration('scenario'), '.yaml']])
+    sim = Node(package='biped_sim', executable='biped_sim_node', name='biped_sim',
+               output='screen',
+               parameters=[os.path.join(config, 'biped_sim.yaml'), scenario,
+                           {'duration': LaunchConfiguration('duration')}])
+    gait_phase = Node(package='biped_gait_phase', executable='biped_gait_phase_node',
+                      name='biped_gait_phase', output='screen',
+                      parameters=[os.path.join(config, 'biped_gait_phase.yaml')])
+    controller = Node(package='biped_impedance_controller',
+                      executable='biped_impedance_controller_node',
+                      name='biped_impedance_controller', output='screen',
+                      parameters=[os.path.join(config, 'biped_impedance_controller.yaml'),
+                                  scenario, {'mode': LaunchConfiguration('controller')}])
+    record = ExecuteProcess(
+        cmd=['ros2', 'bag', 'record', '--all', '--storage', 'mcap', '--use-sim-time',
+             '--output', LaunchConfiguration('bag')],
+        output='screen', condition=IfCondition(LaunchConfiguration('record')))
+    return LaunchDescription([
+        DeclareLaunchArgument('scenario', default_value='flat', description='flat | uneven'),
+        DeclareLaunchArgument('controller', default_value='impedance',
+                              description='impedance | impedance_no_modulation | '
+                                          'computed_torque'),
+        DeclareLaunchArgument('duration', default_value='12.0',
+                              description='simulated seconds (0 = forever)'),
+        DeclareLaunchArgument('record', default_value='false'),
+        DeclareLaunchArgument('bag', default_value='bags/launch_run'),
+        record, gait_phase, controller, sim,
+        # the run ends with the simulator (after `duration`)
+        RegisterEventHandler(OnProcessExit(target_action=sim,
+                                           on_exit=[EmitEvent(event=Shutdown())])),
+    ])

@@ -1,0 +1,111 @@
+"""The composed system (``biped-system``): three nodes, one process, same parameters and topics.
+
+The strongest check of "same parameters and topics" is behavioural: a composed lockstep run
+records exactly the messages of the 3-process run of the same scenario (canonical bytes, see
+test_determinism.py). The same holds with the proposed fast paths
+(``biped_bringup.fast_paths``: raw subscriptions decoded by ``fastcdr``, states published as
+CDR bytes).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from biped_bringup.composed import NODE_ORDER, parse_nodes
+from test_determinism import bag_records, differences
+
+VENV_BIN = Path(sys.executable).parent
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+NODE_FILES = [str(CONFIG / f) for f in ('biped_sim.yaml', 'biped_gait_phase.yaml',
+                                        'biped_impedance_controller.yaml')]
+
+
+def _system(overrides: Path, env: dict[str, str], timeout: float = 90.0
+            ) -> subprocess.CompletedProcess:
+    argv = [str(VENV_BIN / 'biped-system'), '--ros-args']
+    for f in [*NODE_FILES, str(overrides)]:
+        argv += ['--params-file', f]
+    try:
+        return subprocess.run(argv, env=env, capture_output=True, text=True, timeout=timeout,
+                              stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired as exc:  # run() has killed it
+        raise AssertionError(f'biped-system did not finish: {exc.stderr}') from None
+
+
+def test_parse_nodes_keeps_start_order_and_rejects_unknown():
+    assert parse_nodes('sim,controller') == ['controller', 'sim']
+    assert parse_nodes(','.join(reversed(NODE_ORDER))) == list(NODE_ORDER)
+    with pytest.raises(ValueError, match='planner'):
+        parse_nodes('sim,planner')
+
+
+def test_each_node_takes_its_own_block_of_the_parameter_files(tmp_path, ros_env):
+    # One value per node that differs from config/: each must reach its node and only it.
+    overrides = tmp_path / 'overrides.yaml'
+    overrides.write_text(yaml.safe_dump({
+        'biped_sim': {'ros__parameters': {'duration': 0.25}},
+        'biped_gait_phase': {'ros__parameters': {'make_threshold_n': 21.5}},
+        'biped_impedance_controller': {'ros__parameters': {'mode': 'computed_torque'}},
+    }))
+    res = _system(overrides, ros_env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    log = res.stderr
+    assert 'make 21.5 N' in log                          # gait phase
+    assert 'mode=computed_torque' in log                 # controller
+    assert 'duration reached at t = 0.25 s' in log       # simulator ran lockstep to the end
+    assert 'gait_phase+controller+sim ran' in log
+
+
+def test_invalid_parameter_exits_2_with_one_line(tmp_path, ros_env):
+    overrides = tmp_path / 'bad.yaml'
+    overrides.write_text(yaml.safe_dump({'biped_sim': {'ros__parameters': {
+        'pad': {'k_v': -5.0}}}}))
+    res = _system(overrides, ros_env, timeout=60.0)
+    assert res.returncode == 2, res.stderr[-2000:]
+    errors = [ln for ln in res.stderr.splitlines() if ln.startswith('error: parameter')]
+    assert len(errors) == 1 and "'pad.k_v'" in errors[0], res.stderr[-2000:]
+    assert 'Traceback' not in res.stderr
+
+
+def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
+    duration = '1.0'
+    env = dict(os.environ)  # each walk allocates its own domain
+    common = ['--scenario', 'flat', '--controller', 'impedance', '--duration', duration,
+              '--quiet']
+    procs = {
+        'processes': subprocess.Popen(
+            [str(VENV_BIN / 'biped-walk'), *common, '--bag', str(tmp_path / 'processes'),
+             '--json'], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            start_new_session=True),
+        **{name: subprocess.Popen(
+            [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'walk', '--layout',
+             'composed', *opts, '--', *common, '--bag', str(tmp_path / name)],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            start_new_session=True)
+           for name, opts in (('composed', []), ('composed_fast', ['--fast']))},
+    }
+    try:
+        outputs = {k: p.communicate(timeout=240) for k, p in procs.items()}
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    for k, p in procs.items():
+        assert p.returncode == 0, f'{k}: {outputs[k][1][-2000:]}'
+    result = json.loads(outputs['composed'][0])
+    assert result['layout'] == 'composed'
+    assert json.loads(outputs['composed_fast'][0])['fast_paths'] is True
+    a = bag_records(tmp_path / 'processes')
+    b = bag_records(tmp_path / 'composed')
+    assert len(b['/joint_commands']) >= 800
+    assert differences(a, b) == []
+    # the proposed fast paths (raw subscriptions, CDR-encoded states) change nothing recorded
+    assert differences(a, bag_records(tmp_path / 'composed_fast')) == []

@@ -1,0 +1,41 @@
+"""Scenario files for `ros2 launch` equal what biped-walk derives from biped_bringup.scenarios."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
+from biped_bringup.walk import WalkError, apply_sets
+
+
+@pytest.mark.parametrize('name', sorted(SCENARIOS))
+def test_launch_scenario_file_matches_walk(name, config_dir):
+    expected = scenario_params(get_scenario(name), 'impedance', 1.0, 'lockstep')
+    expected['biped_sim']['ros__parameters'].pop('duration')
+    expected['biped_sim']['ros__parameters'].pop('mode')
+    expected['biped_impedance_controller']['ros__parameters'].pop('mode')
+    assert yaml.safe_load((config_dir / 'scenarios' / f'{name}.yaml').read_text()) == expected
+
+
+def test_uneven_ground_edges_fall_between_the_soles():
+    sc = get_scenario('uneven')
+    spacing, half_foot = sc.gait.first_step_length_m, 0.05
+    feet = [spacing * k for k in range(6)]
+    for x in feet:  # no sole straddles an edge
+        heel, toe = x - half_foot, x + half_foot
+        assert sc.ground.height(heel + 1e-9) == sc.ground.height(toe - 1e-9)
+    heights = [sc.ground.height(x) for x in feet[:4]]
+    assert heights == [0.0, 0.0, -0.01, 0.01]  # 2nd gait 1 cm lower, 3rd 2 cm above that
+
+
+def test_unknown_scenario_and_bad_set():
+    with pytest.raises(ValueError, match="unknown scenario 'moon'"):
+        get_scenario('moon')
+    with pytest.raises(WalkError, match='NODE:PARAM:=VALUE'):
+        apply_sets({}, ['sim.pad.k_v=3'])
+    with pytest.raises(WalkError, match="unknown node 'robot'"):
+        apply_sets({}, ['robot:x:=1.0'])
+    params = {}
+    apply_sets(params, ['sim:pad.k_v:=30000.0'])
+    assert params['biped_sim']['ros__parameters']['pad']['k_v'] == 30000.0

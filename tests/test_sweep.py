@@ -1,0 +1,79 @@
+"""biped-sweep: grid, command lines, and a tiny real sweep (2 cells in parallel)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biped_bringup.bagio import read_messages
+from biped_bringup.sweep import Cell, default_step_x, grid, walk_argv
+from biped_common import topics
+from biped_common.conversions import foot_contact_arrays, stamp_to_ns
+
+VENV_BIN = Path(sys.executable).parent
+
+
+def test_grid_is_the_full_product_with_unique_names():
+    cells = grid(['impedance', 'computed_torque'], [-0.01, 0.0, 0.01], [2e4, 4e4], [0.5])
+    assert len(cells) == 12
+    assert len({c.name for c in cells}) == 12
+    assert cells[0] == Cell('impedance', -0.01, 2e4, 0.5)
+
+
+def test_bad_cells_are_rejected_with_the_value():
+    with pytest.raises(ValueError, match='walking'):
+        Cell('walking', 0.0, 2e4, 0.5)
+    with pytest.raises(ValueError, match='-1'):
+        Cell('impedance', 0.0, -1.0, 0.5)
+
+
+def test_step_lies_in_the_gap_between_first_and_second_foothold():
+    # uneven gait: feet 0.12 m apart, 0.1 m soles -> gap [0.17, 0.19] m
+    assert default_step_x('uneven') == pytest.approx(0.18)
+
+
+def test_walk_argv_sets_pad_and_ground_of_the_simulator(tmp_path):
+    argv = walk_argv(Cell('impedance', -0.01, 3e4, 0.4), 'uneven', 2.0, tmp_path / 'b', 0.18)
+    sets = [argv[i + 1] for i, a in enumerate(argv) if a == '--set']
+    assert 'sim:pad.k_v:=30000.0' in sets and 'sim:pad.alpha:=0.4' in sets
+    assert 'sim:ground_step_x:=[0.18]' in sets and 'sim:ground_step_height:=[-0.01]' in sets
+
+
+def _standing_compression(bag: Path) -> float:
+    """Mean pad compression of the four points while standing (t in [0.2, 0.4] s) [m]."""
+    values = []
+    for _topic, _t, msg in read_messages(bag, [topics.FOOT_CONTACTS]):
+        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        if 0.2 <= t <= 0.4:
+            values.append(foot_contact_arrays(msg)[0])
+    return float(np.mean(values))
+
+
+def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
+    out = tmp_path / 'sweep'
+    argv = [str(VENV_BIN / 'biped-sweep'), '--controllers', 'impedance',
+            '--pad-k-v', '20000', '40000', '--duration', '1.2', '--workers', '2',
+            '--out', str(out), '--quiet']
+    res = subprocess.run(argv, capture_output=True, text=True, timeout=300,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 0, res.stderr[-2000:] + res.stdout[-1000:]
+    summary = json.loads((out / 'sweep.json').read_text())
+    assert summary['workers'] == 2 and len(summary['cells']) == 2
+    with open(out / 'summary.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r['pad_k_v'] for r in rows] == ['20000.0', '40000.0']
+    for r in rows:
+        assert r['success'] == 'True' and r['error'] == ''
+        assert int(r['steps']) >= 1 and float(r['peak_force_n']) > 50.0
+    assert (out / 'sweep.png').stat().st_size > 10_000
+    assert '| impedance |' in (out / 'summary.md').read_text()
+    # the stiffness reached the simulator: doubling k_v halves the static compression
+    soft, stiff = (_standing_compression(out / 'cells' / c['cell'] / 'bag')
+                   for c in summary['cells'])
+    assert stiff / soft == pytest.approx(0.5, rel=0.05)
