@@ -2,7 +2,9 @@
 
 Metrics (SI units)::
 
-    steps               heel strikes before the robot fell (or in the whole run)
+    steps               heel strikes before the robot fell (or in the whole run); a strike
+                        ends a swing of at least 0.1 s, shorter airborne spells are listed as
+                        recontacts (a foot tapping down after lift-off or bouncing on)
     fallen              hip below fall_height_m (0.35 m) above the ground or |pitch| > 0.7 rad
     base_tracking_rms_m RMS distance of the hip from the planned hip trajectory
     strikes[]           per heel strike: leg, t, liftoffs (contact losses during its weight
@@ -36,6 +38,9 @@ FALL_HEIGHT_M = 0.35
 FALL_PITCH_RAD = 0.7
 WINDOW_MAX_S = 0.3
 IMPACT_WINDOW_S = 0.03   #: the impact: the first 30 ms after the strike, before the weight comes
+#: a heel strike ends a swing: a contact after a shorter time in the air is a re-contact (a
+#: foot tapping down right after lift-off, or bouncing on after its weight acceptance)
+MIN_AIRBORNE_S = 0.1
 LEGS = ('left', 'right')
 
 
@@ -99,6 +104,26 @@ def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
     return end
 
 
+def airborne_before(series: dict[str, Any], leg: str, t_strike: float) -> float:
+    """Time in the air before the contact that ``t_strike`` belongs to [s] (inf: first contact).
+
+    The strike is dated when the load crosses the detector's threshold; the pad touched a few
+    samples earlier. Walk back over that contact, then over the airborne spell before it.
+    """
+    k = LEGS.index(leg)
+    t = series['contacts_t']
+    touching = series['compression'][:, 2 * k:2 * k + 2].max(axis=1) > 0.0
+    i = min(int(np.searchsorted(t, t_strike)), len(t) - 1)
+    while i > 0 and touching[i - 1]:
+        i -= 1
+    start = i
+    while i > 0 and not touching[i - 1]:
+        i -= 1
+    if i == 0 and not touching[0]:
+        return float('inf')
+    return float(t[start] - t[i])
+
+
 def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[str, Any]:
     """Liftoffs, peak load and compression of one strike's weight acceptance."""
     k = LEGS.index(leg)
@@ -114,7 +139,8 @@ def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[st
             'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
             'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
             'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
-            'weight_acceptance_s': round(float(t_end - t_strike), 4)}
+            'weight_acceptance_s': round(float(t_end - t_strike), 4),
+            'airborne_s': round(min(airborne_before(series, leg, t_strike), 1e6), 4)}
 
 
 def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
@@ -164,8 +190,10 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
         fallen_mask = (pose[:, 1] < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
         if fallen_mask.any():
             fall_t = float(series['odom_t'][int(np.argmax(fallen_mask))])
-    strikes = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
-               if fall_t is None or t < fall_t]
+    events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
+              if fall_t is None or t < fall_t]
+    strikes = [e for e in events if e['airborne_s'] >= MIN_AIRBORNE_S]
+    recontacts = [e for e in events if e['airborne_s'] < MIN_AIRBORNE_S]
     metrics: dict[str, Any] = {
         'bag': str(bag),
         'scenario': info.get('scenario'),
@@ -176,6 +204,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
         'fall_time_s': None if fall_t is None else round(fall_t, 3),
         'base_tracking_rms_m': _tracking_rms(series, info, fall_t),
         'strikes': strikes,
+        'recontacts': recontacts,
     }
     return metrics
 
@@ -199,6 +228,9 @@ def format_table(m: dict[str, Any]) -> str:
     if m['strikes']:
         bounced = sum(1 for s in m['strikes'] if s['liftoffs'] > 0)
         lines.append(f'strikes with a bounce: {bounced} of {len(m["strikes"])}')
+    if m.get('recontacts'):
+        lines.append(f"re-contacts (< {MIN_AIRBORNE_S:.1f} s in the air, not steps): "
+                     + ', '.join(f"{r['leg']} {r['t']:.3f} s" for r in m['recontacts']))
     return '\n'.join(lines)
 
 

@@ -29,7 +29,9 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import (
+    CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer, WriterError,
+)
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
@@ -201,10 +203,13 @@ class BagWriter:
         Close an MCAP chunk once it holds this many bytes (<= 1 MiB, rosbags' own limit).
     typestore
         Source of message definitions and type hashes; the Jazzy store by default.
+    compress
+        zstd-compress each MCAP chunk (MCAP's own chunk compression, read transparently by
+        rosbags, the mcap reader, Foxglove and ``ros2 bag``); the lockstep topics shrink ~10x.
     """
 
     def __init__(self, path: Path | str, *, chunk_bytes: int = ROSBAGS_MAX_CHUNK_BYTES,
-                 typestore: Typestore | None = None) -> None:
+                 typestore: Typestore | None = None, compress: bool = False) -> None:
         if not 1024 <= chunk_bytes <= ROSBAGS_MAX_CHUNK_BYTES:
             raise ValueError(
                 f'chunk_bytes = {chunk_bytes}: must be in [1024, {ROSBAGS_MAX_CHUNK_BYTES}]')
@@ -218,6 +223,8 @@ class BagWriter:
             raise BagError(str(err)) from None
         # Writer looks its storage class up on the instance, so this one bag gets ours.
         self._writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._connections: dict[str, Connection] = {}
         self.counts: dict[str, int] = {}
         try:

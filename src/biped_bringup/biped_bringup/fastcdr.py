@@ -193,7 +193,7 @@ class _Writer:
             self.align(8)
             self.raw(struct.pack(f'<{n}d', *values))
 
-    def bytes(self) -> bytes:
+    def getvalue(self) -> bytes:
         return b''.join(self.parts)
 
 
@@ -201,7 +201,7 @@ def encode_clock(ns: int) -> bytes:
     """rosgraph_msgs/Clock."""
     w = _Writer()
     w.time_ns(ns)
-    return w.bytes()
+    return w.getvalue()
 
 
 def encode_joint_state(ns: int, names: Sequence[str], position: Sequence[float] = (),
@@ -216,7 +216,7 @@ def encode_joint_state(ns: int, names: Sequence[str], position: Sequence[float] 
         w.string(n)
     for seq in (position, velocity, effort):
         w.double_seq([float(x) for x in seq])
-    return w.bytes()
+    return w.getvalue()
 
 
 def encode_wrench_stamped(ns: int, frame_id: str, force: Sequence[float],
@@ -226,7 +226,7 @@ def encode_wrench_stamped(ns: int, frame_id: str, force: Sequence[float],
     w.time_ns(ns)
     w.string(frame_id)
     w.doubles(_D6, [*force, *torque])
-    return w.bytes()
+    return w.getvalue()
 
 
 def encode_odometry(ns: int, frame_id: str, child_frame_id: str, position: Sequence[float],
@@ -242,4 +242,4 @@ def encode_odometry(ns: int, frame_id: str, child_frame_id: str, position: Seque
     w.raw(_ZERO36)
     w.doubles(_D6, [*linear, *angular])
     w.raw(_ZERO36)
-    return w.bytes()
+    return w.getvalue()

@@ -84,6 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory to create (default bags/<scenario>_<controller>_<time>)')
     p.add_argument('--no-record', action='store_true', help='do not record a bag')
+    p.add_argument('--compress', action='store_true',
+                   help='zstd-compress the bag\'s MCAP chunks (about 5x smaller)')
     p.add_argument('--sim-mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
     p.add_argument('--timeout', type=float, default=0.0,
@@ -174,7 +176,8 @@ class Walk:
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
                                      '--topics', *RECORDED_TOPICS,
                                      '--stats', str(self.tmp / 'recorder_stats.json'),
-                                     '--ready-file', str(self.tmp / 'recorder.ready')])
+                                     '--ready-file', str(self.tmp / 'recorder.ready')]
+                        + (['--compress'] if self.args.compress else []))
         self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml',
                                                   overrides))
         self._start('controller', self._node_argv('controller',

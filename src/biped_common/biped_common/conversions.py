@@ -178,7 +178,10 @@ def foot_loads(msg: Any) -> tuple[float, float]:
 def wrench_planar(msg: Any) -> tuple[float, float, float]:
     """geometry_msgs/WrenchStamped (sole frame) -> (f_x [N], f_z [N], m_y [N m])."""
     w = msg.wrench
-    return (float(w.force.x), float(w.force.z), float(w.torque.y))
+    try:
+        return (float(w.force.x), float(w.force.z), float(w.torque.y))
+    except (TypeError, ValueError, OverflowError):
+        raise MessageError('wrench fields are not numbers') from None
 
 
 def odom_planar(msg: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -189,11 +192,68 @@ def odom_planar(msg: Any) -> tuple[np.ndarray, np.ndarray]:
     """
     p = msg.pose.pose.position
     o = msg.pose.pose.orientation
-    theta = quaternion_to_pitch(o.x, o.y, o.z, o.w)
     lin = msg.twist.twist.linear
-    vx, vz = base_to_world_velocity(theta, float(lin.x), float(lin.z))
-    return (np.array([float(p.x), float(p.z), theta]),
-            np.array([vx, vz, float(msg.twist.twist.angular.y)]))
+    try:
+        theta = quaternion_to_pitch(float(o.x), float(o.y), float(o.z), float(o.w))
+        vx, vz = base_to_world_velocity(theta, float(lin.x), float(lin.z))
+        return (np.array([float(p.x), float(p.z), theta]),
+                np.array([vx, vz, float(msg.twist.twist.angular.y)]))
+    except (TypeError, OverflowError):
+        raise MessageError('odometry fields are not numbers') from None
+    except ValueError:  # math.cos of an infinite pitch cannot happen; float('x') can
+        raise MessageError('odometry fields are not numbers') from None
+
+
+#: largest magnitude accepted in a state for control: positions [m, rad], velocities [m/s,
+#: rad/s], pad forces [N] and moments [N m]. Beyond these a message is corrupt, not a state of
+#: this robot, and the model's trigonometry would overflow (math domain error).
+STATE_LIMITS = {'position': 1.0e3, 'velocity': 1.0e3, 'wrench': 1.0e6}
+
+
+def checked_values(what: str, values: Any, length: int, limit: float) -> np.ndarray:
+    """``values`` as a float array of ``length`` finite elements with ``|x| <= limit``.
+
+    Raises
+    ------
+    MessageError
+        Naming ``what`` and the first offending element.
+    """
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise MessageError(f'{what}: not numbers') from None
+    if arr.shape != (length,):
+        raise MessageError(f'{what}: expected {length} values, got shape {arr.shape}')
+    bad = np.flatnonzero(~np.isfinite(arr) | (np.abs(arr) > limit))
+    if len(bad):
+        i = int(bad[0])
+        raise MessageError(f'{what}[{i}] = {arr[i]!r} is not finite or beyond +-{limit:g}')
+    return arr
+
+
+def controller_measurements(joint_states: Any, odom: Any, left_wrench: Any, right_wrench: Any,
+                            gait_phase: Any, joint_names: Sequence[str]
+                            ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray],
+                                       dict[str, str] | None]:
+    """The five inputs of one control step -> ``(q, v, sole wrenches, phases)``, validated.
+
+    ``q, v`` have shape (9,): base pose / world velocity from odometry, then the joints in
+    ``joint_names`` order; every value finite and within :data:`STATE_LIMITS`; phases one of
+    :data:`GAIT_PHASES` for both legs (``None`` when ``gait_phase`` is None: the phase input is
+    missing). Anything else raises :class:`MessageError` (a ValueError) with the reason, so the
+    controller never computes with a corrupt state.
+    """
+    pos, vel, _ = joint_state_arrays(joint_states, joint_names)
+    pose, twist = odom_planar(odom)
+    n = 3 + len(joint_names)
+    q = checked_values('position (base x, z, pitch, joints)', np.concatenate([pose, pos]), n,
+                       STATE_LIMITS['position'])
+    v = checked_values('velocity (base, joints)', np.concatenate([twist, vel]), n,
+                       STATE_LIMITS['velocity'])
+    wrench = {leg: checked_values(f'{leg} foot wrench (f_x, f_z, m_y)', wrench_planar(msg), 3,
+                                  STATE_LIMITS['wrench'])
+              for leg, msg in (('left', left_wrench), ('right', right_wrench))}
+    return q, v, wrench, (None if gait_phase is None else gait_phases(gait_phase))
 
 
 def joint_command_efforts(msg: Any, names: Sequence[str]) -> np.ndarray:

@@ -5,21 +5,28 @@ the heel + toe vertical pad force (the ``effort`` of ``/foot_contacts``). ``/gai
 the stamp of the force sample it was computed from, so in lockstep the controller pairs it with
 the simulator step; a repeated stamp (the simulator re-publishing state 0 at start-up) is answered
 again with the unchanged phases, an older stamp is dropped with a throttled warning.
+
+Faults (docs/faults.md): no ``/foot_contacts`` for ``state_timeout_s`` wall seconds is logged
+once (the simulator is gone; nothing is published meanwhile, since every /gait_phase answers a
+received sample); a stamp going back to 0, or back after such a silence, is a new simulator
+run: the detector starts afresh.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from biped_common import topics
 from biped_common.conversions import foot_loads, set_stamp, stamp_to_ns
 from biped_common.main_ros import run_node
-from biped_common.params_ros import (build_dataclass, declare_parameters, default_use_sim_time,
-                                     specs_for_dataclass)
+from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
+                                     default_use_sim_time, specs_for_dataclass)
 from biped_common.qos import EVENT_QOS, LOCKSTEP_QOS
 from biped_gait_phase.detector import LEGS, DetectorOutput, DetectorParams, GaitPhaseDetector
 
@@ -37,6 +44,8 @@ PARAM_TABLE = {
     'max_gap_s': dict(description='sample spacing counted as a gap [s]', low=1.0e-4, high=10.0),
 }
 PARAM_SPECS = specs_for_dataclass(DetectorParams, PARAM_TABLE)
+NODE_SPECS = [ParamSpec('state_timeout_s', 1.0, 'wall time without /foot_contacts after which '
+                        'the simulator is reported gone [s]', low=1e-3, high=3600.0)]
 _VALUE_KEYS = ('contact', 'load_n', 'time_in_phase_s', 'liftoffs', 'liftoffs_total')
 
 
@@ -46,10 +55,14 @@ class GaitPhaseNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         default_use_sim_time(self, True)
-        values = declare_parameters(self, PARAM_SPECS)
+        values = declare_parameters(self, PARAM_SPECS + NODE_SPECS)
         self.params: DetectorParams = build_dataclass(DetectorParams, PARAM_SPECS, values)
         self.detector = GaitPhaseDetector(self.params)
         self._last_ns: int | None = None
+        self._state_timeout = values['state_timeout_s']
+        self._last_wall: float | None = None
+        self._lost = False
+        self.restarts = 0
         self._pub_phase = self.create_publisher(DiagnosticArray, topics.GAIT_PHASE, LOCKSTEP_QOS)
         self._pub_strike = self.create_publisher(DiagnosticArray, topics.HEEL_STRIKE, EVENT_QOS)
         # One message reused for every sample: the rosidl setters' checks dominate otherwise.
@@ -65,13 +78,40 @@ class GaitPhaseNode(Node):
         self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
         self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts,
                                  LOCKSTEP_QOS)
+        # Wall clock: with use_sim_time a ROS timer would stop with the simulator's /clock.
+        self.create_timer(min(0.1, self._state_timeout / 2.0), self._on_watchdog,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'gait phase: make {self.params.make_threshold_n} N, break '
             f'{self.params.break_threshold_n} N, hold {self.params.min_hold_s} s, bounce timeout '
             f'{self.params.bounce_timeout_s} s')
 
+    def _on_watchdog(self) -> None:
+        if self._last_wall is None or self._lost:
+            return
+        if time.monotonic() - self._last_wall > self._state_timeout:
+            self._lost = True
+            last = self._last_ns / 1e9 if self._last_ns is not None else 0.0
+            self.get_logger().warning(
+                f'no /foot_contacts for {self._state_timeout} s (last t = {last:.3f} s): '
+                'simulator gone? publishing nothing until samples return')
+
     def _on_contacts(self, msg: JointState) -> None:
         ns = stamp_to_ns(msg.header.stamp)
+        now = time.monotonic()
+        silent = math.inf if self._last_wall is None else now - self._last_wall
+        self._last_wall = now
+        if self._lost:
+            self._lost = False
+            self.get_logger().info(f'/foot_contacts are back (t = {ns / 1e9:.3f} s)')
+        if self._last_ns is not None and ns < self._last_ns and (
+                ns == 0 or silent >= self._state_timeout):
+            self.restarts += 1
+            self.get_logger().warning(
+                f'simulator restarted (stamp went back from {self._last_ns / 1e9:.3f} s to '
+                f'{ns / 1e9:.3f} s): detector reset')
+            self.detector.reset()
+            self._last_ns = None
         try:
             left, right = foot_loads(msg)
         except (KeyError, IndexError, ValueError) as exc:

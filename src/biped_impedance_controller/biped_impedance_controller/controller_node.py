@@ -6,10 +6,27 @@ Subscribes ``/joint_states``, ``/ground_truth/odom``, ``/l_foot/wrench``, ``/r_f
 else is published for a step, so in the simulator's lockstep mode the loop is deterministic.
 Incomplete, invalid or out-of-order inputs are counted, logged (rate limited) and reported on
 ``/controller/status``; a command is never NaN.
+
+Faults (docs/faults.md), each logged once per episode and counted on ``/controller/status``:
+
+* no ``/joint_states`` for ``state_timeout_s`` wall seconds: the simulator is gone; nothing is
+  published (commands only ever answer received states) until states come back;
+* a stamp going back (to 0, or after such a silence): a new simulator run; the controller
+  starts afresh (new gait plan, pending steps dropped);
+* the first state later than ``join_threshold_s``: the controller joined a running simulation
+  (e.g. restarted after a crash); it takes over with a *joint hold* (a damped PD on the joint
+  angles measured then) instead of starting the gait plan mid-walk;
+* a step whose four state inputs are complete but whose ``/gait_phase`` is missing after
+  ``phase_timeout_s`` wall seconds: the gait-phase node is gone; that step and the following
+  ones are computed with the last known phases for up to ``phase_hold_s`` of simulated time,
+  then the joint hold is latched (resuming a gait whose plan ran on is not safe);
+* ``test_drop_fraction`` > 0 (testing only): that fraction of commands is computed but not
+  published, to exercise the simulator's realtime missed-deadline handling.
 """
 
 from __future__ import annotations
 
+import random
 import time
 from typing import Any
 
@@ -17,14 +34,12 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from biped_common import topics
-from biped_common.conversions import (
-    fill_joint_state, gait_phase_from_msg, joint_state_arrays, odom_planar, stamp_to_ns,
-    wrench_planar,
-)
+from biped_common.conversions import controller_measurements, fill_joint_state, stamp_to_ns
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
@@ -105,6 +120,52 @@ GAIT_TABLE: dict[str, dict[str, Any]] = {
 }
 
 _INPUTS = ('joint_states', 'odom', 'left_wrench', 'right_wrench', 'gait_phase')
+_STATE_INPUTS = _INPUTS[:4]
+#: wall period of the fault watchdog (state silence, missing gait phase, collisions) [s]
+_WATCHDOG_S = 0.02
+_COLLISION_CHECK_S = 1.0
+NODE_SPECS = [
+    ParamSpec('status_period_steps', 500, 'steps between status reports', low=1, high=10 ** 9),
+    ParamSpec('max_pending_steps', 50, 'incomplete steps kept while waiting for their inputs',
+              low=1, high=10 ** 6),
+    ParamSpec('state_timeout_s', 1.0, 'wall time without /joint_states after which the '
+              'simulator is reported gone [s]', low=1e-3, high=3600.0),
+    ParamSpec('phase_timeout_s', 0.2, 'wall time a step with its state complete waits for '
+              '/gait_phase before the phase fallback (keep below the simulator\'s '
+              'command_timeout) [s]', low=1e-3, high=60.0),
+    ParamSpec('phase_hold_s', 0.05, 'simulated time the last known gait phases stand in for a '
+              'missing /gait_phase; then the joint hold [s]', low=0.0, high=60.0),
+    ParamSpec('join_threshold_s', 0.05, 'a first state stamped later than this means the '
+              'controller joined a running simulation: joint hold, not the gait plan [s]',
+              low=0.0, high=1e7),
+    ParamSpec('hold_stiffness', (300.0, 300.0, 30.0), 'joint hold stiffness (hip, knee, '
+              'ankle) [N m/rad]', low=0.0, high=1e5, length=3),
+    ParamSpec('hold_damping', (3.0, 3.0, 0.3), 'joint hold damping (hip, knee, ankle) '
+              '[N m s/rad]', low=0.0, high=1e4, length=3),
+    ParamSpec('test_drop_fraction', 0.0, 'TESTING ONLY: fraction of computed commands that are '
+              'not published (fault injection for realtime mode)', low=0.0, high=0.9),
+    ParamSpec('test_drop_seed', 1, 'random seed of test_drop_fraction', low=0,
+              high=2 ** 31 - 1),
+]
+
+
+def joint_hold_torque(q_hold: np.ndarray, q: np.ndarray, v: np.ndarray,
+                      stiffness: np.ndarray, damping: np.ndarray, limit: float) -> np.ndarray:
+    """Damped joint hold ``tau = K (q_hold - q) - D qdot``, clipped to ``+-limit`` [N m].
+
+    Parameters
+    ----------
+    q_hold, q, v : ndarray, shape (6,)
+        Held and measured joint angles [rad], joint velocities [rad/s].
+    stiffness, damping : ndarray, shape (3,)
+        Per hip, knee, ankle (the same for both legs) [N m/rad], [N m s/rad].
+    limit : float
+        Torque saturation [N m].
+    """
+    k = np.tile(np.asarray(stiffness, dtype=float), 2)
+    d = np.tile(np.asarray(damping, dtype=float), 2)
+    tau = k * (np.asarray(q_hold) - np.asarray(q)) - d * np.asarray(v)
+    return np.clip(np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0), -limit, limit)
 
 
 class ControllerNode(Node):
@@ -115,22 +176,29 @@ class ControllerNode(Node):
         default_use_sim_time(self)
         c_specs = specs_for_dataclass(ControllerParams, CONTROLLER_TABLE)
         g_specs = specs_for_dataclass(GaitParams, GAIT_TABLE, prefix='gait.')
-        node_specs = [ParamSpec('status_period_steps', 500, 'steps between status reports',
-                                low=1, high=10 ** 9),
-                      ParamSpec('max_pending_steps', 50, 'incomplete steps kept while waiting '
-                                'for their inputs', low=1, high=10 ** 6)]
-        values = declare_parameters(self, c_specs + g_specs + node_specs)
-        params = build_dataclass(ControllerParams, c_specs, values)
-        gait = build_dataclass(GaitParams, g_specs, values)
+        values = declare_parameters(self, c_specs + g_specs + NODE_SPECS)
+        self.params = build_dataclass(ControllerParams, c_specs, values)
+        self.gait = build_dataclass(GaitParams, g_specs, values)
+        self.values = values
         self.status_period = int(values['status_period_steps'])
         self.max_pending = int(values['max_pending_steps'])
-        self.controller = WalkingController(params, gait)
+        self.controller = WalkingController(self.params, self.gait)
         self.pending: dict[int, dict[str, Any]] = {}
         self.last_done_ns = -1
         self.counts = {'commands': 0, 'incomplete_dropped': 0, 'late_inputs': 0,
-                       'invalid_inputs': 0, 'compute_errors': 0}
+                       'invalid_inputs': 0, 'compute_errors': 0, 'state_timeouts': 0,
+                       'sim_restarts': 0, 'phase_timeouts': 0, 'phase_held_steps': 0,
+                       'hold_steps': 0, 'topic_collisions': 0, 'dropped_for_test': 0}
         self.compute_s: list[float] = []
         self._last_warn = 0.0
+        self._rng = random.Random(int(values['test_drop_seed']))
+        self._phase_hold_ns = int(round(values['phase_hold_s'] * 1e9))
+        self._last_input_wall = time.monotonic()
+        self._last_state_wall: float | None = None
+        self._state_lost = False
+        self._collision_warned = {'command': False, 'state': False}
+        self._next_collision_check = 0.0
+        self._new_run_state()
         qos = LOCKSTEP_QOS
         self.pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos)
         self.status_pub = self.create_publisher(DiagnosticArray, topics.CONTROLLER_STATUS,
@@ -145,8 +213,22 @@ class ControllerNode(Node):
                                  lambda m: self._on_input('right_wrench', m), qos)
         self.create_subscription(DiagnosticArray, topics.GAIT_PHASE,
                                  lambda m: self._on_input('gait_phase', m), qos)
-        self.get_logger().info(f'controller ready: mode={params.mode}, '
-                               f'period={params.control_period_s} s')
+        # Wall-clock watchdog: with use_sim_time a ROS timer stops with the simulator's /clock.
+        self.create_timer(_WATCHDOG_S, self._on_watchdog,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'controller ready: mode={self.params.mode}, '
+                               f'period={self.params.control_period_s} s')
+
+    def _new_run_state(self) -> None:
+        """Per-run fault state (reset when a new simulator run starts)."""
+        self._state_done_wall: dict[int, float] = {}  # stamp -> wall when its state completed
+        self._first_step = True
+        self._phase_wall: float | None = None
+        self._phase_ns: int | None = None
+        self._last_phases: dict[str, str] | None = None
+        self._phase_lost = False
+        self._hold: np.ndarray | None = None  # latched joint hold angles
+        self._hold_reason = ''
 
     # ------------------------------------------------------------------ inputs
     def _warn(self, text: str) -> None:
@@ -157,6 +239,25 @@ class ControllerNode(Node):
 
     def _on_input(self, kind: str, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
+        now = time.monotonic()
+        silent = now - self._last_input_wall
+        self._last_input_wall = now
+        if kind == 'joint_states':
+            self._last_state_wall = now
+            if self._state_lost:
+                self._state_lost = False
+                self.get_logger().info(f'/joint_states are back (t = {stamp / 1e9:.3f} s)')
+        if stamp <= self.last_done_ns and (
+                (stamp == 0 and self.last_done_ns > 0)
+                or silent >= self.values['state_timeout_s']):
+            self._restart(stamp)
+        if kind == 'gait_phase':
+            self._phase_wall = now
+            if self._phase_lost:
+                self._phase_lost = False
+                self.get_logger().info(f'/gait_phase is back (t = {stamp / 1e9:.3f} s)'
+                                       + (' ; joint hold stays latched' if self._hold is not None
+                                          else ''))
         if stamp <= self.last_done_ns:
             self.counts['late_inputs'] += 1
             self._warn(f'{kind} stamped {stamp} ns arrived after that step was answered')
@@ -166,51 +267,136 @@ class ControllerNode(Node):
         if len(entry) == len(_INPUTS):
             del self.pending[stamp]
             self._step(stamp, entry)
+        elif 'gait_phase' not in entry and len(entry) == len(_STATE_INPUTS):
+            if self._phase_lost:
+                del self.pending[stamp]
+                self._step(stamp, entry)
+            else:
+                self._state_done_wall[stamp] = now
         elif len(self.pending) > self.max_pending:
             oldest = min(self.pending)
             missing = sorted(set(_INPUTS) - set(self.pending.pop(oldest)))
+            self._state_done_wall.pop(oldest, None)
             self.counts['incomplete_dropped'] += 1
             self._warn(f'dropped step {oldest} ns: never received {missing}')
 
-    def _parse(self, stamp: int, entry: dict[str, Any]) -> ControllerInput | None:
+    def _restart(self, stamp: int) -> None:
+        """A stamp went back: a new simulator run. Start over (fresh plan and detector state)."""
+        self.counts['sim_restarts'] += 1
+        self.get_logger().warning(
+            f'simulator restarted (stamp went back from {self.last_done_ns / 1e9:.3f} s to '
+            f'{stamp / 1e9:.3f} s): new run, the gait plan starts again')
+        self.controller = WalkingController(self.params, self.gait)
+        self.pending.clear()
+        self.last_done_ns = -1
+        self._new_run_state()
+        self._publish_status(stamp)
+
+    def _on_watchdog(self) -> None:
+        now = time.monotonic()
+        timeout = self.values['state_timeout_s']
+        if (self._last_state_wall is not None and not self._state_lost
+                and now - self._last_state_wall > timeout):
+            self._state_lost = True
+            self.counts['state_timeouts'] += 1
+            self.get_logger().warning(
+                f'no /joint_states for {timeout} s (last answered t = '
+                f'{max(self.last_done_ns, 0) / 1e9:.3f} s): simulator gone? publishing '
+                'nothing until states return')
+            self._publish_status(max(self.last_done_ns, 0))
+        waited = [s for s, t0 in self._state_done_wall.items()
+                  if now - t0 >= self.values['phase_timeout_s']]
+        for stamp in sorted(waited):
+            self._state_done_wall.pop(stamp, None)
+            entry = self.pending.get(stamp)
+            if entry is None or 'gait_phase' in entry:
+                continue
+            if not self._phase_lost:
+                self._phase_lost = True
+                self.counts['phase_timeouts'] += 1
+                self.get_logger().warning(
+                    f"no /gait_phase for step t = {stamp / 1e9:.3f} s within "
+                    f"{self.values['phase_timeout_s']} s: gait-phase node gone? using the last "
+                    f"phases for up to {self.values['phase_hold_s']} s, then a joint hold")
+            del self.pending[stamp]
+            self._step(stamp, entry)
+        if now >= self._next_collision_check:
+            self._next_collision_check = now + _COLLISION_CHECK_S
+            self._check_collisions()
+
+    def _check_collisions(self) -> None:
+        counts = {'command': self.count_publishers(topics.JOINT_COMMANDS),
+                  'state': self.count_publishers(topics.JOINT_STATES)}
+        for key, n in counts.items():
+            if n > 1 and not self._collision_warned[key]:
+                self._collision_warned[key] = True
+                self.counts['topic_collisions'] += 1
+                what = ('another controller publishes /joint_commands' if key == 'command'
+                        else 'more than one simulator publishes /joint_states')
+                self.get_logger().warning(
+                    f'{n} publishers on '
+                    f"{topics.JOINT_COMMANDS if key == 'command' else topics.JOINT_STATES}: "
+                    f'{what}; give each system its own ROS_DOMAIN_ID')
+            elif n <= 1:
+                self._collision_warned[key] = False
+
+    # ------------------------------------------------------------------ stepping
+    def _latch_hold(self, q: np.ndarray, reason: str) -> None:
+        self._hold = np.array(q[3:], dtype=float)
+        self._hold_reason = reason
+        self.get_logger().warning(f'{reason}: joint hold at the measured joint angles')
+
+    def _compute(self, stamp: int, entry: dict[str, Any]) -> np.ndarray:
         try:
-            pos, vel, _ = joint_state_arrays(entry['joint_states'], JOINT_NAMES)
-            pose, twist = odom_planar(entry['odom'])
-            wrench = {'left': np.array(wrench_planar(entry['left_wrench'])),
-                      'right': np.array(wrench_planar(entry['right_wrench']))}
-            legs = gait_phase_from_msg(entry['gait_phase'])
-            phase = {leg: str(legs[leg]['phase']) for leg in ('left', 'right')}
-        except (KeyError, ValueError, IndexError, TypeError) as exc:
+            q, v, wrench, phases = controller_measurements(
+                entry['joint_states'], entry['odom'], entry['left_wrench'],
+                entry['right_wrench'], entry.get('gait_phase'), JOINT_NAMES)
+        except ValueError as exc:
             self.counts['invalid_inputs'] += 1
-            self._warn(f'step {stamp} ns: inconsistent inputs ({exc})')
-            return None
-        q = np.concatenate([pose, pos])
-        v = np.concatenate([twist, vel])
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))
-                and all(np.all(np.isfinite(w)) for w in wrench.values())):
-            self.counts['invalid_inputs'] += 1
-            self._warn(f'step {stamp} ns: non-finite state or wrench, holding zero torque')
-            return None
-        return ControllerInput(stamp * 1e-9, q, v, wrench, phase)
+            self._warn(f'step {stamp} ns: invalid inputs ({exc}), zero torque')
+            return np.zeros(6)
+        if self._first_step:
+            self._first_step = False
+            if stamp > self.values['join_threshold_s'] * 1e9:
+                self._latch_hold(q, f'joined a running simulation at t = {stamp / 1e9:.3f} s')
+        if phases is not None:
+            self._last_phases, self._phase_ns = phases, stamp
+        elif self._hold is None:
+            if self._last_phases is not None and stamp - self._phase_ns <= self._phase_hold_ns:
+                phases = self._last_phases
+                self.counts['phase_held_steps'] += 1
+            else:
+                since = 'start' if self._phase_ns is None else f't = {self._phase_ns / 1e9:.3f} s'
+                self._latch_hold(q, f'no /gait_phase since {since}')
+                self._publish_status(stamp)
+        if self._hold is not None:
+            self.counts['hold_steps'] += 1
+            return joint_hold_torque(self._hold, q[3:], v[3:], self.values['hold_stiffness'],
+                                     self.values['hold_damping'], self.params.torque_limit)
+        t0 = time.perf_counter()
+        try:
+            tau = self.controller.update(ControllerInput(stamp * 1e-9, q, v, wrench, phases))
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+            self.counts['compute_errors'] += 1
+            self._warn(f'step {stamp} ns: control law failed ({exc}), zero torque')
+            tau = np.zeros(6)
+        self.compute_s.append(time.perf_counter() - t0)
+        return tau
 
     def _step(self, stamp: int, entry: dict[str, Any]) -> None:
         # older incomplete steps can never complete now
         for old in [s for s in self.pending if s < stamp]:
             missing = sorted(set(_INPUTS) - set(self.pending.pop(old)))
+            self._state_done_wall.pop(old, None)
             self.counts['incomplete_dropped'] += 1
             self._warn(f'dropped step {old} ns: never received {missing}')
         self.last_done_ns = stamp
-        inp = self._parse(stamp, entry)
-        tau = np.zeros(6)
-        if inp is not None:
-            t0 = time.perf_counter()
-            try:
-                tau = self.controller.update(inp)
-            except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
-                self.counts['compute_errors'] += 1
-                self._warn(f'step {stamp} ns: control law failed ({exc}), zero torque')
-                tau = np.zeros(6)
-            self.compute_s.append(time.perf_counter() - t0)
+        self._state_done_wall.pop(stamp, None)
+        tau = self._compute(stamp, entry)
+        drop = self.values['test_drop_fraction']
+        if drop > 0.0 and self._rng.random() < drop:
+            self.counts['dropped_for_test'] += 1
+            return
         msg = JointState()
         fill_joint_state(msg, stamp, JOINT_NAMES, effort=[float(x) for x in tau])
         self.pub.publish(msg)
@@ -220,13 +406,28 @@ class ControllerNode(Node):
 
     def _publish_status(self, stamp: int) -> None:
         c = self.controller
-        level = DiagnosticStatus.ERROR if c.fallen else (
-            DiagnosticStatus.WARN if any(self.counts[k] for k in
-                                         ('incomplete_dropped', 'invalid_inputs',
-                                          'compute_errors')) else DiagnosticStatus.OK)
+        faults = ('incomplete_dropped', 'invalid_inputs', 'compute_errors', 'state_timeouts',
+                  'phase_timeouts', 'topic_collisions')
+        if c.fallen or self._hold is not None:
+            level = DiagnosticStatus.ERROR
+        elif self._state_lost or self._phase_lost or any(self.counts[k] for k in faults):
+            level = DiagnosticStatus.WARN
+        else:
+            level = DiagnosticStatus.OK
+        if c.fallen:
+            text = 'fallen'
+        elif self._hold is not None:
+            text = f'joint hold: {self._hold_reason}'
+        elif self._state_lost:
+            text = 'no state: simulator gone?'
+        elif self._phase_lost:
+            text = 'no gait phase: using the last phases'
+        else:
+            text = 'ok'
         values = dict(self.counts)
         values.update(mode=c.params.mode, strikes=len(c.strikes), fallen=c.fallen,
-                      clipped_ticks=c.clipped_ticks)
+                      clipped_ticks=c.clipped_ticks, holding=self._hold is not None,
+                      state_lost=self._state_lost, phase_lost=self._phase_lost)
         if self.compute_s:
             arr = np.array(self.compute_s[-self.status_period:]) * 1e6
             values.update(compute_median_us=round(float(np.median(arr)), 1),
@@ -234,8 +435,7 @@ class ControllerNode(Node):
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         msg.status = [DiagnosticStatus(
-            level=level, name='biped_impedance_controller',
-            message='fallen' if c.fallen else 'ok',
+            level=level, name='biped_impedance_controller', message=text,
             values=[KeyValue(key=k, value=str(v).lower() if isinstance(v, bool) else str(v))
                     for k, v in values.items()])]
         self.status_pub.publish(msg)
