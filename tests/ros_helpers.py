@@ -214,4 +214,3 @@ def reliable(depth: int = 100) -> QoSProfile:
 def stamp_ns(msg: Any) -> int:
     s = msg.header.stamp
     return int(s.sec) * 1_000_000_000 + int(s.nanosec)
-

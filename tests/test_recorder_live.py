@@ -157,8 +157,8 @@ def test_rosbags_and_mcap_readers_agree(recording):
             theirs.append((channel.topic, message.log_time, bytes(message.data)))
             decoded.append(msg)
     assert sorted(theirs) == sorted(ours)
-    by_rosbags = {(t, ts): m for t, ts, m in bagio.read_messages(recording['bag'],
-                                                                  ['/joint_states'])}
+    by_rosbags = {(t, ts): m for t, ts, m in
+                  bagio.read_messages(recording['bag'], ['/joint_states'])}
     for (topic, ts, _), msg in zip(theirs, decoded):
         if topic == '/joint_states':
             assert list(msg.position) == list(by_rosbags[(topic, ts)].position)

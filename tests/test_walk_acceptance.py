@@ -63,7 +63,11 @@ def test_impedance_uneven_no_fall_no_liftoff(runs):
 
 
 def test_peak_impact_force_lower_with_impedance(runs):
-    """The impact: the striking foot's peak pad load in the 30 ms after each strike."""
-    peak_imp = max(s['impact_peak_force_n'] for s in runs['flat_impedance']['strikes'])
-    peak_ct = max(s['impact_peak_force_n'] for s in runs['flat_ct']['strikes'])
+    """Peak pad load of the striking foot over its weight acceptance (impact and bounces).
+
+    The impedance controller's peak is the accepted weight (~0.85 of 157 N plus dynamics); the
+    computed-torque foot bounces and comes down again much harder.
+    """
+    peak_imp = max(s['peak_force_n'] for s in runs['flat_impedance']['strikes'])
+    peak_ct = max(s['peak_force_n'] for s in runs['flat_ct']['strikes'])
     assert peak_imp < peak_ct

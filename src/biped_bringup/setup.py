@@ -23,7 +23,8 @@ setup(
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description="Bringup: walk launcher, MCAP recorder and player, analysis and figures.",
+    description=("Bringup: walk launcher, MCAP recorder and player, analysis a"
+                 "nd figures."),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

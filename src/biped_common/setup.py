@@ -20,6 +20,7 @@ setup(
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description="Shared ROS 2 plumbing of the biped nodes: topic names, QoS, parameter declaration, message conversion.",
+    description=("Shared ROS 2 plumbing of the biped nodes: topic names, QoS, parameter "
+                 "declaration, message conversion."),
     license='Apache-2.0',
 )

@@ -21,7 +21,8 @@ setup(
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description="Gait-phase node: heel strike and per-leg phase from the foot force sensors.",
+    description=("Gait-phase node: heel strike and per-leg phase from the foot"
+                 " force sensors."),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

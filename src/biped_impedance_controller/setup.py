@@ -1,4 +1,7 @@
-"""ament_python package biped_impedance_controller: colcon build + ros2 run, or pip install into a venv."""
+"""ament_python package biped_impedance_controller.
+
+colcon build + ros2 run, or pip install into a venv.
+"""
 
 from glob import glob
 
@@ -14,14 +17,16 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         # the node's parameter file lives in the workspace-level config/
-        ('share/' + package_name + '/config', glob('../../config/biped_impedance_controller.yaml')),
+        ('share/' + package_name + '/config',
+         glob('../../config/biped_impedance_controller.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description="Impedance controller with heel-strike modulation and a computed-torque baseline.",
+    description=("Impedance controller with heel-strike modulation and a compu"
+                 "ted-torque baseline."),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -20,7 +20,8 @@ setup(
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description="Planar biped model: parameters, kinematics, dynamics and URDF (pure Python, no ROS).",
+    description=("Planar biped model: parameters, kinematics, dynamics and URD"
+                 "F (pure Python, no ROS)."),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -21,7 +21,8 @@ setup(
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description="Simulator node: floating-base planar biped dynamics on the paper's compliant pad model.",
+    description=("Simulator node: floating-base planar biped dynamics on the p"
+                 "aper's compliant pad model."),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,4 +1,4 @@
-"""biped-analyze: walking metrics from a recorded run (MCAP bag written by biped-walk/biped-record).
+"""biped-analyze: walking metrics from a recorded run (an MCAP bag of biped-walk/biped-record).
 
 Metrics (SI units)::
 

@@ -157,8 +157,8 @@ def _run(argv: list[str], args: argparse.Namespace, info: bagio.BagInfo, selecte
     signal.signal(signal.SIGTERM, on_signal)
     node = rclpy.create_node('biped_player')
     try:
-        pubs = {t: node.create_publisher(classes[t], t, _qos(info.topics[t].offered_qos,
-                                                               args.depth))
+        pubs = {t: node.create_publisher(
+                    classes[t], t, _qos(info.topics[t].offered_qos, args.depth))
                 for t in selected}
         clock_pub = clock_cls = time_cls = None
         if synth_clock:

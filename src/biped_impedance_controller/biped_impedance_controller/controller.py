@@ -16,7 +16,8 @@ foot, ramping from 0 to ``target_weight_fraction`` of the robot weight over the 
 Mode ``impedance_no_modulation`` keeps the swing impedance and a position reference that settles
 ``stance_compression_m`` below the strike height. Mode ``computed_torque`` (the paper's baseline)
 tracks joint trajectories from inverse kinematics of the same references with
-``tau = [M qdd* + h - J^T f_nominal]_joints`` in every phase, with nominal (planned) contact forces.
+inverse dynamics along the references plus a joint PD, in every phase, with nominal (planned)
+contact forces.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from biped_impedance_controller.gait import (
     GaitParams, GaitPlan, other_leg, settle_reference, swing_reference,
 )
 from biped_impedance_controller.impedance import (
-    Impedance, base_impedance_acceleration, critically_damped, impedance_acceleration,
+    base_impedance_acceleration, critically_damped, impedance_acceleration,
 )
 from biped_impedance_controller.whole_body import (
     free_leg_torque, leg_acceleration_for_foot, sole_to_world_wrench, stance_leg_torque,
@@ -73,13 +74,13 @@ class ControllerParams:
     torque_limit: float = 300.0           #: N m, commanded torques are clipped to this
     fall_height_m: float = 0.35           #: hip below this: fallen
     fall_pitch_rad: float = 0.7
-    strike_timeout_s: float = 0.3         #: force weight acceptance this long after the planned land
+    strike_timeout_s: float = 0.3         #: assume the strike this long after the planned land
     min_weight_acceptance_s: float = 0.05  #: shortest weight acceptance after a late strike
     #: contacts earlier than this fraction of the planned swing are the lifting foot touching
     #: down again (or scuffing), not a strike: the swing goes on
     min_swing_fraction: float = 0.3
     force_filter_hz: float = 20.0         #: first-order low-pass of the measured pad wrenches
-    cop_margin_m: float = 0.01            #: stance ankle torque keeps the CoP this far inside the sole
+    cop_margin_m: float = 0.01            #: stance ankle keeps the CoP this far inside the sole
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -1,4 +1,4 @@
-"""ROS 2 node of the walking controller: pairs the inputs of one simulation step, publishes torques.
+"""ROS 2 node of the walking controller: pairs the inputs of one simulation step, answers it.
 
 Subscribes ``/joint_states``, ``/ground_truth/odom``, ``/l_foot/wrench``, ``/r_foot/wrench`` and
 ``/gait_phase``; when it holds all five with the same stamp it calls

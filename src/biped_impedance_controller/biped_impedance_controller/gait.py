@@ -5,10 +5,10 @@ the foot ``first_step_length_m`` in ``first_swing_s``; from the second gait the 
 lift height and the period are twice those of the first (the paper's text). Each strike is followed
 by ``weight_acceptance_s`` of weight acceptance before the other leg lifts.
 
-The base trajectory comes from preview control of the ZMP (``zmp.py``): the ZMP reference sits at the
-stance sole centre in single support and moves to the new sole during weight acceptance, so the
-stance foot (0.1 m long) is never asked to tip. The centre of mass is mapped to the base (hip) with
-the leg masses at their planned positions. See ``docs/gait.md``.
+The base trajectory comes from preview control of the ZMP (``zmp.py``): the ZMP reference sits
+at the stance sole centre in single support and moves to the new sole during weight acceptance,
+so the stance foot (0.1 m long) is never asked to tip. The centre of mass is mapped to the base
+(hip) with the leg masses at their planned positions. See ``docs/gait.md``.
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ def eval_quintic(c: tuple[float, ...], t: float) -> tuple[float, float, float]:
 def swing_reference(params: GaitParams, t: float, t_lift: float, t_land: float,
                     start: tuple[float, float], x_target: float, z_touch: float,
                     height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sole-centre reference ``(x, z, pitch)`` of a swinging foot: position, velocity, acceleration.
+    """Sole-centre reference ``(x, z, pitch)`` of a swinging foot: position, velocity, accel.
 
     The foot first rises (for ``horizontal_start_fraction`` of the swing, so a toe next to a
     higher ground edge clears it), moves horizontally to ``x_target`` until

@@ -3,13 +3,14 @@
 All quantities are 3-vectors over the sagittal task coordinates ``(x, z, pitch)`` with diagonal
 impedance matrices, SI units (m, rad, N, N m).
 
-Discrete time. The controller runs at period ``T`` and holds the torque, i.e. the task acceleration,
-over the period. Evaluating Eq. 12 explicitly from the state at the tick gives the velocity update
-``e_dot(k+1) = (1 - T B/M) e_dot(k) + ...``, which diverges once ``B T / M > 2``; with the damping
-raised to 50x critical (``B = 100 sqrt(M K)``) that happens for ``sqrt(K/M) > 1 / (50 T)``, i.e.
-20 rad/s at 1 kHz. :func:`impedance_acceleration` therefore solves Eq. 11 *at the end of the
-period* (backward Euler): ``M a + B (e_dot + T a) + K (e + T e_dot + T^2 a) = f_ext - f_0``, which is
-stable for every positive ``M, B, K`` and reduces to Eq. 12 as ``T -> 0``.
+Discrete time. The controller runs at period ``T`` and holds the torque, i.e. the task
+acceleration, over the period. Evaluating Eq. 12 explicitly from the state at the tick gives
+the velocity update ``e_dot(k+1) = (1 - T B/M) e_dot(k) + ...``, which diverges once
+``B T / M > 2``; with the damping raised to 50x critical (``B = 100 sqrt(M K)``) that happens
+for ``sqrt(K/M) > 1 / (50 T)``, i.e. 20 rad/s at 1 kHz. :func:`impedance_acceleration`
+therefore solves Eq. 11 *at the end of the
+period* (backward Euler): ``M a + B (e_dot + T a) + K (e + T e_dot + T^2 a) = f_ext - f_0``,
+which is stable for every positive ``M, B, K`` and reduces to Eq. 12 as ``T -> 0``.
 """
 
 from __future__ import annotations

@@ -1,19 +1,20 @@
-"""Joint torques of the impedance controller: Eq. 13 (free / weight-accepting leg), Eq. 17 (stance).
+"""Joint torques of the impedance controller: Eq. 13 (free/weight-accepting leg), Eq. 17 (stance).
 
 The paper writes the biped as three coupled equations (5)-(7): constrained leg ``c``, unconstrained
 leg ``u`` and base ``0``. They are the row blocks of the floating-base equation
 ``M qdd + h = S^T tau + J_c^T f_c + J_u^T f_u`` (``biped_model.dynamics``)::
 
-    leg c :  G_c a_0 + H_c qdd_c           + n_c = tau_c + J_cc^T f_c      (5), D_c h_c = -J_cc^T f_c
-    leg u :  G_u a_0 + H_u qdd_u           + n_u = tau_u + J_uu^T f_u      (6) + external force
-    base  :  R   a_0 + Q_c qdd_c + Q_u qdd_u + g = J_c0^T f_c + J_u0^T f_u (7), P_c h_c = -J_c0^T f_c
+    leg c : G_c a_0 + H_c qdd_c           + n_c = tau_c + J_cc^T f_c    (5), D_c h_c = -J_cc^T f_c
+    leg u : G_u a_0 + H_u qdd_u           + n_u = tau_u + J_uu^T f_u    (6) + external force
+    base  : R a_0 + Q_c qdd_c + Q_u qdd_u + g = J_c0^T f_c + J_u0^T f_u (7), P_c h_c = -J_c0^T f_c
 
 with ``H = M[leg, leg]``, ``G = M[leg, base]``, ``Q = M[base, leg]``, ``R = M[base, base]`` and
 ``n``, ``g`` the matching rows of ``h``. ``f_c``, ``f_u`` are the measured pad wrenches (force x,
 force z, moment about +y at the sole centre, world frame).
 
 Typos resolved (docs/controller.md): under Eq. 16, ``P~ = P_c - Q_c H_c^-1 D_c`` (the text has
-``H_u^-1``), and ``g~ = g + Q_u H_u^-1 (tau_u - G_u a_0 ... - n_u) - Q_c H_c^-1 n_c`` where the text's
+``H_u^-1``), and ``g~ = g + Q_u H_u^-1 (tau_u - G_u a_0 ... - n_u) - Q_c H_c^-1 n_c`` where the
+text's
 undefined ``L_u`` is ``n_u`` (Eq. 15 substituted); with the external force of the weight-accepting
 leg it also carries ``+ Q_u H_u^-1 J_uu^T f_u - J_u0^T f_u``. Solving the base row for ``qdd_c``
 instead of forming ``(Q_c H_c^-1)^-1`` is algebraically identical and better conditioned.

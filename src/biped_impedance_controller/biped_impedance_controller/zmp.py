@@ -1,8 +1,8 @@
-"""Centre-of-mass trajectory from a ZMP reference: Kajita's preview control of the cart-table model.
+"""Centre-of-mass trajectory from a ZMP reference: Kajita's preview control (cart-table model).
 
 The sagittal centre of mass follows the linear inverted pendulum ``p = x - (z_c / g) xdd`` where
-``p`` is the zero-moment point. Preview control (Kajita et al., "Biped walking pattern generation by
-using preview control of zero-moment point", ICRA 2003) drives the jerk of ``x`` so that ``p``
+``p`` is the zero-moment point. Preview control (Kajita et al., "Biped walking pattern generation
+by using preview control of zero-moment point", ICRA 2003) drives the jerk of ``x`` so that ``p``
 tracks a future ZMP reference, which keeps the ZMP inside the 0.1 m sole when the reference does.
 """
 

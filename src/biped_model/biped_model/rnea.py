@@ -140,4 +140,3 @@ def inverse_dynamics(model: BipedModel, q, v, a, point_forces=None,
     tau[1] = total_f[1] + f[1]
     tau[2] = total_n + n
     return tau
-

@@ -389,4 +389,3 @@ class Simulator:
             eq4_moment=np.array(eq4),
             x_org=tuple(pads.x_org),
         )
-
