@@ -38,7 +38,7 @@ RECORDED = (topics.CLOCK, topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.FOO
             topics.FOOT_WRENCH['right'], topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM,
             topics.GAIT_PHASE, topics.HEEL_STRIKE, topics.SIM_STATUS, topics.CONTROLLER_STATUS)
 #: the scenario biped-walk runs for 'flat' (center_com: the robot starts balanced)
-SIM_BASE = {'initial.center_com': True, 'progress_period': 0.0}
+SIM_BASE = {'initial.center_com': True, 'progress_period': 0.0, 'timeout_fallback': 'damped_hold'}
 
 
 class SysProc(NodeProcess):
@@ -151,14 +151,14 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         time.sleep(0.5)
         sim = sysm.start('sim')
         procs = [sim, sysm.procs['gait_phase'], sysm.procs['controller']]
-        wait_stamp(p, states, 0.65, 25.0, procs)    # first swing: 0.5 .. 0.9 s
+        wait_stamp(p, states, 0.6, 25.0, procs)     # first swing: 0.5 .. 0.9 s
         sysm.kill('controller')
         t_kill = time.monotonic()
         lost = lambda: last_values(sim_status, 'biped_sim').get('command_lost') == 'true'  # noqa
         p.spin_until(lost, timeout + 3.0, 'command loss reported', [sim])
         detect_s = time.monotonic() - t_kill
         k_lost = latest_stamp(states)
-        p.spin_for(1.0)                                # simulated on, on the fallback
+        p.spin_for(0.6)                                # simulated on, on the fallback
         fallback_k = latest_stamp(states)
         ctrl2 = sysm.start('controller', 'controller_restarted')
         back = lambda: last_values(sim_status, 'biped_sim').get('recoveries') == '1'  # noqa
@@ -182,12 +182,21 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert status['command_lost'] == 'false'
     by = {stamp_ns(m): m for m in states}
     cmd = {stamp_ns(m): np.array(m.effort) for m in commands}
-    # damped_hold: applied torque = last command - 5 N m s/rad x joint velocity (step before)
+    # damped_hold: applied torque = last command - c_j x joint velocity of the step before,
+    # 0 < c_j <= 5 N m s/rad (capped on the light foot): a pure damper on top of the hold,
+    # which dissipates; 5 N m s/rad exactly on hips and knees
     last_cmd_ns = max(s for s in cmd if s < k_lost)
-    for k in range(last_cmd_ns + 3 * PERIOD_NS, fallback_k, 7 * PERIOD_NS):
-        expected = np.clip(cmd[last_cmd_ns] - 5.0 * np.array(by[k - PERIOD_NS].velocity),
-                           -300.0, 300.0)
-        np.testing.assert_allclose(by[k].effort, expected, rtol=1e-9, atol=1e-9)
+    hip_knee = [0, 1, 3, 4]
+    for k in range(last_cmd_ns + 3 * PERIOD_NS, fallback_k, PERIOD_NS):
+        v_prev = np.array(by[k - PERIOD_NS].velocity)
+        damper = cmd[last_cmd_ns] - np.array(by[k].effort)
+        assert np.all(damper * v_prev >= -1e-9)                        # opposes the motion
+        assert np.all(np.abs(damper) <= 5.0 * np.abs(v_prev) + 1e-9)
+        np.testing.assert_allclose(damper[hip_knee], 5.0 * v_prev[hip_knee], atol=1e-9)
+    # and the fallback is calm: no torque saturates, the joints slow down
+    fb = [by[k] for k in range(last_cmd_ns + 2 * PERIOD_NS, fallback_k, PERIOD_NS)]
+    assert max(np.max(np.abs(m.effort)) for m in fb) < 300.0
+    assert np.max(np.abs(fb[-1].velocity)) < np.max(np.abs(fb[0].velocity)) + 0.5
     # take-over: after the recovery every state's applied torque is the new controller's answer
     # to the state before it (lockstep again), and the controller says how it took over
     assert 'joined a running simulation' in ctrl2_log
@@ -211,7 +220,201 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     first_lost = next(t for t, v in lost_at if v['command_lost'] == 'true')
     assert abs(first_lost - last_cmd_ns) <= 2 * PERIOD_NS
     assert any(v['recoveries'] == '1' and v['command_lost'] == 'false' for _, v in lost_at)
+    # the robot came through standing: the hold kept it up, the new controller holds it
+    from biped_common.conversions import odom_planar
+    pose, _ = odom_planar(odom[-1])
+    assert pose[1] > 0.5 and abs(pose[2]) < 0.3, pose
     print(f'loss detected after {detect_s:.2f} s wall; fallback {fallback_k - k_lost} ns; '
           f'joints at loss {np.round(by[k_lost].position, 3)} at end '
           f'{np.round(by[stamps[-1]].position, 3)} hip z {odom[-1].pose.pose.position.z:.3f} '
           f'pitch {odom[-1].pose.pose.orientation.y:.3f} t_end {stamps[-1]/1e9}')
+
+
+def test_command_loss_with_on_command_loss_stop_exits_3(ros_env, tmp_path):
+    """``on_command_loss: stop``: after the timeout the simulator ends by itself, code 3."""
+    params = {'sim': {**SIM_BASE, 'command_timeout': 0.3, 'on_command_loss': 'stop'}}
+    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+        status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
+        pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
+
+        def answer(msg: JointState) -> None:    # a controller that dies after 20 steps
+            if stamp_ns(msg) < 20 * PERIOD_NS:
+                pub.publish(fill_joint_state(JointState(), stamp_ns(msg), JOINT_NAMES,
+                                             effort=[0.0] * 6))
+
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000), callback=answer)
+        sim = sysm.start('sim')
+        p.spin_until(lambda: sim.poll() is not None, 20.0, 'the simulator to stop')
+        t_end = time.monotonic()
+        p.spin_for(0.3)
+        assert time.monotonic() - t_end < 5.0
+        log = sim.log()
+    assert sim.poll() == 3
+    assert latest_stamp(states) == 20 * PERIOD_NS     # no step after the loss
+    final = last_values(status, 'biped_sim')
+    assert status[-1].status[0].message == 'stopped: commands lost'
+    assert final['timeouts'] == '1' and final['command_lost'] == 'true'
+    assert log.count('no /joint_commands stamped 0.020000 s') == 1
+    assert 'stopping (on_command_loss=stop)' in log and 'run summary: 20 steps' in log
+    assert 'Traceback' not in log
+
+
+# ------------------------------------------------------------------ simulator killed
+def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
+    params = {'controller': {'state_timeout_s': 0.5}, 'gait_phase': {'state_timeout_s': 0.5},
+              'sim': SIM_BASE}
+    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
+        arrivals: list[tuple[float, str, int]] = []
+        for topic, kind in ((topics.JOINT_COMMANDS, JointState),
+                            (topics.GAIT_PHASE, DiagnosticArray)):
+            p.collect(topic, kind, reliable(1000),
+                      callback=lambda m, t=topic: arrivals.append((time.monotonic(), t,
+                                                                   stamp_ns(m))))
+        gp = sysm.start('gait_phase')
+        ctrl = sysm.start('controller')
+        sim = sysm.start('sim')
+        wait_stamp(p, states, 0.1, 20.0, [sim, gp, ctrl])
+        p.spin_until(lambda: {t for _, t, s in arrivals if s > 0.05e9} ==
+                     {topics.JOINT_COMMANDS, topics.GAIT_PHASE}, 10.0, 'the probe hearing both')
+        sysm.kill('sim')
+        t_kill = time.monotonic()
+        p.spin_for(2.0)                                 # 4 x state_timeout_s
+        last_state = latest_stamp(states)               # the dead simulator's last state
+        quiet_logs = (ctrl.log(), gp.log())
+        sim2 = sysm.start('sim', 'sim_restarted')
+        p.spin_until(lambda: any(t > t_kill + 2.0 and s >= 50 * PERIOD_NS
+                                 for t, _, s in arrivals), 20.0,
+                     'commands for the new simulator', [sim2, gp, ctrl])
+        logs = (ctrl.log(), gp.log())
+    # nothing published once the in-flight messages are through, never a stamp not sent
+    late = [(t - t_kill, topic, s) for t, topic, s in arrivals if t_kill + 0.5 < t < t_kill + 2.0]
+    assert late == []
+    assert max(s for t, _, s in arrivals if t < t_kill + 2.0) <= last_state
+    # said once each
+    assert quiet_logs[0].count('no /joint_states for 0.5 s') == 1
+    assert quiet_logs[1].count('no /foot_contacts for 0.5 s') == 1
+    # the new run is answered from its first state on: a new walk
+    for log in logs:
+        assert log.count('simulator restarted (stamp went back from') == 1
+    new = sorted(s for t, topic, s in arrivals if t > t_kill + 2.0 and
+                 topic == topics.JOINT_COMMANDS)
+    assert new[0] == 0 and new[-1] >= 50 * PERIOD_NS
+    assert '/joint_states are back' in logs[0] and '/foot_contacts are back' in logs[1]
+
+
+# ------------------------------------------------------------------ gait-phase node killed
+def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
+    params = {'sim': {**SIM_BASE, 'command_timeout': 3.0},
+              'controller': {'status_period_steps': 20, 'phase_timeout_s': 0.2,
+                             'phase_hold_s': 0.05}}
+    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
+        odom = p.collect(topics.GROUND_TRUTH_ODOM, Odometry, reliable(1000))
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
+        s_status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
+        gp = sysm.start('gait_phase')
+        ctrl = sysm.start('controller')
+        sim = sysm.start('sim')
+        wait_stamp(p, states, 0.25, 20.0, [sim, gp, ctrl])   # standing, before the first lift
+        sysm.kill('gait_phase')
+        k_kill = latest_stamp(states)
+        wait_stamp(p, states, k_kill / 1e9 + 0.4, 20.0, [sim, ctrl])
+        p.spin_until(lambda: last_values(c_status, 'biped_impedance_controller')
+                     .get('holding') == 'true', 5.0, 'controller status')
+        log = ctrl.log()
+    c = last_values(c_status, 'biped_impedance_controller')
+    assert c['phase_timeouts'] == '1'
+    assert 45 <= int(c['phase_held_steps']) <= 52       # 0.05 s of last-known phases
+    assert int(c['hold_steps']) > 200
+    assert log.count('no /gait_phase for step') == 1 and log.count('no /gait_phase since') == 1
+    # the simulator never lost its commands: the controller kept answering every state
+    assert last_values(s_status, 'biped_sim')['timeouts'] == '0'
+    stamps = sorted({stamp_ns(m) for m in states})
+    assert stamps == list(range(0, stamps[-1] + 1, PERIOD_NS))
+    # and the hold keeps the robot standing
+    from biped_common.conversions import odom_planar
+    pose, twist = odom_planar(odom[-1])
+    assert pose[1] > 0.54 and abs(pose[2]) < 0.2 and np.max(np.abs(twist)) < 0.2, (pose, twist)
+
+
+# ------------------------------------------------------------------ realtime, lossy
+def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path):
+    """5 % of the commands never arrive; later the controller dies: hold, then fall back."""
+    params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.05,
+                      'duration': 0.45, 'realtime_max_hold_steps': 20,
+                      'command_timeout': 5.0},
+              'controller': {'test_drop_fraction': 0.05, 'status_period_steps': 20}}
+    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
+        commands = p.collect(topics.JOINT_COMMANDS, JointState, reliable(1000))
+        s_status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
+        gp = sysm.start('gait_phase')
+        ctrl = sysm.start('controller')
+        sim = sysm.start('sim')
+        wait_stamp(p, states, 0.3, 25.0, [sim, gp, ctrl])
+        p.spin_until(lambda: stamp_ns(c_status[-1]) >= 0.28e9 if c_status else False, 3.0,
+                     'controller status')
+        dropped = int(last_values(c_status, 'biped_impedance_controller')['dropped_for_test'])
+        answered = int(last_values(c_status, 'biped_impedance_controller')['commands'])
+        sysm.kill('controller')
+        p.spin_until(lambda: sim.poll() is not None, 15.0, 'the realtime run to end')
+        p.spin_for(0.3)
+        log = sim.log()
+    assert sim.poll() == 0
+    st = last_values(s_status, 'biped_sim')
+    steps, missed = int(st['steps']), int(st['missed_deadlines'])
+    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    assert steps == 450
+    assert dropped >= 5 and answered > 250
+    # every step either used its answer, or held the latest command (missed deadline), or,
+    # once that was 20 periods old, fell back
+    assert missed == held + fallback
+    assert fallback > 50                     # after the kill
+    assert held >= dropped                   # every dropped answer was bridged by the hold
+    k_last = max(stamp_ns(m) for m in commands)
+    assert held <= dropped + 20 + 0.15 * steps   # the 20 after the kill; few other misses
+    by = {stamp_ns(m): np.array(m.effort) for m in states}
+    last = np.array(next(m.effort for m in commands if stamp_ns(m) == k_last))
+    for k in range(k_last + PERIOD_NS, k_last + 21 * PERIOD_NS, PERIOD_NS):
+        np.testing.assert_array_equal(by[k + PERIOD_NS], np.clip(last, -300, 300))
+    assert not np.array_equal(by[k_last + 23 * PERIOD_NS], np.clip(last, -300, 300))
+    assert log.count('older than state') == 1
+    assert 'realtime: missed deadlines' in log and 'run summary: 450 steps' in log
+
+
+# ------------------------------------------------------------------ two systems, one machine
+def test_two_systems_isolated_and_collisions_warned(ros_env, tmp_path):
+    from biped_common.dds import allocate_domain_id, isolated_env
+    other_env = isolated_env(allocate_domain_id())
+    quiet = {**SIM_BASE, 'initial.center_com': False, 'status_period': 0.2}
+    with System(ros_env, tmp_path / 'shared', {'sim': quiet}) as shared, \
+            System(other_env, tmp_path / 'own', {'sim': quiet}) as own, \
+            RosProbe(ros_env) as p, RosProbe(other_env, 'probe_own') as q:
+        a = shared.start('sim', 'sim_a', {'initial.hip_height': 0.58})
+        b = shared.start('sim', 'sim_b', {'initial.hip_height': 0.57})
+        c = own.start('sim', 'sim_c', {'initial.hip_height': 0.56})
+        p_odom = p.collect(topics.GROUND_TRUTH_ODOM, Odometry, reliable())
+        q_odom = q.collect(topics.GROUND_TRUTH_ODOM, Odometry, reliable())
+        status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
+        # a second "controller" on the shared domain (the probe itself publishes commands)
+        p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
+        p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
+        p.spin_until(lambda: all(x.log().count('publishers on /joint_commands') == 1
+                                 and x.log().count('publishers on /joint_states') == 1
+                                 for x in (a, b)), 15.0, 'collision warnings', [a, b])
+        end = time.monotonic() + 2.5                        # several checks later: still once
+        while time.monotonic() < end:
+            p.spin_for(0.1)
+            q.spin_for(0.05)
+        logs = {x.name: x.log() for x in (a, b, c)}
+    for name in ('sim_a', 'sim_b'):
+        assert logs[name].count('another simulator runs on ROS_DOMAIN_ID') == 1
+        assert logs[name].count('two controllers command this simulator') == 1
+    assert 'publishers on' not in logs['sim_c']
+    collided = [diagnostic_values(m.status[0]) for m in status]
+    assert any(v['topic_collisions'] == '2' and v['state_publishers'] == '2' for v in collided)
+    # no cross-talk: the probe of the other domain hears its own simulator only
+    assert {round(m.pose.pose.position.z, 6) for m in q_odom} == {0.56}
+    assert {round(m.pose.pose.position.z, 6) for m in p_odom} == {0.58, 0.57}

@@ -58,7 +58,7 @@ def _standing_compression(bag: Path) -> float:
 def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
     out = tmp_path / 'sweep'
     argv = [str(VENV_BIN / 'biped-sweep'), '--controllers', 'impedance',
-            '--pad-k-v', '20000', '40000', '--duration', '1.2', '--workers', '2',
+            '--pad-k-v', '20000', '40000', '--duration', '1.6', '--workers', '2',
             '--out', str(out), '--quiet']
     res = subprocess.run(argv, capture_output=True, text=True, timeout=300,
                          stdin=subprocess.DEVNULL)

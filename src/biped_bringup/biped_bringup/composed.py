@@ -29,6 +29,7 @@ import time
 from typing import Callable, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
@@ -67,12 +68,34 @@ def parse_nodes(text: str) -> list[str]:
     return [k for k in NODE_ORDER if k in wanted]
 
 
+#: how long a finished run waits for slow reliable subscribers (a recorder) to acknowledge [s]
+ACK_TIMEOUT_S = 20.0
+
+
+def wait_for_acks(nodes: Sequence[Node], timeout_s: float) -> bool:
+    """Block until every reliable subscriber acknowledged everything the nodes published.
+
+    A reliable writer's unacknowledged samples die with its process: a recorder that lags
+    behind the (fast, composed) loop would lose the end of the run on every topic it is behind
+    on (seen: a 1 s run recorded with ``/clock`` cut at 0.198 s). True if all acknowledged
+    within ``timeout_s``.
+    """
+    deadline = time.monotonic() + timeout_s
+    ok = True
+    for node in nodes:
+        for pub in list(node.publishers):
+            left = max(0.0, deadline - time.monotonic())
+            ok = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and ok
+    return ok
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
               executor: str = 'events') -> int:
     """Create every node in one context, spin them on one executor, return the exit code.
 
     The run ends on SIGINT / SIGTERM, on context shutdown, or when a node's ``done`` future
-    completes (its result is the exit code). The same pattern as
+    completes (its result is the exit code); in that last case the process first waits for
+    every reliable subscriber to acknowledge what was published (:func:`wait_for_acks`). The same pattern as
     :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own signal handlers),
     which it generalises to several nodes.
     """
@@ -104,6 +127,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 result = f.result()
                 code = int(result) if result is not None else 0
                 break
+        if not stop:
+            wait_for_acks(nodes, ACK_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

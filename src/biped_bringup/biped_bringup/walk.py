@@ -39,6 +39,7 @@ NODE_EXECUTABLES = {
     'gait_phase': ('biped_gait_phase', 'biped_gait_phase_node'),
     'controller': ('biped_impedance_controller', 'biped_impedance_controller_node'),
     'recorder': ('biped_bringup', 'biped-record'),
+    'composed': ('biped_bringup', 'biped-system'),
 }
 
 
@@ -86,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--no-record', action='store_true', help='do not record a bag')
     p.add_argument('--compress', action='store_true',
                    help='zstd-compress the bag\'s MCAP chunks (about 5x smaller)')
+    p.add_argument('--composed', action='store_true',
+                   help='run simulator, gait phase and controller in one process (biped-system, '
+                        'about 1.7x faster; same parameters and topics)')
     p.add_argument('--sim-mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
     p.add_argument('--timeout', type=float, default=0.0,
@@ -178,6 +182,15 @@ class Walk:
                                      '--stats', str(self.tmp / 'recorder_stats.json'),
                                      '--ready-file', str(self.tmp / 'recorder.ready')]
                         + (['--compress'] if self.args.compress else []))
+        if self.args.composed:
+            # One process, one executor; the key 'sim' keeps progress and exit handling.
+            cfg = config_dir()
+            self._start('sim', [find_executable('composed'), '--ros-args',
+                                '--params-file', str(cfg / 'biped_sim.yaml'),
+                                '--params-file', str(cfg / 'biped_gait_phase.yaml'),
+                                '--params-file', str(cfg / 'biped_impedance_controller.yaml'),
+                                '--params-file', str(overrides)])
+            return
         self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml',
                                                   overrides))
         self._start('controller', self._node_argv('controller',
@@ -240,7 +253,8 @@ class Walk:
             except ProcessLookupError:
                 continue
             try:
-                proc.wait(timeout=15.0)
+                # the simulator may wait up to 20 s for a lagging recorder to take the run's end
+                proc.wait(timeout=25.0)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
@@ -258,6 +272,7 @@ class Walk:
         info = {'scenario': self.args.scenario, 'controller': self.args.controller,
                 'recorder': self.recorder_stats(),
                 'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
+                'composed': bool(self.args.composed),
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
                 'parameters': self.params}
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))

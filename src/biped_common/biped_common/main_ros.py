@@ -67,6 +67,11 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         if done is not None and done.done():
             result = done.result()
             code = int(result) if result is not None else 0
+            # A reliable writer's unacknowledged samples die with the process: let a lagging
+            # recorder take the end of the run first (biped_bringup.composed.wait_for_acks).
+            from rclpy.duration import Duration
+            for pub in list(node.publishers):
+                pub.wait_for_all_acked(Duration(seconds=20))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -87,7 +87,8 @@ class GaitPhaseNode(Node):
             f'{self.params.bounce_timeout_s} s')
 
     def _on_watchdog(self) -> None:
-        if self._last_wall is None or self._lost:
+        # Armed once the simulator has stepped (state 0 is re-published slowly at start-up).
+        if self._last_wall is None or self._lost or not self._last_ns:
             return
         if time.monotonic() - self._last_wall > self._state_timeout:
             self._lost = True

@@ -130,7 +130,7 @@ NODE_SPECS = [
               low=1, high=10 ** 6),
     ParamSpec('state_timeout_s', 1.0, 'wall time without /joint_states after which the '
               'simulator is reported gone [s]', low=1e-3, high=3600.0),
-    ParamSpec('phase_timeout_s', 0.2, 'wall time a step with its state complete waits for '
+    ParamSpec('phase_timeout_s', 0.5, 'wall time a step with its state complete waits for '
               '/gait_phase before the phase fallback (keep below the simulator\'s '
               'command_timeout) [s]', low=1e-3, high=60.0),
     ParamSpec('phase_hold_s', 0.05, 'simulated time the last known gait phases stand in for a '
@@ -138,9 +138,11 @@ NODE_SPECS = [
     ParamSpec('join_threshold_s', 0.05, 'a first state stamped later than this means the '
               'controller joined a running simulation: joint hold, not the gait plan [s]',
               low=0.0, high=1e7),
-    ParamSpec('hold_stiffness', (300.0, 300.0, 30.0), 'joint hold stiffness (hip, knee, '
+    # About 0.7 of critical damping on the effective joint inertias (hip, knee ~0.035, foot
+    # about the ankle ~0.001 kg m^2); D T / I stays far below the explicit-damper limit 2.
+    ParamSpec('hold_stiffness', (600.0, 600.0, 100.0), 'joint hold stiffness (hip, knee, '
               'ankle) [N m/rad]', low=0.0, high=1e5, length=3),
-    ParamSpec('hold_damping', (3.0, 3.0, 0.3), 'joint hold damping (hip, knee, ankle) '
+    ParamSpec('hold_damping', (6.0, 6.0, 0.4), 'joint hold damping (hip, knee, ankle) '
               '[N m s/rad]', low=0.0, high=1e4, length=3),
     ParamSpec('test_drop_fraction', 0.0, 'TESTING ONLY: fraction of computed commands that are '
               'not published (fault injection for realtime mode)', low=0.0, high=0.9),
@@ -295,8 +297,9 @@ class ControllerNode(Node):
     def _on_watchdog(self) -> None:
         now = time.monotonic()
         timeout = self.values['state_timeout_s']
+        # Armed once the simulator has stepped (state 0 is re-published slowly at start-up).
         if (self._last_state_wall is not None and not self._state_lost
-                and now - self._last_state_wall > timeout):
+                and self.last_done_ns > 0 and now - self._last_state_wall > timeout):
             self._state_lost = True
             self.counts['state_timeouts'] += 1
             self.get_logger().warning(
@@ -304,8 +307,11 @@ class ControllerNode(Node):
                 f'{max(self.last_done_ns, 0) / 1e9:.3f} s): simulator gone? publishing '
                 'nothing until states return')
             self._publish_status(max(self.last_done_ns, 0))
+        # Before the first /gait_phase ever arrives the gait-phase node may still be starting
+        # (discovery takes a while on a loaded machine): wait, do not fall back.
         waited = [s for s, t0 in self._state_done_wall.items()
-                  if now - t0 >= self.values['phase_timeout_s']]
+                  if self._phase_wall is not None
+                  and now - t0 >= self.values['phase_timeout_s']]
         for stamp in sorted(waited):
             self._state_done_wall.pop(stamp, None)
             entry = self.pending.get(stamp)

@@ -35,8 +35,9 @@ rejected and stale commands. A second publisher on ``/joint_commands`` (two cont
 (``topic_collisions``).
 
 Timeout fallbacks: ``zero_torque`` (all joints limp), ``hold_last`` (keep the last valid command:
-a zero-order hold), ``damped_hold`` (the last command plus joint damping
-``-fallback_damping * qdot``, which bleeds energy out of a robot whose controller stalled).
+a zero-order hold), ``damped_hold`` (the default: the last command plus joint damping
+``-c_j * qdot_j``, ``c_j = min(fallback_damping, 0.5 I_j / T)``, which bleeds energy out of a
+robot whose controller stalled; the cap keeps the damper stable on the light foot).
 
 A command with non-finite efforts, unknown, missing or duplicate joint names, or an effort
 count different from the name count is rejected and counted (throttled warning); the physics
@@ -269,6 +270,11 @@ class SimNode(Node):
         pubs = [self._pub_joints, self._pub_contacts, self._pub_odom,
                 *self._pub_wrench.values()]
         ready = all(pub.get_subscription_count() >= need for pub in pubs)
+        # /joint_commands and /gait_phase are published by other nodes: count their subscribers
+        # in the graph (the simulator itself subscribes /joint_commands, the controller
+        # /gait_phase), so a recorder misses neither the first commands nor the first phases.
+        ready = ready and all(self.count_subscribers(t) >= need
+                              for t in (topics.JOINT_COMMANDS, topics.GAIT_PHASE))
         if not ready and not self._subscribers_logged:
             self._subscribers_logged = True
             self.get_logger().info(f'waiting for {need} subscriber(s) on every state topic')
@@ -330,7 +336,20 @@ class SimNode(Node):
             return np.zeros(NJ)
         if self.fallback == 'hold_last':
             return self.last_tau
-        return self.last_tau - self.values['fallback_damping'] * self.sim.v[3:]
+        return self.last_tau - self._fallback_damping() * self.sim.v[3:]
+
+    def _fallback_damping(self) -> np.ndarray:
+        """Joint damping of damped_hold: ``min(fallback_damping, 0.5 I_j / T)`` [N m s/rad].
+
+        An explicit damper held for a control period T is stable only for ``c T / I < 2``,
+        ``I`` the effective joint inertia ``1 / (M^-1)_jj``; the foot about the ankle has
+        I ~ 1e-3 kg m^2, so 5 N m s/rad at 1 ms would make a swinging foot spin up instead of
+        stopping. 0.5 keeps the damper well inside the stable (non-oscillating) range.
+        """
+        mm = np.asarray(self.model.terms(self.sim.q, self.sim.v).mass_matrix, dtype=float)
+        inertia = 1.0 / np.diag(np.linalg.inv(mm))[3:]
+        cap = 0.5 * inertia / (self.period_ns * 1e-9)
+        return np.minimum(self.values['fallback_damping'], cap)
 
     def _t_now(self) -> float:
         return self.k * self.period_ns / 1e9

@@ -1,0 +1,104 @@
+"""Replay regression on the committed reference bags (bags/reference/, see bags/README.md).
+
+The recorded sensor data of each run are fed, message by message, through today's gait-phase
+detector and controller (the very functions the nodes call, through the same message
+conversion). They must reproduce the recorded /gait_phase and /joint_commands exactly, since the
+loop is deterministic. The bags' metrics must keep the paper's result.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from biped_bringup.analyze import analyze_bag
+from biped_bringup.bagio import open_bag, read_messages
+from biped_common import topics
+from biped_common.conversions import (
+    foot_loads, gait_phase_from_msg, joint_state_arrays, odom_planar, stamp_to_ns, wrench_planar,
+)
+from biped_gait_phase.detector import GaitPhaseDetector
+from biped_impedance_controller.controller import (
+    ControllerInput, ControllerParams, WalkingController,
+)
+from biped_impedance_controller.gait import GaitParams
+from biped_model.params import JOINT_NAMES
+
+REFERENCE = Path(__file__).resolve().parent.parent / 'bags' / 'reference'
+RUNS = ('flat_impedance', 'flat_computed_torque', 'uneven_impedance')
+
+
+def bag(name: str) -> Path:
+    path = REFERENCE / name
+    if not (path / 'metadata.yaml').is_file():
+        pytest.fail(f'reference bag {path} is missing (see bags/README.md to regenerate)')
+    return path
+
+
+def by_stamp(path: Path) -> dict[int, dict[str, object]]:
+    wanted = [topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_WRENCH['left'],
+              topics.FOOT_WRENCH['right'], topics.FOOT_CONTACTS, topics.GAIT_PHASE,
+              topics.JOINT_COMMANDS]
+    steps: dict[int, dict[str, object]] = {}
+    for topic, _t, msg in read_messages(path, wanted):
+        steps.setdefault(stamp_to_ns(msg.header.stamp), {})[topic] = msg
+    return steps
+
+
+@pytest.mark.parametrize('name', RUNS)
+def test_reference_bag_is_valid_rosbag2_mcap(name):
+    info = open_bag(bag(name))
+    assert info.version == 9
+    meta = yaml.safe_load((bag(name) / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['storage_identifier'] == 'mcap'
+    counts = {t: i.count for t, i in info.topics.items()}
+    n = counts[topics.CLOCK]
+    for t in (topics.JOINT_STATES, topics.FOOT_CONTACTS, topics.GAIT_PHASE,
+              topics.JOINT_COMMANDS):
+        assert counts[t] == n, f'{t}: {counts[t]} messages for {n} clock ticks'
+
+
+@pytest.mark.parametrize('name', RUNS)
+def test_replay_reproduces_recorded_phases_and_commands(name):
+    path = bag(name)
+    run = yaml.safe_load((path / 'run.yaml').read_text())
+    ctrl_params = run['parameters']['biped_impedance_controller']['ros__parameters']
+    gait = GaitParams(**ctrl_params['gait'])
+    controller = WalkingController(ControllerParams(mode=run['controller']), gait)
+    detector = GaitPhaseDetector()
+    steps = by_stamp(path)
+    compared = 0
+    for stamp in sorted(steps):
+        m = steps[stamp]
+        if len(m) < 7:
+            continue
+        out = detector.update(stamp * 1e-9, *foot_loads(m[topics.FOOT_CONTACTS]))
+        recorded_phase = gait_phase_from_msg(m[topics.GAIT_PHASE])
+        for leg in ('left', 'right'):
+            assert out.legs[leg].phase.value == recorded_phase[leg]['phase'], (stamp, leg)
+        pos, vel, _ = joint_state_arrays(m[topics.JOINT_STATES], JOINT_NAMES)
+        pose, twist = odom_planar(m[topics.GROUND_TRUTH_ODOM])
+        wrench = {leg: np.array(wrench_planar(m[topics.FOOT_WRENCH[leg]]))
+                  for leg in ('left', 'right')}
+        phase = {leg: recorded_phase[leg]['phase'] for leg in ('left', 'right')}
+        tau = controller.update(ControllerInput(stamp * 1e-9, np.concatenate([pose, pos]),
+                                                np.concatenate([twist, vel]), wrench, phase))
+        _, _, recorded_tau = joint_state_arrays(m[topics.JOINT_COMMANDS], JOINT_NAMES)
+        assert np.array_equal(tau, recorded_tau), (stamp, tau, recorded_tau)
+        compared += 1
+    assert compared > 1000
+
+
+def test_reference_metrics_keep_the_papers_result():
+    flat = analyze_bag(bag('flat_impedance'))
+    assert flat['steps'] >= 10 and not flat['fallen']
+    assert all(s['liftoffs'] == 0 for s in flat['strikes'])
+    uneven = analyze_bag(bag('uneven_impedance'))
+    assert not uneven['fallen'] and all(s['liftoffs'] == 0 for s in uneven['strikes'])
+    ct = analyze_bag(bag('flat_computed_torque'))
+    assert ct['strikes'] and ct['strikes'][0]['liftoffs'] >= 1
+    assert max(s['peak_force_n'] for s in flat['strikes']) < \
+        max(s['peak_force_n'] for s in ct['strikes'])
