@@ -284,7 +284,8 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
         quiet_logs = (ctrl.log(), gp.log())
         sim2 = sysm.start('sim', 'sim_restarted')
         p.spin_until(lambda: any(t > t_kill + 2.0 and s >= 50 * PERIOD_NS
-                                 for t, _, s in arrivals), 20.0,
+                                 and topic == topics.JOINT_COMMANDS
+                                 for t, topic, s in arrivals), 20.0,
                      'commands for the new simulator', [sim2, gp, ctrl])
         logs = (ctrl.log(), gp.log())
     # nothing published once the in-flight messages are through, never a stamp not sent
@@ -359,10 +360,13 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
         dropped = int(last_values(c_status, 'biped_impedance_controller')['dropped_for_test'])
         answered = int(last_values(c_status, 'biped_impedance_controller')['commands'])
         sysm.kill('controller')
-        p.spin_until(lambda: sim.poll() is not None, 15.0, 'the realtime run to end')
+        # (not the exit: run_node then waits for every reader's acknowledgement, and the killed
+        # controller's readers stay matched until their DDS lease expires; see
+        # test_simulator_exits_promptly_after_a_reader_was_killed)
+        p.spin_until(lambda: 'run summary' in sim.log(), 15.0, 'the realtime run to end',
+                     [sim])
         p.spin_for(0.3)
         log = sim.log()
-    assert sim.poll() == 0
     st = last_values(s_status, 'biped_sim')
     steps, missed = int(st['steps']), int(st['missed_deadlines'])
     held, fallback = int(st['held_steps']), int(st['fallback_steps'])

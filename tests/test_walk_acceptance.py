@@ -11,11 +11,13 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 BIN = Path(sys.executable).parent
 
 
 def walk(tmp_path: Path, env: dict, scenario: str, controller: str, duration: float) -> dict:
+    """Run biped-walk; return its metrics plus the recorder's counts (``_run``)."""
     bag = tmp_path / f'{scenario}_{controller}'
     proc = subprocess.run(
         [str(BIN / 'biped-walk'), '--scenario', scenario, '--controller', controller,
@@ -24,6 +26,7 @@ def walk(tmp_path: Path, env: dict, scenario: str, controller: str, duration: fl
     assert proc.returncode == 0, proc.stderr[-2000:]
     metrics = json.loads(proc.stdout)
     assert (bag / 'metadata.yaml').is_file()
+    metrics['_run'] = yaml.safe_load((bag / 'run.yaml').read_text())
     return metrics
 
 
@@ -71,3 +74,17 @@ def test_peak_impact_force_lower_with_impedance(runs):
     peak_imp = max(s['peak_force_n'] for s in runs['flat_impedance']['strikes'])
     peak_ct = max(s['peak_force_n'] for s in runs['flat_ct']['strikes'])
     assert peak_imp < peak_ct
+
+
+@pytest.mark.parametrize('name', ['flat_impedance', 'uneven_impedance'])
+def test_recorder_lost_nothing_of_the_whole_system(runs, name):
+    """Every lockstep topic holds one message per simulated step (published == recorded)."""
+    run = runs[name]['_run']
+    rec = run['recorder']
+    assert rec['lost_reported_by_dds'] == {}
+    steps = int(round(run['duration_s'] / 0.001)) + 1  # states 0..N
+    for topic in ('/clock', '/joint_states', '/ground_truth/odom', '/foot_contacts',
+                  '/l_foot/wrench', '/r_foot/wrench', '/gait_phase'):
+        assert rec['topics'][topic]['count'] == steps, topic
+    # commands answer states 0..N-1, and usually the last state N too before the nodes stop
+    assert rec['topics']['/joint_commands']['count'] in (steps - 1, steps)

@@ -2,8 +2,8 @@ scenario: flat
 controller: computed_torque
 recorder:
   bag: bags/reference/flat_computed_torque
-  wall_s: 16.694
-  total: 24048
+  wall_s: 11.254
+  total: 24036
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -11,7 +11,7 @@ recorder:
       count: 3001
     /controller/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 6
+      count: 7
     /foot_contacts:
       type: sensor_msgs/msg/JointState
       count: 3001
@@ -38,11 +38,12 @@ recorder:
       count: 3001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 29
+      count: 16
 duration_s: 3.0
 sim_mode: lockstep
-wall_s: 15.506
-ros_domain_id: 5
+composed: false
+wall_s: 10.135
+ros_domain_id: 148
 parameters:
   biped_sim:
     ros__parameters:

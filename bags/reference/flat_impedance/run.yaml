@@ -2,8 +2,8 @@ scenario: flat
 controller: impedance
 recorder:
   bag: bags/reference/flat_impedance
-  wall_s: 34.959
-  total: 80102
+  wall_s: 35.124
+  total: 80100
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -11,7 +11,7 @@ recorder:
       count: 10001
     /controller/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 20
+      count: 21
     /foot_contacts:
       type: sensor_msgs/msg/JointState
       count: 10001
@@ -38,11 +38,12 @@ recorder:
       count: 10001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 63
+      count: 60
 duration_s: 10.0
 sim_mode: lockstep
-wall_s: 33.707
-ros_domain_id: 39
+composed: false
+wall_s: 34.017
+ros_domain_id: 38
 parameters:
   biped_sim:
     ros__parameters:

@@ -2,8 +2,8 @@ scenario: uneven
 controller: impedance
 recorder:
   bag: bags/reference/uneven_impedance
-  wall_s: 39.094
-  total: 80075
+  wall_s: 32.563
+  total: 80096
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -11,7 +11,7 @@ recorder:
       count: 10001
     /controller/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 21
+      count: 20
     /foot_contacts:
       type: sensor_msgs/msg/JointState
       count: 10001
@@ -23,10 +23,10 @@ recorder:
       count: 10001
     /heel_strike:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 1
+      count: 10
     /joint_commands:
       type: sensor_msgs/msg/JointState
-      count: 9976
+      count: 10001
     /joint_states:
       type: sensor_msgs/msg/JointState
       count: 10001
@@ -38,11 +38,12 @@ recorder:
       count: 10001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 70
+      count: 58
 duration_s: 10.0
 sim_mode: lockstep
-wall_s: 39.568
-ros_domain_id: 158
+composed: false
+wall_s: 31.361
+ros_domain_id: 183
 parameters:
   biped_sim:
     ros__parameters:
