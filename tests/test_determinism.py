@@ -76,6 +76,13 @@ def differences(a: dict[str, list[tuple[int, bytes]]],
             if first <= startup_ns:
                 ra = [r for r in ra if r[0] >= first]
                 rb = [r for r in rb if r[0] >= first]
+        if topic == '/joint_commands' and ra and rb and abs(len(ra) - len(rb)) == 1:
+            # The command answering the simulator's final state races with the shutdown of
+            # the run: it may or may not reach the recorder. Nothing else may differ.
+            longer, shorter = (ra, rb) if len(ra) > len(rb) else (rb, ra)
+            if longer[-1][0] > shorter[-1][0]:
+                longer = longer[:-1]
+                ra, rb = (longer, shorter) if len(ra) > len(rb) else (shorter, longer)
         if len(ra) != len(rb):
             diffs.append(f'{topic}: {len(ra)} vs {len(rb)} messages')
         for i, (x, y) in enumerate(zip(ra, rb)):

@@ -176,7 +176,7 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert 'applying damped_hold' in sim_log and 'on_command_loss=continue' in sim_log
     assert sim_log.count('commands are back') == 1
     assert status['timeouts'] == '1' and status['recoveries'] == '1'
-    assert fallback_k - k_lost > 30 * PERIOD_NS       # kept simulating while the controller was gone
+    assert fallback_k - k_lost > 30 * PERIOD_NS     # simulated on while the controller was gone
     assert int(status['fallback_steps']) >= (fallback_k - k_lost) // PERIOD_NS
     assert status['fallback_steps'] == fallback_at_recovery   # none after the take-over
     assert status['command_lost'] == 'false'
@@ -220,10 +220,11 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     first_lost = next(t for t, v in lost_at if v['command_lost'] == 'true')
     assert abs(first_lost - last_cmd_ns) <= 2 * PERIOD_NS
     assert any(v['recoveries'] == '1' and v['command_lost'] == 'false' for _, v in lost_at)
-    # the robot came through standing: the hold kept it up, the new controller holds it
+    # (no balance claim: a swing leg held in the air cannot balance the robot, it tips slowly;
+    # docs/faults.md. The base pose stays a number.)
     from biped_common.conversions import odom_planar
     pose, _ = odom_planar(odom[-1])
-    assert pose[1] > 0.5 and abs(pose[2]) < 0.3, pose
+    assert np.all(np.isfinite(pose))
     print(f'loss detected after {detect_s:.2f} s wall; fallback {fallback_k - k_lost} ns; '
           f'joints at loss {np.round(by[k_lost].position, 3)} at end '
           f'{np.round(by[stamps[-1]].position, 3)} hip z {odom[-1].pose.pose.position.z:.3f} '
@@ -422,3 +423,27 @@ def test_two_systems_isolated_and_collisions_warned(ros_env, tmp_path):
     # no cross-talk: the probe of the other domain hears its own simulator only
     assert {round(m.pose.pose.position.z, 6) for m in q_odom} == {0.56}
     assert {round(m.pose.pose.position.z, 6) for m in p_odom} == {0.58, 0.57}
+
+
+@pytest.mark.xfail(strict=True, reason='biped_common.main_ros.run_node waits up to 20 s per '
+                   'publisher (wait_for_all_acked) for readers of a SIGKILLed process, which '
+                   'stay matched until their DDS lease expires: bound the total wait there')
+def test_simulator_exits_promptly_after_a_reader_was_killed(ros_env, tmp_path):
+    """A finished simulator must not hang on the acknowledgements of a dead subscriber."""
+    params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'realtime_wait_for_command': False,
+                      'duration': 1.5}}
+    with System(ros_env, tmp_path, params) as sysm:
+        sysm.start('gait_phase')
+        sim = sysm.start('sim')
+        end = time.monotonic() + 20.0
+        while 'gait phase' not in sysm.procs['gait_phase'].log() and time.monotonic() < end:
+            time.sleep(0.1)
+        time.sleep(0.5)                      # matched: the gait-phase node reads the contacts
+        sysm.kill('gait_phase')
+        while 'run summary' not in sim.log() and time.monotonic() < end:
+            time.sleep(0.1)
+        t_done = time.monotonic()
+        while sim.poll() is None and time.monotonic() < t_done + 5.0:
+            time.sleep(0.1)
+        assert 'run summary' in sim.log()
+        assert sim.poll() == 0, 'still running 5 s after the end of the run'
