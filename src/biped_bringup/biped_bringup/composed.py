@@ -96,8 +96,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
     The run ends on SIGINT / SIGTERM, on context shutdown, or when a node's ``done`` future
     completes (its result is the exit code); in that last case the process first waits for
     every reliable subscriber to acknowledge what was published (:func:`wait_for_acks`). The
-    same pattern as :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own signal handlers),
-    which it generalises to several nodes.
+    same pattern as :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own
+    signal handlers), which it generalises to several nodes.
     """
     rclpy.init(args=list(args))
     nodes: list[Node] = []
