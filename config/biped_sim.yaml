@@ -29,7 +29,10 @@ biped_sim:
       drop_height: 0.0          # > 0: start this much higher and drop onto the pads [m]
     # lockstep protocol
     command_timeout: 1.0        # wall s without an answer (after the first) -> timeout
-    timeout_fallback: hold_last # zero_torque | hold_last | damped_hold
+    timeout_fallback: damped_hold  # zero_torque | hold_last | damped_hold
+    on_command_loss: continue   # continue (simulate on with the fallback) | stop (exit 3)
+    lost_step_period: 0.01      # commands lost: wall s between fallback steps
+    realtime_max_hold_steps: 0  # realtime: hold a command at most this many periods (0 = off)
     fallback_damping: 5.0       # damped_hold joint damping [N m s/rad]
     startup_republish_period: 0.5  # re-publish state 0 until the first command [s wall]
     duration: 0.0               # simulated seconds, then exit 0; 0 = run forever

@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -165,7 +164,9 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         p.spin_until(back, 15.0, 'the restarted controller taking over', [sim, ctrl2])
         k_back = latest_stamp(states)
         fallback_at_recovery = last_values(sim_status, 'biped_sim')['fallback_steps']
-        wait_stamp(p, states, k_back / 1e9 + 0.2, 15.0, [sim, ctrl2])
+        # (the probe may discover the new controller later than the simulator did)
+        p.spin_until(lambda: sum(1 for m in commands if stamp_ns(m) > k_back) >= 150, 20.0,
+                     'the probe hearing the new controller', [sim, ctrl2])
         p.spin_for(0.2)
         sim_log = sim.log()
         ctrl2_log = ctrl2.log()
@@ -200,7 +201,6 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     # take-over: after the recovery every state's applied torque is the new controller's answer
     # to the state before it (lockstep again), and the controller says how it took over
     assert 'joined a running simulation' in ctrl2_log
-    # (the probe may discover the new controller later than the simulator did)
     first_new = min(s for s in cmd if s > k_lost)
     after = sorted(s for s in by if s > max(first_new, k_back))
     assert len(after) > 100
@@ -425,9 +425,6 @@ def test_two_systems_isolated_and_collisions_warned(ros_env, tmp_path):
     assert {round(m.pose.pose.position.z, 6) for m in p_odom} == {0.58, 0.57}
 
 
-@pytest.mark.xfail(strict=True, reason='biped_common.main_ros.run_node waits up to 20 s per '
-                   'publisher (wait_for_all_acked) for readers of a SIGKILLed process, which '
-                   'stay matched until their DDS lease expires: bound the total wait there')
 def test_simulator_exits_promptly_after_a_reader_was_killed(ros_env, tmp_path):
     """A finished simulator must not hang on the acknowledgements of a dead subscriber."""
     params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'realtime_wait_for_command': False,

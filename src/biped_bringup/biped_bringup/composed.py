@@ -69,7 +69,7 @@ def parse_nodes(text: str) -> list[str]:
 
 
 #: how long a finished run waits for slow reliable subscribers (a recorder) to acknowledge [s]
-ACK_TIMEOUT_S = 20.0
+ACK_TIMEOUT_S = 3.0
 
 
 def wait_for_acks(nodes: Sequence[Node], timeout_s: float) -> bool:

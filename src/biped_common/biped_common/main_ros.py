@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 from typing import Callable, Sequence
 
 import rclpy
@@ -22,6 +23,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
+
+
+#: longest total wait for subscribers' acknowledgements when a node finishes by itself [s]
+ACK_WAIT_S = 3.0
 
 
 def make_executor(kind: str = 'events'):
@@ -69,9 +74,13 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
             code = int(result) if result is not None else 0
             # A reliable writer's unacknowledged samples die with the process: let a lagging
             # recorder take the end of the run first (biped_bringup.composed.wait_for_acks).
+            # The wait is bounded in total: a SIGKILLed reader stays matched until its DDS
+            # lease expires and would never acknowledge (and depth 1000 caps any real lag).
             from rclpy.duration import Duration
+            deadline = time.monotonic() + ACK_WAIT_S
             for pub in list(node.publishers):
-                pub.wait_for_all_acked(Duration(seconds=20))
+                left = max(0.0, deadline - time.monotonic())
+                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

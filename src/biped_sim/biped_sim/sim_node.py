@@ -275,6 +275,8 @@ class SimNode(Node):
         # /gait_phase), so a recorder misses neither the first commands nor the first phases.
         ready = ready and all(self.count_subscribers(t) >= need
                               for t in (topics.JOINT_COMMANDS, topics.GAIT_PHASE))
+        # /clock also feeds the sim-time nodes (gait phase, controller): the recorder is one more
+        ready = ready and self._pub_clock.get_subscription_count() >= need + 1
         if not ready and not self._subscribers_logged:
             self._subscribers_logged = True
             self.get_logger().info(f'waiting for {need} subscriber(s) on every state topic')
