@@ -29,6 +29,25 @@ from biped_common.params_ros import ParameterError, exit_on_parameter_error
 ACK_WAIT_S = 3.0
 
 
+def wait_for_acks(node: Node, timeout_s: float = ACK_WAIT_S) -> None:
+    """Let reliable subscribers acknowledge what ``node`` published before it goes away.
+
+    A reliable writer's unacknowledged samples die with the process, so a recorder lagging
+    behind would lose the end of the run (seen: the last 0.65 s of /joint_commands when the
+    controller was stopped right after the simulator). Called on every exit, by signal or by
+    the node's ``done``. The wait is bounded in total: a SIGKILLed reader stays matched until
+    its DDS lease expires and never acknowledges (and depth 1000 caps any real lag).
+    """
+    from rclpy.duration import Duration
+    deadline = time.monotonic() + timeout_s
+    for pub in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except Exception:  # noqa: BLE001 -- best effort while shutting down
+            return
+
+
 def make_executor(kind: str = 'events'):
     """``'events'``: rclpy.experimental.EventsExecutor (about 2x lower latency here, see
     REFERENCE.md); ``'single'``: SingleThreadedExecutor."""
@@ -72,15 +91,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         if done is not None and done.done():
             result = done.result()
             code = int(result) if result is not None else 0
-            # A reliable writer's unacknowledged samples die with the process: let a lagging
-            # recorder take the end of the run first (biped_bringup.composed.wait_for_acks).
-            # The wait is bounded in total: a SIGKILLed reader stays matched until its DDS
-            # lease expires and would never acknowledge (and depth 1000 caps any real lag).
-            from rclpy.duration import Duration
-            deadline = time.monotonic() + ACK_WAIT_S
-            for pub in list(node.publishers):
-                left = max(0.0, deadline - time.monotonic())
-                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        if rclpy.ok():
+            wait_for_acks(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
