@@ -66,7 +66,11 @@ def namespaces():
 
 def _run(env: dict[str, str], tmp: Path, prefix: dict | None = None) -> Path:
     params = {'sim': {**SIM_BASE, 'min_subscribers': 2, 'duration': DURATION_S,
-                      'command_timeout': 5.0}}
+                      'command_timeout': 5.0},
+              # the recorder must be matched before the first command / phase (discovery
+              # across the veth pair is slower than on loopback)
+              'controller': {'min_command_readers': 2},
+              'gait_phase': {'min_phase_readers': 2}}
     with System(env, tmp, params, prefix=prefix) as sysm:
         sysm.start('recorder')
         sysm.start('gait_phase')

@@ -176,6 +176,11 @@ class Walk:
         if self.bag is not None:
             # The simulator holds its first state until the recorder (2nd subscriber) listens.
             params['biped_sim']['ros__parameters']['min_subscribers'] = 2
+            # ... and the first command / phase wait until the recorder is matched, too
+            params.setdefault('biped_impedance_controller', {'ros__parameters': {}})[
+                'ros__parameters']['min_command_readers'] = 2
+            params.setdefault('biped_gait_phase', {'ros__parameters': {}})[
+                'ros__parameters']['min_phase_readers'] = 2
             overrides.write_text(yaml.safe_dump(params, sort_keys=False))
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
                                      '--topics', *RECORDED_TOPICS,

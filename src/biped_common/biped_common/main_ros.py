@@ -48,6 +48,22 @@ def wait_for_acks(node: Node, timeout_s: float = ACK_WAIT_S) -> None:
             return
 
 
+def wait_for_readers(publisher, count: int, timeout_s: float = 5.0) -> bool:
+    """Block until ``publisher`` is matched with ``count`` readers (at most ``timeout_s``).
+
+    For a node's *first* message only: a reader the graph already lists (which the simulator's
+    start gate sees) may not be matched with this writer yet, and a reliable writer does not
+    keep a sample for a reader it matches later. Matching runs in the DDS threads, so a short
+    wait inside a callback is safe. True when matched.
+    """
+    deadline = time.monotonic() + timeout_s
+    while publisher.get_subscription_count() < count:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.005)
+    return True
+
+
 def make_executor(kind: str = 'events'):
     """``'events'``: rclpy.experimental.EventsExecutor (about 2x lower latency here, see
     REFERENCE.md); ``'single'``: SingleThreadedExecutor."""

@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 from biped_common import topics
 from biped_common.conversions import foot_loads, set_stamp, stamp_to_ns
-from biped_common.main_ros import run_node
+from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
                                      default_use_sim_time, specs_for_dataclass)
 from biped_common.qos import EVENT_QOS, LOCKSTEP_QOS
@@ -44,7 +44,10 @@ PARAM_TABLE = {
     'max_gap_s': dict(description='sample spacing counted as a gap [s]', low=1.0e-4, high=10.0),
 }
 PARAM_SPECS = specs_for_dataclass(DetectorParams, PARAM_TABLE)
-NODE_SPECS = [ParamSpec('state_timeout_s', 1.0, 'wall time without /foot_contacts after which '
+NODE_SPECS = [ParamSpec('min_phase_readers', 1, 'before the first /gait_phase, wait (up to 5 s) '
+                        'until this many readers are matched (2 with a recorder)', low=0,
+                        high=100),
+              ParamSpec('state_timeout_s', 1.0, 'wall time without /foot_contacts after which '
                         'the simulator is reported gone [s]', low=1e-3, high=3600.0)]
 _VALUE_KEYS = ('contact', 'load_n', 'time_in_phase_s', 'liftoffs', 'liftoffs_total')
 
@@ -60,6 +63,8 @@ class GaitPhaseNode(Node):
         self.detector = GaitPhaseDetector(self.params)
         self._last_ns: int | None = None
         self._state_timeout = values['state_timeout_s']
+        self._min_phase_readers = values['min_phase_readers']
+        self._phase_published = False
         self._last_wall: float | None = None
         self._lost = False
         self.restarts = 0
@@ -151,6 +156,9 @@ class GaitPhaseNode(Node):
             kv[2].value = repr(state.time_in_phase_s)
             kv[3].value = str(state.liftoffs)
             kv[4].value = str(state.liftoffs_total)
+        if not self._phase_published:
+            self._phase_published = True
+            wait_for_readers(self._pub_phase, self._min_phase_readers)
         self._pub_phase.publish(self._phase_msg)
 
     def _publish_strikes(self, msg: JointState, out: DetectorOutput) -> None:

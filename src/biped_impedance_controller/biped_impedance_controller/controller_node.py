@@ -40,7 +40,7 @@ from sensor_msgs.msg import JointState
 
 from biped_common import topics
 from biped_common.conversions import controller_measurements, fill_joint_state, stamp_to_ns
-from biped_common.main_ros import run_node
+from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
 )
@@ -126,6 +126,8 @@ _WATCHDOG_S = 0.02
 _COLLISION_CHECK_S = 1.0
 NODE_SPECS = [
     ParamSpec('status_period_steps', 500, 'steps between status reports', low=1, high=10 ** 9),
+    ParamSpec('min_command_readers', 1, 'before its first command, wait (up to 5 s) until this '
+              'many readers are matched on /joint_commands (2 with a recorder)', low=0, high=100),
     ParamSpec('max_pending_steps', 50, 'incomplete steps kept while waiting for their inputs',
               low=1, high=10 ** 6),
     ParamSpec('state_timeout_s', 1.0, 'wall time without /joint_states after which the '
@@ -405,6 +407,8 @@ class ControllerNode(Node):
             return
         msg = JointState()
         fill_joint_state(msg, stamp, JOINT_NAMES, effort=[float(x) for x in tau])
+        if self.counts['commands'] == 0:
+            wait_for_readers(self.pub, self.values['min_command_readers'])
         self.pub.publish(msg)
         self.counts['commands'] += 1
         if self.counts['commands'] % self.status_period == 0:
