@@ -57,10 +57,14 @@ def wait_for_readers(publisher, count: int, timeout_s: float = 5.0) -> bool:
     wait inside a callback is safe. True when matched.
     """
     deadline = time.monotonic() + timeout_s
+    waited = False
     while publisher.get_subscription_count() < count:
         if time.monotonic() > deadline:
             return False
+        waited = True
         time.sleep(0.005)
+    if waited:
+        time.sleep(0.2)  # matched here; let the reader's side of discovery finish too
     return True
 
 

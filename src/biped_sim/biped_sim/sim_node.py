@@ -80,6 +80,8 @@ FALLBACKS = ('zero_torque', 'hold_last', 'damped_hold')
 ON_COMMAND_LOSS = ('continue', 'stop')
 #: exit code of a simulator stopped because its commands were lost (on_command_loss: stop)
 EXIT_COMMAND_LOSS = 3
+#: wall time between "every reader is there" and the first state (min_subscribers > 0) [s]
+_START_SETTLE_S = 0.5
 #: wall time between checks of the publisher counts (topic collisions) [s]
 _COLLISION_CHECK_S = 1.0
 
@@ -254,6 +256,7 @@ class SimNode(Node):
             f'on command loss {self.on_command_loss}, '
             f'ground steps {list(self.ground.steps)}')
         self._subscribers_logged = False
+        self._ready_since: float | None = None
         self._progress_wall = time.monotonic()
         self._progress_k = 0
         pk = values['progress_period'] / period
@@ -277,6 +280,13 @@ class SimNode(Node):
                               for t in (topics.JOINT_COMMANDS, topics.GAIT_PHASE))
         # /clock also feeds the sim-time nodes (gait phase, controller): the recorder is one more
         ready = ready and self._pub_clock.get_subscription_count() >= need + 1
+        # Matched on this side is not yet matched on the reader's side: give discovery a moment
+        # to finish both ways before the first sample (a recorder otherwise lost one, rarely).
+        if ready:
+            now = time.monotonic()
+            if self._ready_since is None:
+                self._ready_since = now
+            ready = now - self._ready_since >= _START_SETTLE_S
         if not ready and not self._subscribers_logged:
             self._subscribers_logged = True
             self.get_logger().info(f'waiting for {need} subscriber(s) on every state topic')
