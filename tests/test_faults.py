@@ -138,7 +138,8 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     params = {'sim': {**SIM_BASE, 'min_subscribers': 2, 'command_timeout': timeout,
                       'timeout_fallback': 'damped_hold', 'on_command_loss': 'continue',
                       'lost_step_period': 0.01},
-              'controller': {'status_period_steps': 50}}
+              # readers of /joint_commands: simulator, recorder and this test's probe
+              'controller': {'status_period_steps': 50, 'min_command_readers': 3}}
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
         sim_status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
