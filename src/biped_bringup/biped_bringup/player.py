@@ -178,8 +178,9 @@ def _run(argv: list[str], args: argparse.Namespace, info: bagio.BagInfo, selecte
             passes += 1
             if not args.loop:
                 break
-        # Reliable delivery of the tail: give DDS a moment before the writers disappear.
-        time.sleep(0.2)
+        # Reliable delivery of the tail: the writers' unacknowledged samples die with them.
+        from biped_common.main_ros import wait_for_acks
+        wait_for_acks(node)
         print(f'biped-play: published {total} messages from {info.path} in '
               f'{time.monotonic() - t0:.1f} s ({passes} pass{"es" if passes > 1 else ""})',
               file=sys.stderr)
