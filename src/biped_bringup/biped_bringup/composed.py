@@ -29,12 +29,11 @@ import time
 from typing import Callable, Sequence
 
 import rclpy
-from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from biped_common.main_ros import make_executor
+from biped_common.main_ros import make_executor, wait_for_acks
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
@@ -66,27 +65,6 @@ def parse_nodes(text: str) -> list[str]:
     if unknown or not wanted:
         raise ValueError(f"--nodes {text!r}: expected a subset of {','.join(NODE_ORDER)}")
     return [k for k in NODE_ORDER if k in wanted]
-
-
-#: how long a finished run waits for slow reliable subscribers (a recorder) to acknowledge [s]
-ACK_TIMEOUT_S = 3.0
-
-
-def wait_for_acks(nodes: Sequence[Node], timeout_s: float) -> bool:
-    """Block until every reliable subscriber acknowledged everything the nodes published.
-
-    A reliable writer's unacknowledged samples die with its process: a recorder that lags
-    behind the (fast, composed) loop would lose the end of the run on every topic it is behind
-    on (seen: a 1 s run recorded with ``/clock`` cut at 0.198 s). True if all acknowledged
-    within ``timeout_s``.
-    """
-    deadline = time.monotonic() + timeout_s
-    ok = True
-    for node in nodes:
-        for pub in list(node.publishers):
-            left = max(0.0, deadline - time.monotonic())
-            ok = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and ok
-    return ok
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
@@ -128,7 +106,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 code = int(result) if result is not None else 0
                 break
         if not stop:
-            wait_for_acks(nodes, ACK_TIMEOUT_S)
+            wait_for_acks(nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

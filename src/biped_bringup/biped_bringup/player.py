@@ -180,7 +180,7 @@ def _run(argv: list[str], args: argparse.Namespace, info: bagio.BagInfo, selecte
                 break
         # Reliable delivery of the tail: the writers' unacknowledged samples die with them.
         from biped_common.main_ros import wait_for_acks
-        wait_for_acks(node)
+        wait_for_acks([node])
         print(f'biped-play: published {total} messages from {info.path} in '
               f'{time.monotonic() - t0:.1f} s ({passes} pass{"es" if passes > 1 else ""})',
               file=sys.stderr)

@@ -29,23 +29,26 @@ from biped_common.params_ros import ParameterError, exit_on_parameter_error
 ACK_WAIT_S = 3.0
 
 
-def wait_for_acks(node: Node, timeout_s: float = ACK_WAIT_S) -> None:
-    """Let reliable subscribers acknowledge what ``node`` published before it goes away.
+def wait_for_acks(nodes: Sequence[Node], timeout_s: float = ACK_WAIT_S) -> bool:
+    """Let reliable subscribers acknowledge what ``nodes`` published before they go away.
 
     A reliable writer's unacknowledged samples die with the process, so a recorder lagging
     behind would lose the end of the run (seen: the last 0.65 s of /joint_commands when the
-    controller was stopped right after the simulator). Called on every exit, by signal or by
-    the node's ``done``. The wait is bounded in total: a SIGKILLed reader stays matched until
-    its DDS lease expires and never acknowledges (and depth 1000 caps any real lag).
+    controller was stopped right after the simulator). The wait is bounded in total over all
+    publishers: a SIGKILLed reader stays matched until its DDS lease expires and never
+    acknowledges (and depth 1000 caps any real lag). True if all acknowledged in time.
     """
     from rclpy.duration import Duration
     deadline = time.monotonic() + timeout_s
-    for pub in list(node.publishers):
-        left = max(0.0, deadline - time.monotonic())
-        try:
-            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-        except Exception:  # noqa: BLE001 -- best effort while shutting down
-            return
+    ok = True
+    for node in nodes:
+        for pub in list(node.publishers):
+            left = max(0.0, deadline - time.monotonic())
+            try:
+                ok = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and ok
+            except Exception:  # noqa: BLE001 -- best effort while shutting down
+                return False
+    return ok
 
 
 def wait_for_readers(publisher, count: int, timeout_s: float = 5.0) -> bool:
@@ -112,7 +115,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
             result = done.result()
             code = int(result) if result is not None else 0
         if rclpy.ok():
-            wait_for_acks(node)
+            wait_for_acks([node])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
