@@ -162,7 +162,8 @@ def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
     by = by_stamp(states)
     assert list(by[PERIOD_NS].effort) == [5.0] * 6      # the one real command
     assert list(by[2 * PERIOD_NS].effort) == [0.0] * 6  # zero_torque fallback
-    assert 'no /joint_commands stamped 0.001000 s within 0.3 s: applying zero_torque' in stderr
+    assert 'no /joint_commands stamped 0.001000 s within 0.3 s (quiet for ' in stderr
+    assert 's wall): applying zero_torque' in stderr
 
 
 def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path):

@@ -367,8 +367,9 @@ class SimNode(Node):
         return self.k * self.period_ns / 1e9
 
     # ------------------------------------------------------------------ command loss
-    def _begin_command_loss(self, what: str) -> None:
-        """No command for ``command_timeout``: say so once, then stop or simulate on."""
+    def _begin_command_loss(self, what: str, quiet_s: float) -> None:
+        """No command for ``command_timeout`` (``quiet_s`` wall seconds, measured): say so once,
+        then stop or simulate on."""
         self._lost = True
         self._lost_since_ns = self.k * self.period_ns
         self._lost_steps = 0
@@ -376,7 +377,8 @@ class SimNode(Node):
         then = ('stopping (on_command_loss=stop)' if self.on_command_loss == 'stop' else
                 'simulating on (on_command_loss=continue) until a command answers a state')
         self.get_logger().warning(
-            f'{what} within {self.command_timeout} s: applying {self.fallback} '
+            f'{what} within {self.command_timeout} s (quiet for {quiet_s:.3f} s wall): '
+            f'applying {self.fallback} '
             f"(timeout {self.counters['timeouts']}); controller lost? {then}")
         self._publish_status(force=True)
         if self.on_command_loss == 'stop':
@@ -481,7 +483,7 @@ class SimNode(Node):
             return
         now = time.monotonic()
         if now - self._last_command_wall > self.command_timeout and not self._lost:
-            self._begin_command_loss('no /joint_commands')
+            self._begin_command_loss('no /joint_commands', now - self._last_command_wall)
             if self.finished:
                 return
         rate = self.values['real_time_factor'] / (self.period_ns * 1e-9)
@@ -540,7 +542,7 @@ class SimNode(Node):
                 self._publish_state()
         elif self.mode == 'lockstep' and not self._lost and quiet >= self.command_timeout:
             self._begin_command_loss(
-                f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s')
+                f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s', quiet)
             if not self.finished:
                 self._step_fallback()
                 self._lost_timer.reset()
