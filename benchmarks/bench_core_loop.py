@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/bench_core_loop.py [--duration 8] [--controller impedance]
 
 Prints JSON: wall and CPU real-time factors (simulated s per wall s / per CPU s of this
-process: the CPU figure is what one free core would give on a loaded machine) and the median /
+process: the CPU figure is what one free core would give on a loaded machine), the same for
+the loop alone (``rtf_loop_wall``: without ``setup_s``, building the gait plan) and the median /
 p99 per tick of physics (one 1 ms control period = 2 physics steps), detector and controller.
 Goal (issue 6): real-time factor >= 5.
 """
@@ -42,6 +43,8 @@ def main() -> None:
         'scenario': args.scenario, 'controller': args.controller,
         'duration_s': args.duration, 'wall_s': round(wall, 2),
         'rtf_wall': round(args.duration / wall, 2), 'rtf_cpu': round(args.duration / cpu, 2),
+        'setup_s': round(log.setup_s, 3),
+        'rtf_loop_wall': round(args.duration / log.loop_s, 2),
         'rtf_from_medians': round(1000.0 / per_tick, 2), 'per_tick': parts,
         'strikes': len(ctl.strikes), 'fallen': ctl.fallen}, indent=1))
 

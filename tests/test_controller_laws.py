@@ -24,7 +24,7 @@ def simulate_impedance(imp: Impedance, period: float, implicit: bool, steps: int
     out = []
     for _ in range(steps):
         if implicit:
-            a = impedance_acceleration(imp, e, ed, np.zeros(3), np.zeros(3), period)
+            a = np.asarray(impedance_acceleration(imp, e, ed, np.zeros(3), np.zeros(3), period))
         else:
             a = explicit_impedance_acceleration(imp, e, ed, np.zeros(3), np.zeros(3))
         e = e + period * ed + 0.5 * period ** 2 * a
@@ -102,3 +102,33 @@ def test_sole_wrench_rotation_preserves_magnitude_and_moment():
     assert np.hypot(world[0], world[1]) == pytest.approx(np.hypot(3.0, 100.0))
     assert world[2] == 2.0
     assert np.allclose(sole_to_world_wrench(w, 0.0), w)
+
+
+def test_solve3_matches_numpy_and_rejects_singular():
+    from numpy.linalg import LinAlgError
+
+    from biped_impedance_controller.whole_body import solve3
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        a = rng.normal(size=(3, 3))
+        b = rng.normal(size=3)
+        assert np.allclose(solve3(a.tolist(), b.tolist()), np.linalg.solve(a, b),
+                           rtol=1e-9, atol=1e-9 * np.linalg.cond(a))
+    # zero leading entries need the row swaps
+    a = [[0.0, 2.0, 1.0], [0.0, 0.0, 3.0], [4.0, 1.0, 0.0]]
+    assert np.allclose(solve3(a, [1.0, 2.0, 3.0]), np.linalg.solve(a, [1.0, 2.0, 3.0]))
+    with pytest.raises(LinAlgError):
+        solve3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 1.0]], [1.0, 2.0, 3.0])
+
+
+def test_float_and_numpy_terms_give_the_same_torques(posture):
+    """The controller's plain-float path and the numpy DynamicsTerms agree (one kernel)."""
+    model, q, v = posture
+    f_c, f_u = (4.0, 120.0, 1.5), (-2.0, 30.0, -0.4)
+    a0, xdd = (0.3, -0.2, 0.5), (0.4, -1.0, 2.0)
+    out = []
+    for terms in (model.terms(q, v), model.float_terms(q.tolist(), v.tolist())):
+        qdd_u = leg_acceleration_for_foot(terms, 'left', xdd, a0)
+        out.append(np.array(free_leg_torque(terms, 'left', qdd_u, a0, f_u)
+                            + stance_leg_torque(terms, 'right', a0, f_c, 'left', qdd_u, f_u)))
+    np.testing.assert_array_equal(out[0], out[1])

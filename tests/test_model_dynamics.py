@@ -151,3 +151,15 @@ def test_points_are_the_sole_ends():
     assert np.allclose(t.point_position[:, 0], [0.1 - 0.05, 0.1 + 0.05, -0.15, -0.05])
     assert np.allclose(t.feet['left'].pose, [0.1, 0.0, 0.0], atol=1e-12)
     assert p.foot_length == 0.1
+
+
+def test_float_terms_equal_terms():
+    rng = np.random.default_rng(11)
+    q, v = rng.normal(scale=0.4, size=9), rng.normal(size=9)
+    a, b = MODEL.terms(q, v), MODEL.float_terms(q.tolist(), v.tolist())
+    np.testing.assert_array_equal(a.mass_matrix, np.array(b.mass_matrix))
+    np.testing.assert_array_equal(a.bias, np.array(b.bias))
+    for leg in ('left', 'right'):
+        for name in ('pose', 'velocity', 'jacobian', 'bias_acceleration'):
+            np.testing.assert_array_equal(getattr(a.feet[leg], name),
+                                          np.array(getattr(b.feet[leg], name)))

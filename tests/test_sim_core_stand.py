@@ -175,3 +175,23 @@ def test_default_simulator_and_reading_types():
     assert set(r.wrench) == {'left', 'right'}
     with pytest.raises(ValueError):
         r.foot_load('middle')
+
+
+def test_sensor_kernel_reused_by_the_next_step_changes_nothing():
+    """contact_reading and the next step share one kernel evaluation: same trajectory."""
+    import numpy as np
+
+    from biped_bringup.core_loop import run_core_loop
+    from biped_bringup.scenarios import get_scenario
+    from biped_sim.simulator import Simulator
+
+    cached, _ = run_core_loop(get_scenario('flat'), 'impedance', 0.7)
+    original = Simulator._kernel_at_state
+    try:
+        Simulator._kernel_at_state = lambda self: self.model.kernel(
+            self._q, self._v, self.params.gravity, with_feet=True)
+        fresh, _ = run_core_loop(get_scenario('flat'), 'impedance', 0.7)
+    finally:
+        Simulator._kernel_at_state = original
+    np.testing.assert_array_equal(np.array(cached.q), np.array(fresh.q))
+    np.testing.assert_array_equal(np.array(cached.vertical_force), np.array(fresh.vertical_force))

@@ -78,13 +78,29 @@ def test_peak_impact_force_lower_with_impedance(runs):
 
 @pytest.mark.parametrize('name', ['flat_impedance', 'uneven_impedance'])
 def test_recorder_lost_nothing_of_the_whole_system(runs, name):
-    """Every lockstep topic holds one message per simulated step (published == recorded)."""
+    """Every lockstep topic holds one message per simulated step (published == recorded).
+
+    Until the first command answers it, the simulator re-publishes state 0 every
+    ``startup_republish_period`` (a loaded machine can take a second to start the controller):
+    those copies are publications too, so the bag holds each stamp once, and stamp 0 possibly
+    more often.
+    """
+    from biped_bringup.bagio import read_messages
     run = runs[name]['_run']
     rec = run['recorder']
     assert rec['lost_reported_by_dds'] == {}
     steps = int(round(run['duration_s'] / 0.001)) + 1  # states 0..N
-    for topic in ('/clock', '/joint_states', '/ground_truth/odom', '/foot_contacts',
-                  '/l_foot/wrench', '/r_foot/wrench', '/gait_phase'):
-        assert rec['topics'][topic]['count'] == steps, topic
+    state_topics = ('/clock', '/joint_states', '/ground_truth/odom', '/foot_contacts',
+                    '/l_foot/wrench', '/r_foot/wrench', '/gait_phase')
+    stamps: dict[str, list[int]] = {topic: [] for topic in state_topics}
+    for topic, _, msg in read_messages(rec['bag'], state_topics):
+        stamp = msg.clock if topic == '/clock' else msg.header.stamp
+        stamps[topic].append(stamp.sec * 10**9 + stamp.nanosec)
+    for topic in state_topics:
+        got = stamps[topic]
+        assert rec['topics'][topic]['count'] == len(got), topic
+        assert sorted(set(got)) == [k * 10**6 for k in range(steps)], topic
+        repeats = len(got) - steps
+        assert repeats == got.count(0) - 1, topic     # only state 0 ever repeats
     # commands answer states 0..N-1, and usually the last state N too before the nodes stop
     assert rec['topics']['/joint_commands']['count'] in (steps - 1, steps)

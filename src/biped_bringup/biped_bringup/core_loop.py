@@ -36,6 +36,8 @@ class CoreLog:
     tau: list = field(default_factory=list)              # (n, 6)
     timing: dict = field(default_factory=lambda: {'physics': [], 'detector': [],
                                                   'controller': []})
+    setup_s: float = 0.0   #: wall time building simulator, detector, controller (gait plan) [s]
+    loop_s: float = 0.0    #: wall time of the loop itself [s]
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {'t': np.array(self.t), 'q': np.array(self.q),
@@ -47,6 +49,8 @@ class CoreLog:
 def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool = True,
                   controller_overrides: dict | None = None) -> tuple[CoreLog, WalkingController]:
     """Run ``scenario`` with controller ``mode`` for ``duration`` simulated seconds."""
+    perf = time.perf_counter
+    t_setup = perf()
     model = BipedModel()
     sim = Simulator(model=model, pad=PadParams(), ground=scenario.ground,
                     params=SimParams())
@@ -56,7 +60,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
                                    BipedModel())
     log = CoreLog()
     n_ticks = int(round(duration / sim.params.control_period))
-    perf = time.perf_counter
+    t_loop = perf()
+    log.setup_s = t_loop - t_setup
     for _ in range(n_ticks):
         reading = sim.contact_reading()
         t0 = perf()
@@ -77,6 +82,7 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         log.timing['detector'].append(t1 - t0)
         log.timing['controller'].append(t2 - t1)
         log.timing['physics'].append(t3 - t2)
+    log.loop_s = perf() - t_loop
     return log, controller
 
 

@@ -23,11 +23,13 @@ contact forces.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from math import exp, pi
+from math import exp, isfinite, pi
+from typing import Sequence
 
 import numpy as np
+from numpy.linalg import LinAlgError
 
-from biped_model.dynamics import BipedModel, DynamicsTerms
+from biped_model.dynamics import BipedModel, DynamicsTerms, FloatTerms
 from biped_model.kinematics import UnreachableError, leg_inverse_kinematics
 from biped_model.params import LEGS, leg_joint_indices
 
@@ -38,10 +40,11 @@ from biped_impedance_controller.impedance import (
     base_impedance_acceleration, critically_damped, impedance_acceleration,
 )
 from biped_impedance_controller.whole_body import (
-    free_leg_torque, leg_acceleration_for_foot, sole_to_world_wrench, stance_leg_torque,
+    free_leg_torque, leg_acceleration_for_foot, sole_to_world_wrench, solve3, stance_leg_torque,
 )
 
 MODES = ('impedance', 'impedance_no_modulation', 'computed_torque')
+_ZERO3 = (0.0, 0.0, 0.0)
 #: leg roles
 STANCE, SWING, WEIGHT_ACCEPTANCE, HOLD = 'stance', 'swing', 'weight_acceptance', 'hold'
 
@@ -186,34 +189,42 @@ class WalkingController:
         self.fallen = False
         self.last_tau = np.zeros(6)
         self.clipped_ticks = 0
-        self.filtered_wrench: dict[str, np.ndarray] | None = None
+        self.singular_ticks = 0   #: ticks that held the last torque on a singular 3x3 block
+        self.filtered_wrench: dict[str, tuple[float, float, float]] | None = None
+        self._joint_slots = {leg: [i - 3 for i in leg_joint_indices(leg)] for leg in LEGS}
         self._filter_gain = 1.0 - exp(-2.0 * pi * self.params.force_filter_hz
                                       * self.params.control_period_s)
 
     # ---------------------------------------------------------------- public
     def update(self, inp: ControllerInput) -> np.ndarray:
         """Joint torques (6,) [N m] for the measurements ``inp`` (hips, knees, ankles L then R)."""
-        terms = self.model.terms(inp.q, inp.v)
+        q, v = _floats(inp.q), _floats(inp.v)
+        ct = self.params.mode == 'computed_torque'
+        terms = self.model.float_terms(q, v)
         if self.legs is None:
             self._start(inp, terms)
         self._filter_wrenches(inp, terms)
         self._events(inp, terms)
         if self._check_fall(inp):
-            tau = -5.0 * np.asarray(inp.v[3:], dtype=float)  # damped joint hold
-        elif self.params.mode == 'computed_torque':
-            tau = self._computed_torque(inp, terms)
+            tau = [-5.0 * w for w in v[3:]]  # damped joint hold
         else:
-            tau = self._impedance(inp, terms)
-        if not np.all(np.isfinite(tau)):
-            tau = np.zeros(6)
+            try:
+                tau = self._computed_torque(inp, q, v, terms) if ct else \
+                    self._impedance(inp, q, v, terms)
+            except LinAlgError:
+                # a stretched leg: its 3x3 Jacobian block is singular for this one tick
+                self.singular_ticks += 1
+                tau = self.last_tau.tolist()
+        if not all(isfinite(x) for x in tau):
+            tau = [0.0] * 6
         limit = self.params.torque_limit
-        if np.any(np.abs(tau) > limit):
+        if any(abs(x) > limit for x in tau):
             self.clipped_ticks += 1
-            tau = np.clip(tau, -limit, limit)
-        self.last_tau = tau
-        return tau
+            tau = [min(max(x, -limit), limit) for x in tau]
+        self.last_tau = np.array(tau, dtype=float)
+        return self.last_tau
 
-    def _filter_wrenches(self, inp: ControllerInput, terms: DynamicsTerms) -> None:
+    def _filter_wrenches(self, inp: ControllerInput, terms: FloatTerms | DynamicsTerms) -> None:
         """World-frame pad wrenches, low-passed.
 
         Eq. 17 cancels the measured stance force through the model. Unfiltered, that cancels the
@@ -221,15 +232,17 @@ class WalkingController:
         unstable under the 1 ms zero-order hold (docs/controller.md). The filter hands the fast
         pad dynamics back to the physics and keeps the slow load in the law.
         """
-        world = {leg: sole_to_world_wrench(np.asarray(inp.sole_wrench[leg], dtype=float),
+        world = {leg: sole_to_world_wrench(_floats(inp.sole_wrench[leg]),
                                            float(terms.feet[leg].pose[2])) for leg in LEGS}
         if self.filtered_wrench is None:
             self.filtered_wrench = world
             return
         g = self._filter_gain
         for leg in LEGS:
-            self.filtered_wrench[leg] = self.filtered_wrench[leg] + g * (
-                world[leg] - self.filtered_wrench[leg])
+            old, new = self.filtered_wrench[leg], world[leg]
+            self.filtered_wrench[leg] = (old[0] + g * (new[0] - old[0]),
+                                         old[1] + g * (new[1] - old[1]),
+                                         old[2] + g * (new[2] - old[2]))
 
     @property
     def stance_leg(self) -> str:
@@ -237,12 +250,12 @@ class WalkingController:
         return next(leg for leg in LEGS if self.legs[leg].role == STANCE)
 
     # ---------------------------------------------------------------- events
-    def _start(self, inp: ControllerInput, terms: DynamicsTerms) -> None:
+    def _start(self, inp: ControllerInput, terms: FloatTerms | DynamicsTerms) -> None:
         first = self.gait.first_leg
         stance = other_leg(first)
         self.legs = {
-            stance: LegState(STANCE, terms.feet[stance].pose.copy(), inp.t),
-            first: LegState(HOLD, terms.feet[first].pose.copy(), inp.t),
+            stance: LegState(STANCE, _pose(terms, stance), inp.t),
+            first: LegState(HOLD, _pose(terms, first), inp.t),
         }
         for leg in LEGS:
             self.ground[leg] = (float(terms.feet[leg].pose[1]) - self.gait.pad_thickness_m
@@ -252,7 +265,7 @@ class WalkingController:
     def _base_height_target(self) -> float:
         return self.gait.hip_height_m + 0.5 * (self.ground['left'] + self.ground['right'])
 
-    def _events(self, inp: ControllerInput, terms: DynamicsTerms) -> None:
+    def _events(self, inp: ControllerInput, terms: FloatTerms | DynamicsTerms) -> None:
         assert self.legs is not None
         t = inp.t
         steps = self.plan.steps
@@ -262,9 +275,8 @@ class WalkingController:
             due = step.lift_time if self.next_step == 0 else self.lift_due
             if due is not None and t >= due - 1e-9:
                 leg = step.leg
-                self.legs[other_leg(leg)] = LegState(STANCE, terms.feet[other_leg(leg)]
-                                                     .pose.copy(), t)
-                self.legs[leg] = LegState(SWING, terms.feet[leg].pose.copy(), t,
+                self.legs[other_leg(leg)] = LegState(STANCE, _pose(terms, other_leg(leg)), t)
+                self.legs[leg] = LegState(SWING, _pose(terms, leg), t,
                                           step_index=self.next_step)
                 self.next_step += 1
                 self.lift_due = None
@@ -283,7 +295,7 @@ class WalkingController:
                         and inp.phase.get(leg) == 'weight_acceptance')
             overdue = t > step.land_time + self.params.strike_timeout_s
             if detected or overdue:
-                strike = Strike(leg, t, terms.feet[leg].pose.copy(), state.step_index)
+                strike = Strike(leg, t, _pose(terms, leg), state.step_index)
                 self.strikes.append(strike)
                 self.legs[leg] = LegState(WEIGHT_ACCEPTANCE, strike.pose.copy(), t, strike,
                                           state.step_index)
@@ -310,15 +322,15 @@ class WalkingController:
         return self.fallen
 
     # ---------------------------------------------------------------- references
-    def _base_reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _base_reference(self, t: float) -> tuple[tuple[float, float, float], ...]:
+        """Base-link reference (x, z, pitch): position, velocity, acceleration (3 float each)."""
         x, xd, xdd = self.plan.base_reference(t)
         target = self._base_height_target()
         period = self.params.control_period_s
         tau_f = 0.3  # s: hip height follows the ground estimate smoothly
         zd = (target - self.base_z_ref) / tau_f
         self.base_z_ref += zd * period
-        return np.array([x, self.base_z_ref, 0.0]), np.array([xd, zd, 0.0]), \
-            np.array([xdd, 0.0, 0.0])
+        return (x, self.base_z_ref, 0.0), (xd, zd, 0.0), (xdd, 0.0, 0.0)
 
     def _weight_target(self, leg: str, t: float) -> float:
         """``w_t`` of the reference force f_0 [N]."""
@@ -331,9 +343,9 @@ class WalkingController:
         return 0.0
 
     def _foot_reference(self, leg: str, t: float,
-                        modulated: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                        modulated: bool) -> tuple[tuple[float, float, float], ...]:
+        """Sole reference (x, z, pitch): position, velocity, acceleration (3 float each)."""
         state = self.legs[leg]
-        zero = np.zeros(3)
         if state.role == SWING:
             step = self.plan.steps[state.step_index]
             z_touch = self.ground[other_leg(leg)] + self.gait.pad_thickness_m
@@ -341,30 +353,27 @@ class WalkingController:
                                    (float(state.start_pose[0]), float(state.start_pose[1])),
                                    step.x_to, z_touch, step.height)
         if state.role == WEIGHT_ACCEPTANCE:
-            pose = state.strike.pose
-            pos = np.array([pose[0], pose[1], 0.0])
+            x, z = float(state.strike.pose[0]), float(state.strike.pose[1])
             if modulated:
-                return pos, zero, zero.copy()
-            z, zd, zdd = settle_reference(self.gait, t, state.strike.t, float(pose[1]))
-            pos[1] = z
-            return pos, np.array([0.0, zd, 0.0]), np.array([0.0, zdd, 0.0])
-        pos = state.start_pose.copy()
-        pos[2] = 0.0
-        return pos, zero, zero.copy()
+                return (x, z, 0.0), _ZERO3, _ZERO3
+            z, zd, zdd = settle_reference(self.gait, t, state.strike.t, z)
+            return (x, z, 0.0), (0.0, zd, 0.0), (0.0, zdd, 0.0)
+        return (float(state.start_pose[0]), float(state.start_pose[1]), 0.0), _ZERO3, _ZERO3
 
     # ---------------------------------------------------------------- impedance modes
-    def _impedance(self, inp: ControllerInput, terms: DynamicsTerms) -> np.ndarray:
+    def _impedance(self, inp: ControllerInput, q: list[float], v: list[float],
+                   terms: FloatTerms) -> list[float]:
+        """Eqs. 9, 12, 13 (free / weight-accepting leg) and 17, 19 (stance leg): 6 torques."""
         period = self.params.control_period_s
         t = inp.t
         stance = self.stance_leg
         free = other_leg(stance)
         wrench = self.filtered_wrench
         # Eq. 19: desired base acceleration
-        x0 = np.asarray(inp.q[:3], dtype=float)
-        v0 = np.asarray(inp.v[:3], dtype=float)
         ref_p, ref_v, ref_a = self._base_reference(t)
-        a0 = base_impedance_acceleration(self.base_impedance, x0 - ref_p, v0 - ref_v, ref_a,
-                                         period)
+        a0 = base_impedance_acceleration(
+            self.base_impedance, [q[i] - ref_p[i] for i in range(3)],
+            [v[i] - ref_v[i] for i in range(3)], ref_a, period)
         # Eq. 12: desired foot acceleration of the free / weight-accepting leg
         modulated = self.params.mode == 'impedance'
         role = self.legs[free].role
@@ -377,21 +386,26 @@ class WalkingController:
             # A swinging foot has no force to comply with. The only force it meets is the last
             # of its load at lift-off: yielding to it would fling the foot up and the stiffness
             # would tap it back down (lift-off chatter). Treated as a disturbance instead.
-            f_free = np.zeros(3)
+            f_free = _ZERO3
         fp, fv, fa = self._foot_reference(free, t, modulated)
-        f0 = np.array([0.0, self._weight_target(free, t), 0.0])
-        xdd = impedance_acceleration(imp, foot.pose - fp, foot.velocity - fv,
-                                     f_free - f0, fa, period)
+        w_t = self._weight_target(free, t)  # f_0 = (0, w_t, 0)
+        xdd = impedance_acceleration(
+            imp, [foot.pose[i] - fp[i] for i in range(3)],
+            [foot.velocity[i] - fv[i] for i in range(3)],
+            (f_free[0], f_free[1] - w_t, f_free[2]), fa, period)
         qdd_u = leg_acceleration_for_foot(terms, free, xdd, a0)
         tau_u = free_leg_torque(terms, free, qdd_u, a0, f_free)
         tau_c = stance_leg_torque(terms, stance, a0, wrench[stance], free, qdd_u, f_free)
-        tau_c[2] = self._cop_limited_ankle(tau_c[2], wrench[stance])
-        tau = np.zeros(6)
-        tau[np.array(leg_joint_indices(free)) - 3] = tau_u
-        tau[np.array(leg_joint_indices(stance)) - 3] = tau_c
+        tau = [0.0] * 6
+        for slot, value in zip(self._joint_slots[free], tau_u):
+            tau[slot] = value
+        for slot, value in zip(self._joint_slots[stance], tau_c):
+            tau[slot] = value
+        ankle = self._joint_slots[stance][2]
+        tau[ankle] = self._cop_limited_ankle(tau[ankle], wrench[stance])
         return tau
 
-    def _cop_limited_ankle(self, tau_ankle: float, wrench: np.ndarray) -> float:
+    def _cop_limited_ankle(self, tau_ankle: float, wrench: Sequence[float]) -> float:
         """Clip a stance ankle torque so that the centre of pressure stays on the sole.
 
         A foot resting on its pads balances the ankle torque with the pad moment about the ankle,
@@ -401,81 +415,92 @@ class WalkingController:
         half = 0.5 * self.model.params.foot_length - self.params.cop_margin_m
         fz = max(float(wrench[1]), 0.0)
         limit = fz * max(half, 0.0) + abs(float(wrench[0])) * self.model.params.ankle_height
-        return float(np.clip(tau_ankle, -limit, limit))
+        return min(max(float(tau_ankle), -limit), limit)
 
     # ---------------------------------------------------------------- computed torque
-    def _desired_joints(self, t: float, base: np.ndarray,
-                        stance_pose: np.ndarray) -> np.ndarray:
-        """Joint references: inverse kinematics of the planned base and feet.
+    def _desired_joints(self, t: float, base: Sequence[float],
+                        stance_pose: Sequence[float]) -> list[float]:
+        """Joint references (9 float): inverse kinematics of the planned base and feet.
 
         The stance foot is taken where it is (measured ``stance_pose``): the joint targets then
         carry the base-pose error, which the joints alone cannot see when the whole robot tips
         on its compliant pads.
         """
-        q = np.zeros(9)
-        q[:3] = base
+        q = [float(base[0]), float(base[1]), float(base[2])] + [0.0] * 6
         for leg in LEGS:
             state = self.legs[leg]
             if state.role == STANCE:
-                pose = stance_pose.copy()
-                pose[2] = 0.0  # the sole should be flat: its tilt on the pads is an error
+                # the sole should be flat: its tilt on the pads is an error
+                pose = (float(stance_pose[0]), float(stance_pose[1]), 0.0)
             else:
-                pose = self._foot_reference(leg, t, modulated=False)[0]
-                pose[2] = 0.0
-            q[list(leg_joint_indices(leg))] = leg_inverse_kinematics(
-                self.model.params, tuple(base), tuple(pose))
+                ref = self._foot_reference(leg, t, modulated=False)[0]
+                pose = (ref[0], ref[1], 0.0)
+            i, j, k = leg_joint_indices(leg)
+            q[i], q[j], q[k] = leg_inverse_kinematics(self.model.params, tuple(q[:3]), pose)
         return q
 
-    def _computed_torque(self, inp: ControllerInput, terms: DynamicsTerms) -> np.ndarray:
+    def _computed_torque(self, inp: ControllerInput, q: list[float], v: list[float],
+                         terms: FloatTerms) -> list[float]:
+        """The paper's baseline: joint-space computed torque (Eqs. 5-7 inverted) + joint PD."""
         p = self.params
         t = inp.t
-        period = p.control_period_s
+        delta = p.control_period_s
         ref_p, ref_v, ref_a = self._base_reference(t)
-        delta = period
+        stance = self.stance_leg
+        free = other_leg(stance)
         try:
-            stance_pose = terms.feet[self.stance_leg].pose
+            stance_pose = terms.feet[stance].pose
             q_d = self._desired_joints(t, ref_p, stance_pose)
-            q_p = self._desired_joints(t + delta, ref_p + delta * ref_v, stance_pose)
-            q_m = self._desired_joints(t - delta, ref_p - delta * ref_v, stance_pose)
+            q_p = self._desired_joints(t + delta, [ref_p[i] + delta * ref_v[i] for i in range(3)],
+                                       stance_pose)
+            q_m = self._desired_joints(t - delta, [ref_p[i] - delta * ref_v[i] for i in range(3)],
+                                       stance_pose)
         except UnreachableError:
-            return self.last_tau.copy()
-        qd_d = (q_p - q_m) / (2 * delta)
-        qdd_d = (q_p - 2 * q_d + q_m) / (delta * delta)
-        qd_d[:3], qdd_d[:3] = ref_v, ref_a
-        w = np.zeros(9)
-        for leg in LEGS:
-            w[list(leg_joint_indices(leg))] = (p.ct_natural_frequency
-                                               if self.legs[leg].role == STANCE
-                                               else p.ct_swing_natural_frequency)
-        kp = w * w
-        kd = 2.0 * p.ct_damping_ratio * w
-        q = np.asarray(inp.q, dtype=float)
-        v = np.asarray(inp.v, dtype=float)
+            return self.last_tau.tolist()
+        # central differences of the joint references; the base's are planned
+        qd_d = list(ref_v) + [(a - b) / (2 * delta) for a, b in zip(q_p[3:], q_m[3:])]
+        qdd_star = list(ref_a) + [(a - 2 * b + c) / (delta * delta)
+                                  for a, b, c in zip(q_p[3:], q_d[3:], q_m[3:])]
         # Feed-forward: floating-base inverse dynamics along the planned joint accelerations, with
         # the stance sole as the root (the base acceleration keeps it still). Feedback: joint PD
         # scaled by each leg chain's inertia H (Eqs. 5-6). Putting the PD inside the root-based
         # inverse dynamics would reflect the whole robot's inertia onto the light foot resting on
         # its compliant pad: that loop is unstable at 1 kHz.
-        stance = self.stance_leg
-        free = other_leg(stance)
-        c = list(leg_joint_indices(stance))
-        jac_c = terms.feet[stance].jacobian
-        qdd_star = qdd_d.copy()
-        qdd_star[:3] = -np.linalg.solve(jac_c[:, :3], jac_c[:, c] @ qdd_star[c]
-                                        + terms.feet[stance].bias_acceleration)
-        gen = terms.mass_matrix @ qdd_star + terms.bias
+        m, h = terms.mass_matrix, terms.bias
+        c = leg_joint_indices(stance)
+        jc, ju = terms.feet[stance].jacobian, terms.feet[free].jacobian
+        ba = terms.feet[stance].bias_acceleration
+        base = solve3([jc[r][:3] for r in range(3)],
+                      [sum(jc[r][n] * qdd_star[n] for n in c) + ba[r] for r in range(3)])
+        qdd_star[:3] = [-base[0], -base[1], -base[2]]
+        gen = [sum(mi[n] * qdd_star[n] for n in range(9)) + h[i] for i, mi in enumerate(m)]
         # The other foot's contact force is the planned one (no force measurement); the stance
         # force follows from the base rows.
-        f_free = np.zeros(3)
-        if self.legs[free].role != SWING:
-            f_free[1] = self._weight_target(free, t)
-        jac_u = terms.feet[free].jacobian
-        gen -= jac_u.T @ f_free
-        f_stance = np.linalg.solve(jac_c[:, :3].T, gen[:3])
-        gen -= jac_c.T @ f_stance
-        tau = gen[3:].copy()
-        pd = kp * (q_d - q) + kd * (qd_d - v)
+        f_free = 0.0 if self.legs[free].role == SWING else self._weight_target(free, t)
+        gen = [g - ju[1][i] * f_free for i, g in enumerate(gen)]
+        f_stance = solve3([(jc[0][i], jc[1][i], jc[2][i]) for i in range(3)], gen[:3])
+        gen = [g - (jc[0][i] * f_stance[0] + jc[1][i] * f_stance[1] + jc[2][i] * f_stance[2])
+               for i, g in enumerate(gen)]
+        tau = gen[3:]
         for leg in LEGS:
-            idx = list(leg_joint_indices(leg))
-            tau[np.array(idx) - 3] += terms.mass_matrix[np.ix_(idx, idx)] @ pd[idx]
+            w = (p.ct_natural_frequency if self.legs[leg].role == STANCE
+                 else p.ct_swing_natural_frequency)
+            idx = leg_joint_indices(leg)
+            pd = [wj * wj * (q_d[n] - q[n]) + 2.0 * p.ct_damping_ratio * wj * (qd_d[n] - v[n])
+                  for wj, n in zip(w, idx)]
+            for n in idx:
+                mn = m[n]
+                tau[n - 3] += sum(mn[k] * pd_k for k, pd_k in zip(idx, pd))
         return tau
+
+
+def _floats(values: Sequence[float] | np.ndarray) -> list[float]:
+    """Plain Python floats of a 1-D array or sequence (arithmetic on them is the fast path)."""
+    if isinstance(values, np.ndarray):
+        return values.astype(float, copy=False).tolist()
+    return [float(x) for x in values]
+
+
+def _pose(terms: FloatTerms | DynamicsTerms, leg: str) -> np.ndarray:
+    """A copy (3,) of the sole pose of ``leg`` (remembered at events; not a per-tick path)."""
+    return np.array(terms.feet[leg].pose, dtype=float)

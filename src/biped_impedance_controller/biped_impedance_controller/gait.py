@@ -119,8 +119,10 @@ def eval_quintic(c: tuple[float, ...], t: float) -> tuple[float, float, float]:
 
 def swing_reference(params: GaitParams, t: float, t_lift: float, t_land: float,
                     start: tuple[float, float], x_target: float, z_touch: float,
-                    height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    height: float) -> tuple[tuple[float, float, float], ...]:
     """Sole-centre reference ``(x, z, pitch)`` of a swinging foot: position, velocity, accel.
+
+    Returns three tuples of 3 float (plain floats: evaluated every control tick).
 
     The foot first rises (for ``horizontal_start_fraction`` of the swing, so a toe next to a
     higher ground edge clears it), moves horizontally to ``x_target`` until
@@ -134,37 +136,29 @@ def swing_reference(params: GaitParams, t: float, t_lift: float, t_land: float,
     x0, z0 = start
     duration = max(t_land - t_lift, 1e-3)
     tau = t - t_lift
-    pos = np.zeros(3)
-    vel = np.zeros(3)
-    acc = np.zeros(3)
+    if tau <= 0.0:
+        return (x0, z0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     t_0 = params.horizontal_start_fraction * duration
     t_h = params.horizontal_fraction * duration
-    if tau <= 0.0:
-        pos[0], pos[1] = x0, z0
-        return pos, vel, acc
     if tau <= t_0:
-        pos[0] = x0
+        x, vx, ax = x0, 0.0, 0.0
     elif tau < t_h:
-        pos[0], vel[0], acc[0] = eval_quintic(quintic(x0, 0, 0, x_target, 0, 0, t_h - t_0),
-                                              tau - t_0)
+        x, vx, ax = eval_quintic(quintic(x0, 0, 0, x_target, 0, 0, t_h - t_0), tau - t_0)
     else:
-        pos[0] = x_target
+        x, vx, ax = x_target, 0.0, 0.0
     apex = max(z0, z_touch) + height
     half = 0.5 * duration
     v_td = params.touchdown_speed_m_s
     if tau < half:
-        pos[1], vel[1], acc[1] = eval_quintic(quintic(z0, 0, 0, apex, 0, 0, half), tau)
+        z, vz, az = eval_quintic(quintic(z0, 0, 0, apex, 0, 0, half), tau)
     elif tau < duration:
-        pos[1], vel[1], acc[1] = eval_quintic(
-            quintic(apex, 0, 0, z_touch, -v_td, 0, half), tau - half)
+        z, vz, az = eval_quintic(quintic(apex, 0, 0, z_touch, -v_td, 0, half), tau - half)
     else:
         floor = z_touch - params.max_reach_below_m
-        z = z_touch - v_td * (tau - duration)
-        if z > floor:
-            pos[1], vel[1] = z, -v_td
-        else:
-            pos[1] = floor
-    return pos, vel, acc
+        z, vz, az = z_touch - v_td * (tau - duration), -v_td, 0.0
+        if z <= floor:
+            z, vz = floor, 0.0
+    return (x, z, 0.0), (vx, vz, 0.0), (ax, az, 0.0)
 
 
 def settle_reference(params: GaitParams, t: float, t_strike: float,

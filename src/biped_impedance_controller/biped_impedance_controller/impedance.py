@@ -16,7 +16,9 @@ which is stable for every positive ``M, B, K`` and reduces to Eq. 12 as ``T -> 0
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from math import sqrt
+from typing import Sequence
 
 import numpy as np
 
@@ -52,45 +54,61 @@ class Impedance:
     @property
     def damping(self) -> np.ndarray:
         """``B = 2 zeta sqrt(M K)``, shape (3,) [N s/m, N s/m, N m s/rad]."""
-        return np.array([2.0 * z * sqrt(m * k) for m, k, z in
-                         zip(self.mass, self.stiffness, self.damping_ratio)])
+        return np.array(self.damping_values)
+
+    @cached_property
+    def damping_values(self) -> tuple[float, float, float]:
+        """``B`` as plain floats (computed once: the control tick reads it)."""
+        b = tuple(2.0 * float(z) * sqrt(float(m) * float(k)) for m, k, z in
+                  zip(self.mass, self.stiffness, self.damping_ratio))
+        return b[0], b[1], b[2]
+
+    def implicit_gains(self, period: float) -> tuple[tuple[float, ...], ...]:
+        """``(M, B, K, 1 / (M + T B + T^2 K))`` per axis for :func:`impedance_acceleration`."""
+        cache = self.__dict__.setdefault('_gains', {})
+        gains = cache.get(period)
+        if gains is None:
+            gains = tuple((float(m), b, float(k), 1.0 / (m + period * b + period * period * k))
+                          for m, b, k in zip(self.mass, self.damping_values, self.stiffness))
+            cache[period] = gains
+        return gains
 
     def with_damping_ratio(self, zeta: tuple[float, float, float]) -> 'Impedance':
         """The same mass and stiffness with another damping ratio (the modulation)."""
         return Impedance(self.mass, self.stiffness, zeta)
 
 
-def impedance_acceleration(imp: Impedance, error: np.ndarray, error_rate: np.ndarray,
-                           force_error: np.ndarray, reference_acceleration: np.ndarray,
-                           period: float) -> np.ndarray:
+def impedance_acceleration(imp: Impedance, error: Sequence[float], error_rate: Sequence[float],
+                           force_error: Sequence[float], reference_acceleration: Sequence[float],
+                           period: float) -> tuple[float, float, float]:
     """Task acceleration realising the impedance of Eq. 11 over one control period (Eq. 12).
 
     Parameters
     ----------
     imp : Impedance
-    error : ndarray, shape (3,)
+    error : sequence of 3 float
         ``x - x_d`` [m, m, rad].
-    error_rate : ndarray, shape (3,)
+    error_rate : sequence of 3 float
         ``x_dot - x_dot_d``.
-    force_error : ndarray, shape (3,)
+    force_error : sequence of 3 float
         Right-hand side of Eq. 11: measured external force on the foot minus the reference
         force ``f_0`` [N, N, N m].
-    reference_acceleration : ndarray, shape (3,)
+    reference_acceleration : sequence of 3 float
         ``x_dd_d`` (Eq. 12 keeps it; Eq. 13 sets it to zero).
     period : float
         Control period ``T`` [s]; ``0`` gives the continuous-time Eq. 12.
 
     Returns
     -------
-    ndarray, shape (3,)
-        ``x_dd``: the commanded task acceleration.
+    tuple of 3 float
+        ``x_dd``: the commanded task acceleration (plain floats: a control-tick hot path).
     """
-    m = np.asarray(imp.mass)
-    k = np.asarray(imp.stiffness)
-    b = imp.damping
     t = period
-    numerator = force_error - b * error_rate - k * (error + t * error_rate)
-    return reference_acceleration + numerator / (m + t * b + t * t * k)
+    out = []
+    for (_, b, k, inv), e, ed, f, a in zip(imp.implicit_gains(period), error, error_rate,
+                                           force_error, reference_acceleration):
+        out.append(a + (f - b * ed - k * (e + t * ed)) * inv)
+    return out[0], out[1], out[2]
 
 
 def explicit_impedance_acceleration(imp: Impedance, error: np.ndarray, error_rate: np.ndarray,
@@ -102,12 +120,13 @@ def explicit_impedance_acceleration(imp: Impedance, error: np.ndarray, error_rat
                                      - np.asarray(imp.stiffness) * error) / m
 
 
-def base_impedance_acceleration(imp: Impedance, error: np.ndarray, error_rate: np.ndarray,
-                                reference_acceleration: np.ndarray,
-                                period: float) -> np.ndarray:
+def base_impedance_acceleration(imp: Impedance, error: Sequence[float],
+                                error_rate: Sequence[float],
+                                reference_acceleration: Sequence[float],
+                                period: float) -> tuple[float, float, float]:
     """Desired base-link acceleration ``a_0`` of Eq. 19 (Eq. 18 has no external force term)."""
-    return impedance_acceleration(imp, error, error_rate, np.zeros(3), reference_acceleration,
-                                  period)
+    return impedance_acceleration(imp, error, error_rate, (0.0, 0.0, 0.0),
+                                  reference_acceleration, period)
 
 
 def critically_damped(mass: tuple[float, float, float],

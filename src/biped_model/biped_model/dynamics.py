@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from math import cos, sin
+from typing import Sequence
 
 import numpy as np
 
@@ -95,6 +96,43 @@ class DynamicsTerms:
     feet: dict[str, FootFrame]
 
 
+@dataclass(slots=True)
+class SoleKinematics:
+    """:class:`FootFrame` as plain floats (the controller's hot path; no numpy calls).
+
+    Attributes
+    ----------
+    pose, velocity, bias_acceleration : tuple of 3 float
+        As in :class:`FootFrame`.
+    jacobian : tuple of 3 sequences of 9 float
+        Rows ``d x / d q``, ``d z / d q``, ``d pitch / d q``.
+    """
+
+    pose: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    jacobian: tuple[Sequence[float], Sequence[float], Sequence[float]]
+    bias_acceleration: tuple[float, float, float]
+
+
+@dataclass(slots=True)
+class FloatTerms:
+    """:class:`DynamicsTerms` without the pad points, as plain Python lists.
+
+    Attributes
+    ----------
+    mass_matrix : list of 9 lists of 9 float
+        ``M(q)``, indexed ``mass_matrix[i][j]``.
+    bias : list of 9 float
+        ``h(q, qd)``.
+    feet : dict[str, SoleKinematics]
+        Sole frames keyed by leg.
+    """
+
+    mass_matrix: list[list[float]]
+    bias: list[float]
+    feet: dict[str, SoleKinematics]
+
+
 #: parent of each generalized coordinate in the kinematic tree (x_b -> z_b -> theta_b -> legs);
 #: ``M`` (and ``M`` plus pad terms of one foot) is nonzero only between a coordinate and its
 #: ancestors, which the sparse LTDL factorisation in ``biped_sim.integrator`` exploits.
@@ -130,6 +168,8 @@ class BipedModel:
             for depth in range(3):
                 jw[k + depth, first:first + depth + 1] = 1.0
         self.angular_jacobian = jw  # (7, 9): constant in the plane
+        # sole pitch rows of the left and right foot, as tuples for float_terms
+        self._angular_rows = (tuple(jw[3].tolist()), tuple(jw[6].tolist()))
         # plain floats for the kernel (attribute look-ups on a frozen dataclass are slow)
         self._c = (p.thigh_length, p.shank_length, 0.5 * p.foot_length, p.ankle_height,
                    p.base_com_height, p.foot_com_depth,
@@ -316,6 +356,24 @@ class BipedModel:
                 heel=pts[2 * leg_i, :2].copy(), toe=pts[2 * leg_i + 1, :2].copy())
         return DynamicsTerms(np.array(mm), np.array(h), pts[:, :2].copy(), pts[:, 2:].copy(),
                              pts_jac, frames)
+
+    def float_terms(self, q: Sequence[float], v: Sequence[float]) -> FloatTerms:
+        """Mass matrix, bias and sole kinematics at ``(q, v)`` as plain floats.
+
+        The same numbers as :meth:`terms` (one kernel), without building ~20 small numpy arrays:
+        for callers that do a few dozen multiply-adds with them per control tick.
+
+        Parameters
+        ----------
+        q, v : sequence of float, length 9
+        """
+        mm, h, _, feet = self.kernel(q, v, with_feet=True)
+        frames = {}
+        for leg_i, (leg, foot) in enumerate(zip(LEGS, feet)):
+            x, z, phi, vx, vz, w, jx, jz, ax, az = foot
+            frames[leg] = SoleKinematics((x, z, phi), (vx, vz, w),
+                                         (jx, jz, self._angular_rows[leg_i]), (ax, az, 0.0))
+        return FloatTerms(mm, h, frames)
 
     def static_joint_torques(self, q: np.ndarray, point_forces: np.ndarray) -> np.ndarray:
         """Joint torques holding the robot still under gravity and given pad forces.

@@ -286,6 +286,7 @@ class Simulator:
         self._k = 0
         self._x_org = [None, None]
         self._tau = [0.0] * NJ
+        self._kernel_cache = None
 
     # ------------------------------------------------------------------ stepping
     def _saturate(self, tau) -> list[float]:
@@ -316,7 +317,7 @@ class Simulator:
         prm = self.params
         dt = prm.dt
         q, v = self._q, self._v
-        mm, h, points, _ = self.model.kernel(q, v, prm.gravity)
+        mm, h, points, _ = self._kernel_at_state()
         pads = evaluate_pads(points, self.ground.height, self.pad, self._x_org)
         t0, t1, t2, t3, t4, t5 = self._tau
         force = [-h[0], -h[1], -h[2], t0 - h[3], t1 - h[4], t2 - h[5], t3 - h[6], t4 - h[7],
@@ -360,11 +361,24 @@ class Simulator:
         self._x_org = pads.x_org
         self._k += 1
 
+    def _kernel_at_state(self):
+        """``model.kernel`` at the current state, computed once per state.
+
+        A control tick reads the sensors (:meth:`contact_reading`) at the state the next step
+        starts from: both use the same kernel. The state lists are replaced, never mutated, by
+        a step or :meth:`reset`, so their identity tells whether the cache is current.
+        """
+        cache = self._kernel_cache
+        if cache is not None and cache[0] is self._q and cache[1] is self._v:
+            return cache[2]
+        out = self.model.kernel(self._q, self._v, self.params.gravity, with_feet=True)
+        self._kernel_cache = (self._q, self._v, out)
+        return out
+
     # ------------------------------------------------------------------ sensing
     def contact_reading(self) -> ContactReading:
         """Pad compressions, forces and per-foot wrenches at the current state."""
-        _, _, points, feet = self.model.kernel(self._q, self._v, self.params.gravity,
-                                               with_feet=True)
+        _, _, points, feet = self._kernel_at_state()
         pads = evaluate_pads(points, self.ground.height, self.pad, self._x_org)
         fv = [pads.vertical[i][0] for i in range(4)]
         fh = [0.0 if pads.horizontal[k] is None else pads.horizontal[k][0] for k in (0, 1)]
