@@ -215,10 +215,10 @@ class WalkingController:
                 # a stretched leg: its 3x3 Jacobian block is singular for this one tick
                 self.singular_ticks += 1
                 tau = self.last_tau.tolist()
-        if not all(isfinite(x) for x in tau):
+        if not isfinite(sum(tau)) and not all(isfinite(x) for x in tau):
             tau = [0.0] * 6
         limit = self.params.torque_limit
-        if any(abs(x) > limit for x in tau):
+        if max(tau) > limit or min(tau) < -limit:
             self.clipped_ticks += 1
             tau = [min(max(x, -limit), limit) for x in tau]
         self.last_tau = np.array(tau, dtype=float)
@@ -473,7 +473,7 @@ class WalkingController:
         base = solve3([jc[r][:3] for r in range(3)],
                       [sum(jc[r][n] * qdd_star[n] for n in c) + ba[r] for r in range(3)])
         qdd_star[:3] = [-base[0], -base[1], -base[2]]
-        gen = [sum(mi[n] * qdd_star[n] for n in range(9)) + h[i] for i, mi in enumerate(m)]
+        gen = _mass_times(m, qdd_star, h)
         # The other foot's contact force is the planned one (no force measurement); the stance
         # force follows from the base rows.
         f_free = 0.0 if self.legs[free].role == SWING else self._weight_target(free, t)
@@ -486,11 +486,13 @@ class WalkingController:
             w = (p.ct_natural_frequency if self.legs[leg].role == STANCE
                  else p.ct_swing_natural_frequency)
             idx = leg_joint_indices(leg)
-            pd = [wj * wj * (q_d[n] - q[n]) + 2.0 * p.ct_damping_ratio * wj * (qd_d[n] - v[n])
-                  for wj, n in zip(w, idx)]
+            i, j, k = idx
+            zeta2 = 2.0 * p.ct_damping_ratio
+            pi_, pj, pk = (wn * wn * (q_d[n] - q[n]) + zeta2 * wn * (qd_d[n] - v[n])
+                           for wn, n in zip(w, idx))
             for n in idx:
                 mn = m[n]
-                tau[n - 3] += sum(mn[k] * pd_k for k, pd_k in zip(idx, pd))
+                tau[n - 3] += mn[i] * pi_ + mn[j] * pj + mn[k] * pk
         return tau
 
 
@@ -499,6 +501,18 @@ def _floats(values: Sequence[float] | np.ndarray) -> list[float]:
     if isinstance(values, np.ndarray):
         return values.astype(float, copy=False).tolist()
     return [float(x) for x in values]
+
+
+def _mass_times(m: list[list[float]], a: list[float], h: list[float]) -> list[float]:
+    """``M a + h`` (9 float), skipping the blocks that are zero between the two legs."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
+    out = []
+    for i, mi in enumerate(m):
+        base = mi[0] * a0 + mi[1] * a1 + mi[2] * a2 + h[i]
+        left = mi[3] * a3 + mi[4] * a4 + mi[5] * a5
+        right = mi[6] * a6 + mi[7] * a7 + mi[8] * a8
+        out.append(base + (left + right if i < 3 else left if i < 6 else right))
+    return out
 
 
 def _pose(terms: FloatTerms | DynamicsTerms, leg: str) -> np.ndarray:
