@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 3000000000
-    message_count: 24036
+    message_count: 24046
     path: flat_computed_torque.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 24036
+  message_count: 24046
   relative_file_paths:
   - flat_computed_torque.mcap
   ros_distro: rosbags
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 16
+  - message_count: 26
     topic_metadata:
       name: /sim/status
       offered_qos_profiles:

@@ -2,8 +2,8 @@ scenario: flat
 controller: computed_torque
 recorder:
   bag: bags/reference/flat_computed_torque
-  wall_s: 11.254
-  total: 24036
+  wall_s: 17.117
+  total: 24046
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -38,12 +38,12 @@ recorder:
       count: 3001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 16
+      count: 26
 duration_s: 3.0
 sim_mode: lockstep
 composed: false
-wall_s: 10.135
-ros_domain_id: 148
+wall_s: 16.166
+ros_domain_id: 64
 parameters:
   biped_sim:
     ros__parameters:
@@ -77,3 +77,7 @@ parameters:
         pad_thickness_m: 0.01
         stance_compression_m: 0.002
         plan_dt_s: 0.005
+      min_command_readers: 2
+  biped_gait_phase:
+    ros__parameters:
+      min_phase_readers: 2

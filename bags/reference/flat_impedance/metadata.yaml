@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 80100
+    message_count: 80104
     path: flat_impedance.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 80100
+  message_count: 80104
   relative_file_paths:
   - flat_impedance.mcap
   ros_distro: rosbags
@@ -65,7 +65,7 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       type_description_hash: 
         RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-  - message_count: 21
+  - message_count: 20
     topic_metadata:
       name: /controller/status
       offered_qos_profiles:
@@ -249,7 +249,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 60
+  - message_count: 65
     topic_metadata:
       name: /sim/status
       offered_qos_profiles:

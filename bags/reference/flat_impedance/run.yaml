@@ -2,8 +2,8 @@ scenario: flat
 controller: impedance
 recorder:
   bag: bags/reference/flat_impedance
-  wall_s: 35.124
-  total: 80100
+  wall_s: 35.968
+  total: 80104
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -11,7 +11,7 @@ recorder:
       count: 10001
     /controller/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 21
+      count: 20
     /foot_contacts:
       type: sensor_msgs/msg/JointState
       count: 10001
@@ -38,12 +38,12 @@ recorder:
       count: 10001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 60
+      count: 65
 duration_s: 10.0
 sim_mode: lockstep
 composed: false
-wall_s: 34.017
-ros_domain_id: 38
+wall_s: 34.778
+ros_domain_id: 88
 parameters:
   biped_sim:
     ros__parameters:
@@ -77,3 +77,7 @@ parameters:
         pad_thickness_m: 0.01
         stance_compression_m: 0.002
         plan_dt_s: 0.005
+      min_command_readers: 2
+  biped_gait_phase:
+    ros__parameters:
+      min_phase_readers: 2

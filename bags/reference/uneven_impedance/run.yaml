@@ -2,8 +2,8 @@ scenario: uneven
 controller: impedance
 recorder:
   bag: bags/reference/uneven_impedance
-  wall_s: 32.563
-  total: 80096
+  wall_s: 35.555
+  total: 80103
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -11,7 +11,7 @@ recorder:
       count: 10001
     /controller/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 20
+      count: 21
     /foot_contacts:
       type: sensor_msgs/msg/JointState
       count: 10001
@@ -38,12 +38,12 @@ recorder:
       count: 10001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 58
+      count: 64
 duration_s: 10.0
 sim_mode: lockstep
 composed: false
-wall_s: 31.361
-ros_domain_id: 183
+wall_s: 34.865
+ros_domain_id: 35
 parameters:
   biped_sim:
     ros__parameters:
@@ -81,3 +81,7 @@ parameters:
         pad_thickness_m: 0.01
         stance_compression_m: 0.002
         plan_dt_s: 0.005
+      min_command_readers: 2
+  biped_gait_phase:
+    ros__parameters:
+      min_phase_readers: 2
