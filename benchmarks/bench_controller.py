@@ -3,7 +3,8 @@
 The inputs of a pure closed-loop run (biped_bringup.core_loop) are recorded, then a fresh
 WalkingController is timed on them, tick by tick, with two clocks: wall (perf_counter) and the
 thread's CPU time (thread_time_ns), which leaves out the time other processes of a loaded
-machine take from us.
+machine take from us. The last column is the p99 over ticks of each tick's minimum CPU time
+over the repeats: what the tick's own work costs, without random interference.
 
     .venv/bin/python benchmarks/bench_controller.py [--duration 6] [--repeats 3]
 """
@@ -61,8 +62,8 @@ def main() -> None:
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, Python '
           f'{platform.python_version()}, load average {os.getloadavg()[0]:.1f}')
     print(f'medians over {args.repeats} repeats; us per tick')
-    print('| mode | ticks | wall median | wall p99 | CPU median | CPU p99 |')
-    print('|---|---|---|---|---|---|')
+    print('| mode | ticks | wall median | wall p99 | CPU median | CPU p99 | per-tick floor p99 |')
+    print('|---|---|---|---|---|---|---|')
     for mode, duration in (('impedance', args.duration),
                            ('impedance_no_modulation', args.duration),
                            ('computed_torque', 1.5)):   # the baseline falls after ~1.9 s
@@ -71,8 +72,11 @@ def main() -> None:
         stat = {name: np.median([f(r[i]) for r in runs]) for name, i, f in (
             ('wm', 0, np.median), ('wp', 0, lambda a: np.percentile(a, 99)),
             ('cm', 1, np.median), ('cp', 1, lambda a: np.percentile(a, 99)))}
+        # The same tick's cheapest CPU time over the repeats: the work the tick itself needs,
+        # without the interrupts and cache misses that other processes cause at random ticks.
+        floor = np.min([r[1] for r in runs], axis=0)
         print(f"| {mode} | {len(runs[0][0])} | {stat['wm']:.0f} | {stat['wp']:.0f} | "
-              f"{stat['cm']:.0f} | {stat['cp']:.0f} |")
+              f"{stat['cm']:.0f} | {stat['cp']:.0f} | {np.percentile(floor, 99):.0f} |")
 
 
 if __name__ == '__main__':

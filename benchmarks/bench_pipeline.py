@@ -11,7 +11,9 @@ wall s of the simulator process (start-up included), ``steady_rtf`` = between th
 first and last progress lines (start-up excluded), ``cpu_s`` = CPU seconds of all child
 processes (a load-independent cost). The breakdown runs are instrumented
 (``pipeline_bench.instrument``) and not recorded. Goals (issue 6): 3 processes >= 1.0,
-composed >= 2.0.
+composed >= 2.0. ``--variants cdr,rclpy`` also runs every configuration with the nodes on rclpy
+message objects (``fast_cdr: false``; ``cdr``, the nodes' default, is raw subscriptions and CDR
+bytes, ``biped_common.fastcdr``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from biped_bringup.pipeline_bench import run_walk
+from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
@@ -36,8 +38,9 @@ def main() -> int:
     p.add_argument('--breakdown-duration', type=float, default=4.0,
                    help='simulated s of each instrumented run (0: no breakdown)')
     p.add_argument('--only', default='processes,composed')
-    p.add_argument('--variants', default='normal',
-                   help="comma list of normal,fast (fast: biped_bringup.fast_paths)")
+    p.add_argument('--variants', default='cdr',
+                   help='comma list of cdr,rclpy: the nodes\' message path (fast_cdr true / '
+                        'false)')
     p.add_argument('--recorder', default='off,on', help='comma list of off,on')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
@@ -45,16 +48,21 @@ def main() -> int:
     layouts = [s for s in args.only.split(',') if s]
     tmp = Path(tempfile.mkdtemp(prefix='bench_pipeline_'))
     base = ['--scenario', 'flat', '--controller', args.controller, '--quiet']
-    variants = [v == 'fast' for v in args.variants.split(',') if v]
+    variants = [v for v in args.variants.split(',') if v]
+    unknown = sorted(set(variants) - {'cdr', 'rclpy'})
+    if unknown:
+        p.error(f'--variants: unknown {unknown} (expected cdr, rclpy)')
+    sets = {'cdr': [], 'rclpy': RCLPY_MESSAGES}
     records = [r == 'on' for r in args.recorder.split(',') if r]
     runs = []
     for layout in layouts:
-        for fast in variants:
+        for variant in variants:
             for record in records:
-                tag = f"{layout}{'_fast' if fast else ''}"
+                tag = f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
                 rec = ['--bag', str(tmp / f'{tag}_bag')] if record else ['--no-record']
-                r = run_walk([*base, '--duration', str(args.duration), *rec], layout,
-                             fast=fast)
+                r = run_walk([*base, *sets[variant], '--duration', str(args.duration), *rec],
+                             layout)
+                r['messages'] = variant
                 runs.append(r)
                 print(f"{tag:14s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
                       f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s", file=sys.stderr,
@@ -62,12 +70,12 @@ def main() -> int:
     breakdowns = {}
     if args.breakdown_duration > 0:
         for layout in layouts:
-            for fast in variants:
-                tag = f"{layout}{'_fast' if fast else ''}"
+            for variant in variants:
+                tag = f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
                 probe = tmp / f'probe_{tag}'
                 probe.mkdir()
-                r = run_walk([*base, '--duration', str(args.breakdown_duration),
-                              '--no-record'], layout, probe, fast)
+                r = run_walk([*base, *sets[variant], '--duration', str(args.breakdown_duration),
+                              '--no-record'], layout, probe)
                 breakdowns[tag] = r
                 print(f"{tag:14s} instrumented: steady {r['steady_rtf']}", file=sys.stderr)
     load = os.getloadavg()
@@ -75,10 +83,10 @@ def main() -> int:
                          f'python {platform.python_version()}',
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
-    lines = ['| layout | fast paths | recorder | rtf (wall) | steady rtf | child CPU [s] |',
+    lines = ['| layout | messages | recorder | rtf (wall) | steady rtf | child CPU [s] |',
              '|---|---|---|---|---|---|']
     for r in runs:
-        lines.append(f"| {r['layout']} | {'yes' if r['fast_paths'] else 'no'} | "
+        lines.append(f"| {r['layout']} | {r['messages']} | "
                      f"{'on' if r['recorded'] else 'off'} | {r['rtf']:.3f} "
                      f"| {r['steady_rtf']} | {r['cpu_s']} |")
     if breakdowns:

@@ -28,6 +28,7 @@ biped_impedance_controller:
     cop_margin_m: 0.01
     status_period_steps: 500
     max_pending_steps: 50
+    fast_cdr: true                  # messages as CDR bytes (biped_common.fastcdr); false: rclpy
     gait:
       hip_height_m: 0.58
       stand_time_s: 0.5

@@ -2,9 +2,9 @@
 
 The strongest check of "same parameters and topics" is behavioural: a composed lockstep run
 records exactly the messages of the 3-process run of the same scenario (canonical bytes, see
-test_determinism.py). The same holds with the proposed fast paths
-(``biped_bringup.fast_paths``: raw subscriptions decoded by ``fastcdr``, states published as
-CDR bytes).
+test_determinism.py). The same holds for the nodes' two message paths: a composed run with
+``fast_cdr: false`` (rclpy message objects) records exactly the messages of the default runs
+(raw subscriptions decoded by ``biped_common.fastcdr``, messages published as CDR bytes).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import pytest
 import yaml
 
 from biped_bringup.composed import NODE_ORDER, parse_nodes
+from biped_bringup.pipeline_bench import RCLPY_MESSAGES
 from test_determinism import bag_records, differences
 
 VENV_BIN = Path(sys.executable).parent
@@ -86,10 +87,10 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
             start_new_session=True),
         **{name: subprocess.Popen(
             [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'walk', '--layout',
-             'composed', *opts, '--', *common, '--bag', str(tmp_path / name)],
+             'composed', '--', *common, *sets, '--bag', str(tmp_path / name)],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             start_new_session=True)
-           for name, opts in (('composed', []), ('composed_fast', ['--fast']))},
+           for name, sets in (('composed', []), ('composed_rclpy', RCLPY_MESSAGES))},
     }
     try:
         outputs = {k: p.communicate(timeout=240) for k, p in procs.items()}
@@ -102,10 +103,16 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
         assert p.returncode == 0, f'{k}: {outputs[k][1][-2000:]}'
     result = json.loads(outputs['composed'][0])
     assert result['layout'] == 'composed'
-    assert json.loads(outputs['composed_fast'][0])['fast_paths'] is True
+    nodes = ('sim', 'gait_phase', 'controller')
+    assert result['fast_cdr'] == dict.fromkeys(nodes, True)
+    assert json.loads(outputs['composed_rclpy'][0])['fast_cdr'] == dict.fromkeys(nodes, False)
+    run_yaml = yaml.safe_load((tmp_path / 'composed_rclpy' / 'run.yaml').read_text())
+    assert run_yaml['parameters']['biped_sim']['ros__parameters']['fast_cdr'] is False
     a = bag_records(tmp_path / 'processes')
     b = bag_records(tmp_path / 'composed')
     assert len(b['/joint_commands']) >= 800
     assert differences(a, b, max_missing=2) == []
-    # the proposed fast paths (raw subscriptions, CDR-encoded states) change nothing recorded
-    assert differences(a, bag_records(tmp_path / 'composed_fast'), max_missing=2) == []
+    # the nodes' two message paths (CDR bytes by default, rclpy objects) record the same
+    c = bag_records(tmp_path / 'composed_rclpy')
+    assert len(c['/joint_commands']) >= 800
+    assert differences(a, c, max_missing=2) == []

@@ -51,3 +51,29 @@ def test_sim_yaml_matches_defaults(load):
 def test_gait_phase_yaml_matches_defaults(load):
     values = load('biped_gait_phase.yaml', 'biped_gait_phase')
     _check(DetectorParams, values)
+
+
+#: node-level parameters whose shipped value is deliberately not the ParamSpec default
+YAML_CHOICES = {('biped_sim', 'initial.center_com')}   # the shipped robot starts balanced
+
+
+@pytest.mark.parametrize('yaml_name, node', [
+    ('biped_sim.yaml', 'biped_sim'), ('biped_gait_phase.yaml', 'biped_gait_phase'),
+    ('biped_impedance_controller.yaml', 'biped_impedance_controller')])
+def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, node):
+    # node modules import rclpy: imported here, not at the top of this pure test module
+    from biped_gait_phase import gait_phase_node
+    from biped_impedance_controller import controller_node
+    from biped_sim import sim_node
+    specs = {'biped_sim': sim_node.NODE_SPECS, 'biped_gait_phase': gait_phase_node.NODE_SPECS,
+             'biped_impedance_controller': controller_node.NODE_SPECS}[node]
+    values = load(yaml_name, node)
+    assert values.get('fast_cdr') is True, f'{yaml_name}: fast_cdr missing or not true'
+    for spec in specs:
+        value = values
+        for part in spec.name.split('.'):
+            value = value.get(part, {}) if isinstance(value, dict) else {}
+        if value == {} or (node, spec.name) in YAML_CHOICES:
+            continue   # not in the YAML: the node uses the default
+        assert _same(value, spec.default), \
+            f'{yaml_name}: {spec.name} = {value!r} != ParamSpec default {spec.default!r}'

@@ -164,7 +164,11 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         ctrl2 = sysm.start('controller', 'controller_restarted')
         back = lambda: last_values(sim_status, 'biped_sim').get('recoveries') == '1'  # noqa
         p.spin_until(back, 15.0, 'the restarted controller taking over', [sim, ctrl2])
-        k_back = latest_stamp(states)
+        # the stamp of the state the new controller's first answer ended the loss at: the status
+        # saying so carries it (the probe's latest state may lag behind on another topic)
+        k_back = min(stamp_ns(m) for m in sim_status
+                     if any(st.name == 'biped_sim' and diagnostic_values(st).get('recoveries')
+                            == '1' for st in m.status))
         fallback_at_recovery = last_values(sim_status, 'biped_sim')['fallback_steps']
         # (the probe may discover the new controller later than the simulator did)
         p.spin_until(lambda: sum(1 for m in commands if stamp_ns(m) > k_back) >= 150, 20.0,

@@ -8,7 +8,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
-from biped_common import topics
+from biped_common import fastcdr, topics
 from biped_common.conversions import (fill_joint_state, gait_phase_from_msg,
                                       heel_strikes_from_msg)
 from biped_gait_phase.detector import detect_trace
@@ -40,10 +40,15 @@ def test_replayed_force_trace(ros_env, tmp_path):
         p.spin_until(lambda: p.node.count_subscribers(topics.FOOT_CONTACTS) > 0 and
                      p.node.count_publishers(topics.GAIT_PHASE) > 0, 10.0, 'gait node', [node])
         p.spin_for(0.3)  # let the gait node discover our publisher too
+        contacts_raw = fastcdr.encode_joint_state(0, topics.CONTACT_POINT_NAMES, [0.0] * 4,
+                                                  [0.0] * 4, [80.0] * 4)
         for k in range(n):
             pub.publish(contacts_msg(k * MS, left[k], right[k]))
             p.spin_until(lambda: phases and stamp_ns(phases[-1]) == k * MS, 5.0,
                          f'/gait_phase for sample {k}', [node])
+            if k == 130:  # bytes that are no JointState: ignored, nothing answered
+                pub.publish(b'\x00\x01\x00\x00' + bytes(20))
+                pub.publish(contacts_raw[:-4])   # DDS pads to 4 bytes: cut a word
             if k == 120:
                 pub.publish(contacts_msg(k * MS, 80.0, 80.0))       # repeated stamp
                 p.spin_until(lambda: len(phases) == k + 2, 5.0, 'answer to repeat', [node])
@@ -74,6 +79,7 @@ def test_replayed_force_trace(ros_env, tmp_path):
     assert stamp_ns(strikes[0]) == 152 * MS                # confirmed after the 2 ms hold
     assert 'ignored (out of order 1, repeated 1' in stderr
     assert 'non-finite foot load ignored' in stderr
+    assert '/foot_contacts sample ignored: undecodable sensor_msgs/msg/JointState' in stderr
 
 
 def test_against_the_simulator_stand_then_lift_a_leg(ros_env, tmp_path):

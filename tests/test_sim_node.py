@@ -13,7 +13,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biped_common import topics
+from biped_common import fastcdr, topics
 from biped_common.conversions import diagnostic_values, fill_joint_state, odom_planar
 from biped_model.params import JOINT_NAMES, RobotParams
 from ros_helpers import CONFIG, NodeProcess, RosProbe, reliable, ros_args, stamp_ns
@@ -166,8 +166,9 @@ def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
     assert 's wall): applying zero_torque' in stderr
 
 
-def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path):
-    args = ros_args({'command_timeout': 5.0}, CONFIG / 'biped_sim.yaml')
+@pytest.mark.parametrize('fast_cdr', [True, False])
+def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path, fast_cdr):
+    args = ros_args({'command_timeout': 5.0, 'fast_cdr': fast_cdr}, CONFIG / 'biped_sim.yaml')
     with NodeProcess('biped_sim_node', args, ros_env, tmp_path) as sim, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable())
         p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(10))
@@ -183,6 +184,12 @@ def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path):
             fill_joint_state(JointState(), 0, names[:5] + names[:1], effort=[0.0] * 6),
             fill_joint_state(JointState(), 0, names, effort=[0.0] * 5),
         ]
+        if fast_cdr:  # bytes that are no JointState (rclpy could not take them at all)
+            good = fastcdr.encode_joint_state(0, names, effort=[1.0] * 6)
+            # cut at multiples of 4: DDS pads a payload to 4 bytes between processes, so a cut
+            # inside the last word arrives as a whole message (read, then validated, as one)
+            bad += [good[:-4], good[:20], b'\x00\x01\x00\x00', good[:4] + b'\xff' * 40,
+                    b'\x00\x00' + good[2:]]
         for msg in bad:
             pub.publish(msg)
         p.spin_until(lambda: status_values(p).get('rejected_commands') == str(len(bad)), 5.0,

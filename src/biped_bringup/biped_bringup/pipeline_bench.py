@@ -28,6 +28,10 @@ Used by ``benchmarks/bench_pipeline.py`` through the ``node`` sub-command, which
 executable (or the composed system) instrumented and writes the marks as JSON at exit::
 
     python -m biped_bringup.pipeline_bench node sim --probe-out sim.json --ros-args ...
+
+The nodes' message path is their own parameter ``fast_cdr`` (default true: raw subscriptions and
+CDR bytes, :mod:`biped_common.fastcdr`); :data:`RCLPY_MESSAGES` are the ``biped-walk`` options
+that switch all three nodes to rclpy message objects, for comparison.
 """
 
 from __future__ import annotations
@@ -47,6 +51,10 @@ from typing import Any, Callable
 import numpy as np
 
 _perf = time.perf_counter
+_NODE_NAMES = {'sim': 'biped_sim', 'gait_phase': 'biped_gait_phase',
+               'controller': 'biped_impedance_controller'}
+#: ``biped-walk`` options running every node with rclpy message objects (``fast_cdr: false``)
+RCLPY_MESSAGES = [a for key in _NODE_NAMES for a in ('--set', f'{key}:fast_cdr:=false')]
 
 #: mark name -> {stamp_ns: perf_counter seconds}; duration name -> {stamp_ns: seconds}
 MARKS: dict[str, dict[int, float]] = defaultdict(dict)
@@ -201,14 +209,12 @@ def composed_argv(param_files: list[str], executable: str | None = None) -> list
     return argv
 
 
-def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None = None,
-              fast: bool = False):
+def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None = None):
     """A :class:`biped_bringup.walk.Walk` for ``biped-walk`` arguments ``argv``, with
 
     ``layout='composed'``: the three nodes in one ``biped-system`` process (started where the
     simulator would be; the recorder stays separate), and ``probe_dir``: every node runs
-    instrumented and writes ``<key>.json`` there (merge them with :func:`load`), and ``fast``:
-    the nodes run with :func:`biped_bringup.fast_paths.apply_fast_paths`.
+    instrumented and writes ``<key>.json`` there (merge them with :func:`load`).
     """
     from biped_bringup import walk as walk_mod
 
@@ -227,12 +233,10 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
                     return None
                 node_argv = composed_argv([files[0], *self._node_configs, *files[1:]])
                 key_run = 'composed'
-            if probe_dir is not None or fast:
-                opts = ['--fast'] if fast else []
-                if probe_dir is not None:
-                    opts += ['--probe-out', str(Path(probe_dir) / f'{key}.json')]
+            if probe_dir is not None:
                 node_argv = [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'node',
-                             key_run, *opts, *node_argv[1:]]
+                             key_run, '--probe-out', str(Path(probe_dir) / f'{key}.json'),
+                             *node_argv[1:]]
             return super()._start(key, node_argv)
 
     args = walk_mod.build_parser().parse_args(argv)
@@ -255,11 +259,18 @@ def steady_rtf(sim_log: Path) -> float | None:
     return (s1 - s0) / (w1 - w0) if w1 > w0 else None
 
 
-def run_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None = None,
-             fast: bool = False) -> dict[str, Any]:
-    """Run one walk (``biped-walk`` arguments) and return wall time, real-time factors and,
-    with ``probe_dir``, the per-tick breakdown. Raises ``WalkError`` like ``biped-walk``."""
-    w = make_walk(argv, layout, probe_dir, fast)
+def fast_cdr_of(params: dict[str, Any]) -> dict[str, bool]:
+    """Each node's ``fast_cdr`` in a walk's parameter overrides (default true)."""
+    return {key: bool(params.get(name, {}).get('ros__parameters', {}).get('fast_cdr', True))
+            for key, name in _NODE_NAMES.items()}
+
+
+def run_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None = None
+             ) -> dict[str, Any]:
+    """Run one walk (``biped-walk`` arguments) and return wall time, real-time factors, the
+    nodes' ``fast_cdr`` and, with ``probe_dir``, the per-tick breakdown. Raises ``WalkError``
+    like ``biped-walk``."""
+    w = make_walk(argv, layout, probe_dir)
     cpu0 = os.times()
     try:
         w.start()
@@ -269,7 +280,7 @@ def run_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None 
     cpu1 = os.times()
     w.write_run_yaml()
     result: dict[str, Any] = {
-        'layout': layout, 'fast_paths': fast, 'recorded': w.bag is not None,
+        'layout': layout, 'fast_cdr': fast_cdr_of(w.params), 'recorded': w.bag is not None,
         'duration_s': w.args.duration,
         'wall_s': round(w.wall_s, 3), 'rtf': round(w.args.duration / w.wall_s, 3),
         'steady_rtf': steady_rtf(w.logs['sim']),
@@ -308,11 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     n = sub.add_parser('node', help='run one node (or the composed system) instrumented')
     n.add_argument('key', choices=('sim', 'gait_phase', 'controller', 'composed'))
     n.add_argument('--probe-out', type=Path, help='instrument; write the marks here')
-    n.add_argument('--fast', action='store_true', help='apply biped_bringup.fast_paths')
     w = sub.add_parser('walk', help='run a walk (biped-walk options after --), print JSON')
     w.add_argument('--layout', choices=('processes', 'composed'), default='processes')
     w.add_argument('--probe-dir', type=Path, help='instrument the nodes, write marks here')
-    w.add_argument('--fast', action='store_true', help='nodes with biped_bringup.fast_paths')
     ns, rest = p.parse_known_args(argv)
     if ns.cmd == 'walk':
         from biped_bringup.walk import WalkError
@@ -320,16 +329,13 @@ def main(argv: list[str] | None = None) -> int:
         if ns.probe_dir is not None:
             ns.probe_dir.mkdir(parents=True, exist_ok=True)
         try:
-            result = run_walk(rest, ns.layout, ns.probe_dir, ns.fast)
+            result = run_walk(rest, ns.layout, ns.probe_dir)
         except WalkError as exc:
             print(f'pipeline_bench: error: {exc}', file=sys.stderr)
             return 1
         print(json.dumps(result, indent=1))
         return 0
     nodes = {'sim', 'gait_phase', 'controller'} if ns.key == 'composed' else {ns.key}
-    if ns.fast:
-        from biped_bringup.fast_paths import apply_fast_paths
-        apply_fast_paths(nodes)
     if ns.probe_out is not None:
         instrument(nodes)
         atexit.register(dump, ns.probe_out)

@@ -9,7 +9,13 @@ again with the unchanged phases, an older stamp is dropped with a throttled warn
 Faults (docs/faults.md): no ``/foot_contacts`` for ``state_timeout_s`` wall seconds is logged
 once (the simulator is gone; nothing is published meanwhile, since every /gait_phase answers a
 received sample); a stamp going back to 0, or back after such a silence, is a new simulator
-run: the detector starts afresh.
+run: the detector starts afresh. Bytes on ``/foot_contacts`` that are no JointState, like a
+sample without the contact names, are ignored with a throttled warning.
+
+Messages (``fast_cdr``, default true): ``/foot_contacts`` is taken raw and decoded by
+:mod:`biped_common.fastcdr`, and ``/gait_phase`` is published as CDR bytes written there,
+instead of rclpy message objects (docs/performance.md); the messages are the same.
+``fast_cdr: false`` uses rclpy messages.
 """
 
 from __future__ import annotations
@@ -22,8 +28,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from biped_common import topics
-from biped_common.conversions import foot_loads, set_stamp, stamp_to_ns
+from biped_common import fastcdr, topics
+from biped_common.conversions import MessageError, foot_loads, set_stamp, stamp_to_ns
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
                                      default_use_sim_time, specs_for_dataclass)
@@ -48,7 +54,10 @@ NODE_SPECS = [ParamSpec('min_phase_readers', 1, 'before the first /gait_phase, w
                         'until this many readers are matched (2 with a recorder)', low=0,
                         high=100),
               ParamSpec('state_timeout_s', 1.0, 'wall time without /foot_contacts after which '
-                        'the simulator is reported gone [s]', low=1e-3, high=3600.0)]
+                        'the simulator is reported gone [s]', low=1e-3, high=3600.0),
+              ParamSpec('fast_cdr', True, 'decode /foot_contacts from raw bytes and publish '
+                        '/gait_phase as CDR bytes (biped_common.fastcdr); false: rclpy message '
+                        'objects (same messages, slower)')]
 _VALUE_KEYS = ('contact', 'load_n', 'time_in_phase_s', 'liftoffs', 'liftoffs_total')
 
 
@@ -64,6 +73,7 @@ class GaitPhaseNode(Node):
         self._last_ns: int | None = None
         self._state_timeout = values['state_timeout_s']
         self._min_phase_readers = values['min_phase_readers']
+        self.fast_cdr: bool = values['fast_cdr']
         self._phase_published = False
         self._last_wall: float | None = None
         self._lost = False
@@ -81,8 +91,12 @@ class GaitPhaseNode(Node):
             status.values = [KeyValue(key=k, value='') for k in _VALUE_KEYS]
             self._statuses[leg] = status
         self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
-        self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts,
-                                 LOCKSTEP_QOS)
+        if self.fast_cdr:
+            self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts_cdr,
+                                     LOCKSTEP_QOS, raw=True)
+        else:
+            self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts,
+                                     LOCKSTEP_QOS)
         # Wall clock: with use_sim_time a ROS timer would stop with the simulator's /clock.
         self.create_timer(min(0.1, self._state_timeout / 2.0), self._on_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -101,6 +115,16 @@ class GaitPhaseNode(Node):
             self.get_logger().warning(
                 f'no /foot_contacts for {self._state_timeout} s (last t = {last:.3f} s): '
                 'simulator gone? publishing nothing until samples return')
+
+    def _on_contacts_cdr(self, data: bytes) -> None:
+        """``/foot_contacts`` as raw bytes (fast_cdr): decode, then :meth:`_on_contacts`."""
+        try:
+            msg = fastcdr.decode_joint_state(data)
+        except MessageError as exc:
+            self.get_logger().warning(f'/foot_contacts sample ignored: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._on_contacts(msg)
 
     def _on_contacts(self, msg: JointState) -> None:
         ns = stamp_to_ns(msg.header.stamp)
@@ -142,28 +166,35 @@ class GaitPhaseNode(Node):
                 throttle_duration_sec=1.0)
         self._publish_phase(ns, out)
         if out.heel_strikes:
-            self._publish_strikes(msg, out)
+            self._publish_strikes(ns, out)
 
     def _publish_phase(self, ns: int, out: DetectorOutput) -> None:
-        set_stamp(self._phase_msg.header.stamp, ns)
+        statuses = []   # (level, name, phase, hardware_id, values) per leg
         for leg in LEGS:
             state = out.legs[leg]
             status = self._statuses[leg]
-            status.message = state.phase.value
-            kv = status.values
-            kv[0].value = 'true' if state.contact else 'false'
-            kv[1].value = repr(state.load_n)
-            kv[2].value = repr(state.time_in_phase_s)
-            kv[3].value = str(state.liftoffs)
-            kv[4].value = str(state.liftoffs_total)
+            texts = ('true' if state.contact else 'false', repr(state.load_n),
+                     repr(state.time_in_phase_s), str(state.liftoffs), str(state.liftoffs_total))
+            statuses.append((status.level, status.name, state.phase.value, status.hardware_id,
+                             tuple(zip(_VALUE_KEYS, texts))))
+        if self.fast_cdr:
+            data = fastcdr.encode_diagnostic_array(ns, statuses)
+        else:
+            set_stamp(self._phase_msg.header.stamp, ns)
+            for leg, (_, _, phase, _, values) in zip(LEGS, statuses):
+                status = self._statuses[leg]
+                status.message = phase
+                for kv, (_, text) in zip(status.values, values):
+                    kv.value = text
+            data = self._phase_msg
         if not self._phase_published:
             self._phase_published = True
             wait_for_readers(self._pub_phase, self._min_phase_readers)
-        self._pub_phase.publish(self._phase_msg)
+        self._pub_phase.publish(data)
 
-    def _publish_strikes(self, msg: JointState, out: DetectorOutput) -> None:
+    def _publish_strikes(self, ns: int, out: DetectorOutput) -> None:
         arr = DiagnosticArray()
-        arr.header.stamp = msg.header.stamp
+        set_stamp(arr.header.stamp, ns)
         arr.status = [
             DiagnosticStatus(level=DiagnosticStatus.OK, name=topics.LEG_STATUS_NAME[e.leg],
                              message='heel_strike', hardware_id=f'{e.leg}_foot_force',

@@ -22,12 +22,20 @@ Faults (docs/faults.md), each logged once per episode and counted on ``/controll
   then the joint hold is latched (resuming a gait whose plan ran on is not safe);
 * ``test_drop_fraction`` > 0 (testing only): that fraction of commands is computed but not
   published, to exercise the simulator's realtime missed-deadline handling.
+
+Messages (``fast_cdr``, default true): the five inputs are taken raw and decoded by
+:mod:`biped_common.fastcdr`, and ``/joint_commands`` is published as CDR bytes written there,
+instead of rclpy message objects (docs/performance.md); the messages are the same.
+``fast_cdr: false`` uses rclpy messages. An input whose bytes do not decode counts as an invalid
+input: its step (known from the leading stamp) is answered with zero torque like a step with
+invalid values; without even a readable stamp it is counted and dropped.
 """
 
 from __future__ import annotations
 
 import random
 import time
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -38,8 +46,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from biped_common import topics
-from biped_common.conversions import controller_measurements, fill_joint_state, stamp_to_ns
+from biped_common import fastcdr, topics
+from biped_common.conversions import (MessageError, controller_measurements, fill_joint_state,
+                                      stamp_to_ns)
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
@@ -150,7 +159,22 @@ NODE_SPECS = [
               'not published (fault injection for realtime mode)', low=0.0, high=0.9),
     ParamSpec('test_drop_seed', 1, 'random seed of test_drop_fraction', low=0,
               high=2 ** 31 - 1),
+    ParamSpec('fast_cdr', True, 'decode the five inputs from raw bytes and publish '
+              '/joint_commands as CDR bytes (biped_common.fastcdr); false: rclpy message '
+              'objects (same messages, slower)'),
 ]
+
+
+class _Undecodable:
+    """Stands in for an input whose bytes did not decode, under the stamp they start with: the
+    step is then answered like one with invalid values (zero torque, ``invalid_inputs``)."""
+
+    __slots__ = ('header', 'error')
+
+    def __init__(self, stamp_ns: int, error: str) -> None:
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        self.header = SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec))
+        self.error = error
 
 
 def joint_hold_torque(q_hold: np.ndarray, q: np.ndarray, v: np.ndarray,
@@ -185,6 +209,7 @@ class ControllerNode(Node):
         self.gait = build_dataclass(GaitParams, g_specs, values)
         self.values = values
         self.status_period = int(values['status_period_steps'])
+        self.fast_cdr: bool = values['fast_cdr']
         self.max_pending = int(values['max_pending_steps'])
         self.controller = WalkingController(self.params, self.gait)
         self.pending: dict[int, dict[str, Any]] = {}
@@ -207,16 +232,24 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos)
         self.status_pub = self.create_publisher(DiagnosticArray, topics.CONTROLLER_STATUS,
                                                 STATUS_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES,
-                                 lambda m: self._on_input('joint_states', m), qos)
-        self.create_subscription(Odometry, topics.GROUND_TRUTH_ODOM,
-                                 lambda m: self._on_input('odom', m), qos)
-        self.create_subscription(WrenchStamped, topics.FOOT_WRENCH['left'],
-                                 lambda m: self._on_input('left_wrench', m), qos)
-        self.create_subscription(WrenchStamped, topics.FOOT_WRENCH['right'],
-                                 lambda m: self._on_input('right_wrench', m), qos)
-        self.create_subscription(DiagnosticArray, topics.GAIT_PHASE,
-                                 lambda m: self._on_input('gait_phase', m), qos)
+        inputs = (
+            ('joint_states', JointState, topics.JOINT_STATES, fastcdr.decode_joint_state),
+            ('odom', Odometry, topics.GROUND_TRUTH_ODOM, fastcdr.decode_odometry),
+            ('left_wrench', WrenchStamped, topics.FOOT_WRENCH['left'],
+             fastcdr.decode_wrench_stamped),
+            ('right_wrench', WrenchStamped, topics.FOOT_WRENCH['right'],
+             fastcdr.decode_wrench_stamped),
+            ('gait_phase', DiagnosticArray, topics.GAIT_PHASE, fastcdr.decode_diagnostic_array),
+        )
+        for kind, msg_type, topic, decode in inputs:
+            if self.fast_cdr:
+                self.create_subscription(
+                    msg_type, topic,
+                    lambda data, k=kind, d=decode: self._on_cdr_input(k, d, data), qos,
+                    raw=True)
+            else:
+                self.create_subscription(msg_type, topic,
+                                         lambda m, k=kind: self._on_input(k, m), qos)
         # Wall-clock watchdog: with use_sim_time a ROS timer stops with the simulator's /clock.
         self.create_timer(_WATCHDOG_S, self._on_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -240,6 +273,19 @@ class ControllerNode(Node):
         if now - self._last_warn > 1.0:
             self._last_warn = now
             self.get_logger().warning(text)
+
+    def _on_cdr_input(self, kind: str, decode: Any, data: bytes) -> None:
+        """An input as raw bytes (fast_cdr): decode, then :meth:`_on_input`."""
+        try:
+            msg = decode(data)
+        except MessageError as exc:
+            try:
+                msg = _Undecodable(fastcdr.leading_stamp_ns(data), str(exc))
+            except MessageError:
+                self.counts['invalid_inputs'] += 1
+                self._warn(f'{kind}: message dropped, {exc}')
+                return
+        self._on_input(kind, msg)
 
     def _on_input(self, kind: str, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
@@ -356,6 +402,10 @@ class ControllerNode(Node):
 
     def _compute(self, stamp: int, entry: dict[str, Any]) -> np.ndarray:
         try:
+            bad = [f'{kind}: {m.error}' for kind, m in entry.items()
+                   if isinstance(m, _Undecodable)]
+            if bad:
+                raise MessageError('; '.join(bad))
             q, v, wrench, phases = controller_measurements(
                 entry['joint_states'], entry['odom'], entry['left_wrench'],
                 entry['right_wrench'], entry.get('gait_phase'), JOINT_NAMES)
@@ -405,8 +455,11 @@ class ControllerNode(Node):
         if drop > 0.0 and self._rng.random() < drop:
             self.counts['dropped_for_test'] += 1
             return
-        msg = JointState()
-        fill_joint_state(msg, stamp, JOINT_NAMES, effort=[float(x) for x in tau])
+        effort = [float(x) for x in tau]
+        if self.fast_cdr:
+            msg: Any = fastcdr.encode_joint_state(stamp, JOINT_NAMES, effort=effort)
+        else:
+            msg = fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort)
         if self.counts['commands'] == 0:
             wait_for_readers(self.pub, self.values['min_command_readers'])
         self.pub.publish(msg)

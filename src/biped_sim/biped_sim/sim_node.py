@@ -40,9 +40,15 @@ a zero-order hold), ``damped_hold`` (the default: the last command plus joint da
 robot whose controller stalled; the cap keeps the damper stable on the light foot).
 
 A command with non-finite efforts, unknown, missing or duplicate joint names, or an effort
-count different from the name count is rejected and counted (throttled warning); the physics
-never sees it. Stale commands (a stamp other than the awaited one, e.g. a second answer to a
-re-published state 0) are counted and ignored.
+count different from the name count -- or bytes that are no JointState at all -- is rejected and
+counted (throttled warning); the physics never sees it. Stale commands (a stamp other than
+the awaited one, e.g. a second answer to a re-published state 0) are counted and ignored.
+
+Messages (``fast_cdr``, default true): the state is published as CDR bytes written by
+:mod:`biped_common.fastcdr` and ``/joint_commands`` is taken raw and decoded there, instead of
+filling and converting rclpy message objects (most of a tick's cost otherwise,
+docs/performance.md); the messages on the wire are the same. ``fast_cdr: false`` uses rclpy
+messages.
 """
 
 from __future__ import annotations
@@ -61,9 +67,10 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from biped_common import topics
-from biped_common.conversions import (fill_odom, fill_wrench, key_values, set_stamp,
-                                      stamp_to_ns, validate_joint_command)
+from biped_common import fastcdr, topics
+from biped_common.conversions import (MessageError, fill_odom, fill_wrench, key_values,
+                                      pitch_to_quaternion, set_stamp, stamp_to_ns,
+                                      validate_joint_command, world_to_base_velocity)
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
                                      declare_parameters, specs_for_dataclass)
@@ -148,6 +155,9 @@ NODE_SPECS = [
               'this many subscribers (2 with a recorder, so it misses nothing)', low=0, high=100),
     ParamSpec('progress_period', 1.0, 'log "t_sim=..." every this many simulated seconds '
               '(0 = never)', low=0.0, high=1e6),
+    ParamSpec('fast_cdr', True, 'publish the state as CDR bytes and decode /joint_commands '
+              'from raw bytes (biped_common.fastcdr); false: rclpy message objects (same '
+              'messages, slower)'),
 ]
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
@@ -177,6 +187,7 @@ class SimNode(Node):
         except ValueError as exc:
             raise ParameterError(ground_specs[0].name, xs, str(exc)) from None
         self.mode: str = values['mode']
+        self.fast_cdr: bool = values['fast_cdr']
         self.fallback: str = values['timeout_fallback']
         self.command_timeout: float = values['command_timeout']
         self.model = BipedModel()
@@ -235,8 +246,12 @@ class SimNode(Node):
         self._msg_wrench = {leg: WrenchStamped() for leg in ('left', 'right')}
         self._msg_odom = Odometry()
 
-        self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command,
-                                 LOCKSTEP_QOS)
+        if self.fast_cdr:
+            self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command_cdr,
+                                     LOCKSTEP_QOS, raw=True)
+        else:
+            self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command,
+                                     LOCKSTEP_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         watch = min(0.05, self.command_timeout / 4.0, values['startup_republish_period'] / 2.0)
         self.create_timer(watch, self._on_watchdog, clock=steady)
@@ -308,17 +323,31 @@ class SimNode(Node):
         return q0, v0
 
     # ------------------------------------------------------------------ commands
+    def _on_command_cdr(self, data: bytes) -> None:
+        """``/joint_commands`` as raw bytes (fast_cdr): decode, then :meth:`_on_command`."""
+        if self.finished:
+            return
+        try:
+            msg = fastcdr.decode_joint_state(data)
+        except MessageError as exc:
+            self._reject_command(str(exc))
+            return
+        self._on_command(msg)
+
+    def _reject_command(self, why: str) -> None:
+        self.counters['rejected_commands'] += 1
+        self.get_logger().warning(
+            f"rejected /joint_commands: {why} "
+            f"({self.counters['rejected_commands']} rejected so far)",
+            throttle_duration_sec=1.0)
+        self._publish_status()
+
     def _on_command(self, msg: JointState) -> None:
         if self.finished:
             return
         tau, why = validate_joint_command(msg, JOINT_NAMES)
         if tau is None:
-            self.counters['rejected_commands'] += 1
-            self.get_logger().warning(
-                f"rejected /joint_commands: {why} "
-                f"({self.counters['rejected_commands']} rejected so far)",
-                throttle_duration_sec=1.0)
-            self._publish_status()
+            self._reject_command(why)
             return
         stamp = stamp_to_ns(msg.header.stamp)
         if self.mode == 'realtime':
@@ -549,6 +578,38 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
+        """Publish state k on the six state topics, ``/clock`` first, all stamped t_k."""
+        if self.fast_cdr:
+            self._publish_state_cdr()
+        else:
+            self._publish_state_msgs()
+        self._last_publish_wall = time.monotonic()
+
+    def _publish_state_cdr(self) -> None:
+        """:meth:`_publish_state_msgs` as CDR bytes: the same messages, value for value."""
+        ns = self.k * self.period_ns
+        sim = self.sim
+        q, v = sim.q, sim.v
+        reading = sim.contact_reading()
+        self._pub_clock.publish(fastcdr.encode_clock(ns))
+        self._pub_joints.publish(fastcdr.encode_joint_state(
+            ns, JOINT_NAMES, q[3:].tolist(), v[3:].tolist(), sim.applied_torque.tolist()))
+        for leg in ('left', 'right'):
+            fx, fz, my = reading.wrench[leg].tolist()
+            self._pub_wrench[leg].publish(fastcdr.encode_wrench_stamped(
+                ns, topics.SOLE_FRAME[leg], (fx, 0.0, fz), (0.0, my, 0.0)))
+        self._pub_contacts.publish(fastcdr.encode_joint_state(
+            ns, topics.CONTACT_POINT_NAMES, reading.compression.tolist(),
+            reading.compression_rate.tolist(), reading.vertical_force.tolist()))
+        # as conversions.fill_odom: pitch quaternion, twist rotated into base_link
+        x, z, theta = (float(a) for a in q[:3])
+        vx, vz, w = (float(a) for a in v[:3])
+        vx_b, vz_b = world_to_base_velocity(theta, vx, vz)
+        self._pub_odom.publish(fastcdr.encode_odometry(
+            ns, topics.ODOM_FRAME, topics.BASE_FRAME, (x, 0.0, z), pitch_to_quaternion(theta),
+            (vx_b, 0.0, vz_b), (0.0, w, 0.0)))
+
+    def _publish_state_msgs(self) -> None:
         ns = self.k * self.period_ns
         sim = self.sim
         q, v = sim.q, sim.v
@@ -578,7 +639,6 @@ class SimNode(Node):
 
         odom = fill_odom(self._msg_odom, ns, topics.ODOM_FRAME, topics.BASE_FRAME, q[:3], v[:3])
         self._pub_odom.publish(odom)
-        self._last_publish_wall = time.monotonic()
 
     def _publish_status(self, force: bool = False) -> None:
         now = time.monotonic()
