@@ -9,3 +9,4 @@ biped_gait_phase:
     bounce_timeout_s: 0.2       # weight-accepting foot off longer than this swings again [s]
     max_gap_s: 0.01             # sample spacing above this is counted as a gap [s]
     fast_cdr: true              # messages as CDR bytes (biped_common.fastcdr); false: rclpy
+    qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links

@@ -29,6 +29,7 @@ biped_impedance_controller:
     status_period_steps: 500
     max_pending_steps: 50
     fast_cdr: true                  # messages as CDR bytes (biped_common.fastcdr); false: rclpy
+    qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links
     gait:
       hip_height_m: 0.58
       stand_time_s: 0.5

@@ -43,4 +43,5 @@ biped_sim:
     min_subscribers: 0          # hold the first state until each state topic has this many
     progress_period: 1.0        # log "t_sim=..." every this many simulated seconds
     fast_cdr: true              # messages as CDR bytes (biped_common.fastcdr); false: rclpy
+    qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links
     

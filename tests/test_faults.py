@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 
 from biped_common import topics
 from biped_common.conversions import diagnostic_values, fill_joint_state
+from biped_common.qos import STATUS_QOS
 from biped_model.params import JOINT_NAMES
 from ros_helpers import CONFIG, NodeProcess, RosProbe, executable, reliable, ros_args, stamp_ns
 
@@ -426,6 +427,47 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     assert after_bound and not np.array_equal(by[after_bound[0]], np.clip(last, -300, 300))
     assert log.count('older than state') == 1
     assert 'realtime: missed deadlines' in log and 'run summary: 450 steps' in log
+
+
+def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
+    """Best-effort subscriptions, 4 % of the commands lost and 4 % late (beyond a period)."""
+    params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.2,
+                      'duration': 0.5, 'realtime_max_hold_steps': 20, 'command_timeout': 5.0,
+                      'qos_reliability': 'best_effort'},
+              'gait_phase': {'qos_reliability': 'best_effort'},
+              'controller': {'test_drop_fraction': 0.04, 'test_delay_fraction': 0.04,
+                             'test_delay_s': 0.015, 'status_period_steps': 10,
+                             'qos_reliability': 'best_effort'}}
+    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
+        # (transient local, like the publishers: on a loaded machine the probe may discover them
+        # late, and the latest reports are what counts)
+        s_status = p.collect(topics.SIM_STATUS, DiagnosticArray, STATUS_QOS)
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, STATUS_QOS)
+        gp = sysm.start('gait_phase')
+        ctrl = sysm.start('controller')
+        sim = sysm.start('sim')
+        p.spin_until(lambda: 'run summary' in sim.log(), 40.0, 'the realtime run to end',
+                     [sim, gp, ctrl])
+        p.spin_until(lambda: bool(last_values(c_status, 'biped_impedance_controller')), 10.0,
+                     'a controller status')
+        p.spin_for(0.5)
+        log = sim.log()
+    st = last_values(s_status, 'biped_sim')
+    c = last_values(c_status, 'biped_impedance_controller')
+    steps, missed = int(st['steps']), int(st['missed_deadlines'])
+    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    dropped, delayed = int(c['dropped_for_test']), int(c['delayed_for_test'])
+    assert steps == 500
+    assert dropped >= 5 and delayed >= 5
+    # each lost or late answer is a missed deadline, bridged by holding the latest command
+    assert missed == held + fallback and missed >= dropped + delayed - 2
+    # a late command arrives after a newer one: counted stale, never applied
+    assert int(st['stale_commands']) >= delayed - 2
+    # 15 ms late at 5 ms a period: far inside the 20-period bound, so no fallback
+    assert fallback == 0
+    assert 'realtime: missed deadlines' in log and 'run summary: 500 steps' in log
+    assert all(np.all(np.isfinite(m.effort)) for m in states)
 
 
 # ------------------------------------------------------------------ two systems, one machine

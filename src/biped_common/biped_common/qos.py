@@ -22,6 +22,26 @@ LOCKSTEP_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+#: values of the nodes' ``qos_reliability`` parameter
+RELIABILITY_CHOICES = ('reliable', 'best_effort')
+
+
+def loop_subscription_qos(reliability: str) -> QoSProfile:
+    """QoS of a node's subscriptions to the loop topics for ``qos_reliability``.
+
+    ``best_effort`` (for realtime mode over a lossy link): the reader takes what arrives, with
+    no retransmission, so a lost sample is a missed deadline instead of a late one. It matches
+    the reliable publishers, which stay reliable so that a recorder still gets every sample.
+    """
+    if reliability == 'reliable':
+        return LOCKSTEP_QOS
+    if reliability != 'best_effort':
+        raise ValueError(f'qos_reliability must be one of {RELIABILITY_CHOICES}, got '
+                         f'{reliability!r}')
+    return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
+                      depth=LOCKSTEP_DEPTH, durability=DurabilityPolicy.VOLATILE)
+
+
 #: /clock: reliable like the rest (rclpy's own time source subscribes best effort, which is
 #: compatible with a reliable publisher)
 CLOCK_QOS = LOCKSTEP_QOS

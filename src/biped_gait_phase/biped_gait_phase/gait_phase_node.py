@@ -33,7 +33,9 @@ from biped_common.conversions import MessageError, foot_loads, set_stamp, stamp_
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
                                      default_use_sim_time, specs_for_dataclass)
-from biped_common.qos import EVENT_QOS, LOCKSTEP_QOS
+from biped_common.qos import (
+    EVENT_QOS, LOCKSTEP_QOS, RELIABILITY_CHOICES, loop_subscription_qos,
+)
 from biped_gait_phase.detector import LEGS, DetectorOutput, DetectorParams, GaitPhaseDetector
 
 NODE_NAME = 'biped_gait_phase'
@@ -57,7 +59,11 @@ NODE_SPECS = [ParamSpec('min_phase_readers', 1, 'before the first /gait_phase, w
                         'the simulator is reported gone [s]', low=1e-3, high=3600.0),
               ParamSpec('fast_cdr', True, 'decode /foot_contacts from raw bytes and publish '
                         '/gait_phase as CDR bytes (biped_common.fastcdr); false: rclpy message '
-                        'objects (same messages, slower)')]
+                        'objects (same messages, slower)'),
+              ParamSpec('qos_reliability', 'reliable', 'subscription to /foot_contacts: '
+                        'reliable, or best_effort (realtime over a lossy link: lost samples '
+                        'are not retransmitted; publishers stay reliable)',
+                        choices=RELIABILITY_CHOICES)]
 _VALUE_KEYS = ('contact', 'load_n', 'time_in_phase_s', 'liftoffs', 'liftoffs_total')
 
 
@@ -91,12 +97,13 @@ class GaitPhaseNode(Node):
             status.values = [KeyValue(key=k, value='') for k in _VALUE_KEYS]
             self._statuses[leg] = status
         self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
+        contacts_qos = loop_subscription_qos(values['qos_reliability'])
         if self.fast_cdr:
             self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts_cdr,
-                                     LOCKSTEP_QOS, raw=True)
+                                     contacts_qos, raw=True)
         else:
             self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts,
-                                     LOCKSTEP_QOS)
+                                     contacts_qos)
         # Wall clock: with use_sim_time a ROS timer would stop with the simulator's /clock.
         self.create_timer(min(0.1, self._state_timeout / 2.0), self._on_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))

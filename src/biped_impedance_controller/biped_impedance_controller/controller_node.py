@@ -21,7 +21,10 @@ Faults (docs/faults.md), each logged once per episode and counted on ``/controll
   ones are computed with the last known phases for up to ``phase_hold_s`` of simulated time,
   then the joint hold is latched (resuming a gait whose plan ran on is not safe);
 * ``test_drop_fraction`` > 0 (testing only): that fraction of commands is computed but not
-  published, to exercise the simulator's realtime missed-deadline handling.
+  published, to exercise the simulator's realtime missed-deadline handling;
+  ``test_delay_fraction`` > 0: that fraction is published ``test_delay_s`` wall seconds late;
+* ``qos_reliability: best_effort``: the five inputs are subscribed best effort (a lost sample is
+  not retransmitted: its step is never complete and is dropped, counted).
 
 Messages (``fast_cdr``, default true): the five inputs are taken raw and decoded by
 :mod:`biped_common.fastcdr`, and ``/joint_commands`` is published as CDR bytes written there,
@@ -53,7 +56,9 @@ from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
 )
-from biped_common.qos import LOCKSTEP_QOS, STATUS_QOS
+from biped_common.qos import (
+    LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
+)
 from biped_model.params import JOINT_NAMES
 
 from biped_impedance_controller.controller import (
@@ -157,8 +162,16 @@ NODE_SPECS = [
               '[N m s/rad]', low=0.0, high=1e4, length=3),
     ParamSpec('test_drop_fraction', 0.0, 'TESTING ONLY: fraction of computed commands that are '
               'not published (fault injection for realtime mode)', low=0.0, high=0.9),
-    ParamSpec('test_drop_seed', 1, 'random seed of test_drop_fraction', low=0,
-              high=2 ** 31 - 1),
+    ParamSpec('test_drop_seed', 1, 'random seed of test_drop_fraction and '
+              'test_delay_fraction', low=0, high=2 ** 31 - 1),
+    ParamSpec('test_delay_fraction', 0.0, 'TESTING ONLY: fraction of computed commands '
+              'published test_delay_s wall seconds late (fault injection for realtime mode)',
+              low=0.0, high=0.9),
+    ParamSpec('test_delay_s', 0.01, 'wall-time delay of the commands test_delay_fraction '
+              'holds back [s]', low=0.0, high=10.0),
+    ParamSpec('qos_reliability', 'reliable', 'subscriptions to the loop topics: reliable, or '
+              'best_effort (realtime over a lossy link: lost samples are not retransmitted; '
+              'publishers stay reliable)', choices=RELIABILITY_CHOICES),
     ParamSpec('fast_cdr', True, 'decode the five inputs from raw bytes and publish '
               '/joint_commands as CDR bytes (biped_common.fastcdr); false: rclpy message '
               'objects (same messages, slower)'),
@@ -217,7 +230,10 @@ class ControllerNode(Node):
         self.counts = {'commands': 0, 'incomplete_dropped': 0, 'late_inputs': 0,
                        'invalid_inputs': 0, 'compute_errors': 0, 'state_timeouts': 0,
                        'sim_restarts': 0, 'phase_timeouts': 0, 'phase_held_steps': 0,
-                       'hold_steps': 0, 'topic_collisions': 0, 'dropped_for_test': 0}
+                       'hold_steps': 0, 'topic_collisions': 0, 'dropped_for_test': 0,
+                       'delayed_for_test': 0}
+        self._delayed: list[tuple[float, Any]] = []   # (wall time due, message) for the test
+        self._delay_timer = None
         self.compute_s: list[float] = []
         self._last_warn = 0.0
         self._rng = random.Random(int(values['test_drop_seed']))
@@ -228,8 +244,8 @@ class ControllerNode(Node):
         self._collision_warned = {'command': False, 'state': False}
         self._next_collision_check = 0.0
         self._new_run_state()
-        qos = LOCKSTEP_QOS
-        self.pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos)
+        qos = loop_subscription_qos(values['qos_reliability'])
+        self.pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, LOCKSTEP_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, topics.CONTROLLER_STATUS,
                                                 STATUS_QOS)
         inputs = (
@@ -462,10 +478,26 @@ class ControllerNode(Node):
             msg = fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort)
         if self.counts['commands'] == 0:
             wait_for_readers(self.pub, self.values['min_command_readers'])
+        delay = self.values['test_delay_fraction']
+        if delay > 0.0 and self._rng.random() < delay:
+            self.counts['delayed_for_test'] += 1
+            self._delayed.append((time.monotonic() + self.values['test_delay_s'], msg))
+            if self._delay_timer is None:
+                self._delay_timer = self.create_timer(
+                    0.001, self._release_delayed, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
         self.pub.publish(msg)
         self.counts['commands'] += 1
         if self.counts['commands'] % self.status_period == 0:
             self._publish_status(stamp)
+
+    def _release_delayed(self) -> None:
+        """Publish the commands that ``test_delay_fraction`` held back once they are due."""
+        now = time.monotonic()
+        due = [m for t, m in self._delayed if t <= now]
+        self._delayed = [(t, m) for t, m in self._delayed if t > now]
+        for msg in due:
+            self.pub.publish(msg)
 
     def _publish_status(self, stamp: int) -> None:
         c = self.controller

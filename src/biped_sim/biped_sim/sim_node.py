@@ -24,7 +24,8 @@ Modes
     Paced by the wall clock (times ``real_time_factor``). A step integrated without the command
     answering the state before it is a *missed deadline* (counted); the latest valid command is
     then held, for at most ``realtime_max_hold_steps`` control periods of stamp age (0 = no
-    bound), after which the fallback applies until a fresh command arrives; no command at all
+    bound), after which the fallback applies until a fresh command arrives. A command older than
+    the latest one (delayed on the way) is counted stale and never applied. No command at all
     for ``command_timeout`` wall seconds is a loss as in lockstep. Like lockstep it starts when
     the first command arrives, unless ``realtime_wait_for_command`` is false.
 
@@ -74,7 +75,9 @@ from biped_common.conversions import (MessageError, fill_odom, fill_wrench, key_
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
                                      declare_parameters, specs_for_dataclass)
-from biped_common.qos import CLOCK_QOS, LOCKSTEP_QOS, STATUS_QOS
+from biped_common.qos import (
+    CLOCK_QOS, LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
+)
 from biped_model.dynamics import BipedModel
 from biped_model.params import JOINT_NAMES, NJ
 from biped_sim.contact import PadParams
@@ -158,6 +161,9 @@ NODE_SPECS = [
     ParamSpec('fast_cdr', True, 'publish the state as CDR bytes and decode /joint_commands '
               'from raw bytes (biped_common.fastcdr); false: rclpy message objects (same '
               'messages, slower)'),
+    ParamSpec('qos_reliability', 'reliable', 'subscription to /joint_commands: reliable, or '
+              'best_effort (realtime over a lossy link: lost commands are not retransmitted; '
+              'the state publishers stay reliable)', choices=RELIABILITY_CHOICES),
 ]
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
@@ -246,12 +252,13 @@ class SimNode(Node):
         self._msg_wrench = {leg: WrenchStamped() for leg in ('left', 'right')}
         self._msg_odom = Odometry()
 
+        command_qos = loop_subscription_qos(values['qos_reliability'])
         if self.fast_cdr:
             self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command_cdr,
-                                     LOCKSTEP_QOS, raw=True)
+                                     command_qos, raw=True)
         else:
             self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command,
-                                     LOCKSTEP_QOS)
+                                     command_qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         watch = min(0.05, self.command_timeout / 4.0, values['startup_republish_period'] / 2.0)
         self.create_timer(watch, self._on_watchdog, clock=steady)
@@ -351,6 +358,10 @@ class SimNode(Node):
             return
         stamp = stamp_to_ns(msg.header.stamp)
         if self.mode == 'realtime':
+            if self._cmd_ns is not None and stamp <= self._cmd_ns:
+                # late (delayed or re-sent) behind a newer command: never go back to it
+                self.counters['stale_commands'] += 1
+                return
             self.last_tau = tau
             self._cmd_ns = stamp
             self._last_command_wall = time.monotonic()
