@@ -603,15 +603,17 @@ class SimNode(Node):
         q, v = sim.q, sim.v
         reading = sim.contact_reading()
         self._pub_clock.publish(fastcdr.encode_clock(ns))
+        # /foot_contacts first: the gait-phase node (on the other core) computes the phase
+        # while the rest goes out, and the controller waits for that phase last
+        self._pub_contacts.publish(fastcdr.encode_joint_state(
+            ns, topics.CONTACT_POINT_NAMES, reading.compression.tolist(),
+            reading.compression_rate.tolist(), reading.vertical_force.tolist()))
         self._pub_joints.publish(fastcdr.encode_joint_state(
             ns, JOINT_NAMES, q[3:].tolist(), v[3:].tolist(), sim.applied_torque.tolist()))
         for leg in ('left', 'right'):
             fx, fz, my = reading.wrench[leg].tolist()
             self._pub_wrench[leg].publish(fastcdr.encode_wrench_stamped(
                 ns, topics.SOLE_FRAME[leg], (fx, 0.0, fz), (0.0, my, 0.0)))
-        self._pub_contacts.publish(fastcdr.encode_joint_state(
-            ns, topics.CONTACT_POINT_NAMES, reading.compression.tolist(),
-            reading.compression_rate.tolist(), reading.vertical_force.tolist()))
         # as conversions.fill_odom: pitch quaternion, twist rotated into base_link
         x, z, theta = (float(a) for a in q[:3])
         vx, vz, w = (float(a) for a in v[:3])
@@ -629,6 +631,13 @@ class SimNode(Node):
         set_stamp(clock.clock, ns)
         self._pub_clock.publish(clock)
 
+        fc = self._msg_contacts   # first: see _publish_state_cdr
+        set_stamp(fc.header.stamp, ns)
+        fc.position = reading.compression.tolist()
+        fc.velocity = reading.compression_rate.tolist()
+        fc.effort = reading.vertical_force.tolist()
+        self._pub_contacts.publish(fc)
+
         js = self._msg_joints
         set_stamp(js.header.stamp, ns)
         js.position = q[3:].tolist()
@@ -640,13 +649,6 @@ class SimNode(Node):
             fx, fz, my = reading.wrench[leg].tolist()
             msg = fill_wrench(self._msg_wrench[leg], ns, topics.SOLE_FRAME[leg], fx, fz, my)
             self._pub_wrench[leg].publish(msg)
-
-        fc = self._msg_contacts
-        set_stamp(fc.header.stamp, ns)
-        fc.position = reading.compression.tolist()
-        fc.velocity = reading.compression_rate.tolist()
-        fc.effort = reading.vertical_force.tolist()
-        self._pub_contacts.publish(fc)
 
         odom = fill_odom(self._msg_odom, ns, topics.ODOM_FRAME, topics.BASE_FRAME, q[:3], v[:3])
         self._pub_odom.publish(odom)
