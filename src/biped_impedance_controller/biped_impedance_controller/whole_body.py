@@ -111,7 +111,10 @@ def leg_acceleration_for_foot(terms, leg: str, foot_acceleration: Sequence[float
 
 def free_leg_torque(terms, leg: str, leg_acceleration: Sequence[float],
                     base_acceleration: Sequence[float], foot_wrench: Sequence[float]) -> Vec3:
-    """Eq. 10/13: ``tau_u = H_u qdd_u + G_u a_0 + n_u - J_uu^T f_u`` (3 floats, N m)."""
+    """Eq. 10/13: ``tau_u = H_u qdd_u + G_u a_0 + n_u - J_uu^T f_u`` (3 floats, N m).
+
+    The same rows give the stance leg's Eq. 5 with ``c`` for ``u``.
+    """
     i, j, k = _LEG[leg]
     m, h = terms.mass_matrix, terms.bias
     jx, jz, jw = terms.feet[leg].jacobian
@@ -157,13 +160,8 @@ def stance_leg_torque(terms, stance: str, base_acceleration: Sequence[float],
         rhs.append(cx[b] * fc0 + cz[b] * fc1 + cw[b] * fc2 + ux[b] * fu0 + uz[b] * fu1
                    + uw[b] * fu2 - h[b] - (row[0] * a0 + row[1] * a1 + row[2] * a2)
                    - (row[ui] * q0 + row[uj] * q1 + row[uk] * q2))
-    d0, d1, d2 = solve3(rows, rhs)
-    out = []
-    for n in (ci, cj, ck):
-        row = m[n]
-        out.append(row[ci] * d0 + row[cj] * d1 + row[ck] * d2 + row[0] * a0 + row[1] * a1
-                   + row[2] * a2 + h[n] - (cx[n] * fc0 + cz[n] * fc1 + cw[n] * fc2))
-    return out[0], out[1], out[2]
+    # Eq. 5 has the form of Eq. 13: the leg's own rows with its own wrench
+    return free_leg_torque(terms, stance, solve3(rows, rhs), base_acceleration, stance_wrench)
 
 
 def sole_to_world_wrench(sole_wrench: Sequence[float], sole_pitch: float) -> Vec3:
