@@ -132,3 +132,29 @@ def test_float_and_numpy_terms_give_the_same_torques(posture):
         out.append(np.array(free_leg_torque(terms, 'left', qdd_u, a0, f_u)
                             + stance_leg_torque(terms, 'right', a0, f_c, 'left', qdd_u, f_u)))
     np.testing.assert_array_equal(out[0], out[1])
+
+
+def test_controller_holds_the_last_torque_on_a_singular_block(monkeypatch):
+    """A stretched leg makes a 3x3 block singular: hold the last torque, count it, no raise."""
+    from numpy.linalg import LinAlgError
+
+    from biped_bringup.core_loop import run_core_loop
+    from biped_bringup.scenarios import get_scenario
+    from biped_impedance_controller import controller as ctl_module
+
+    _, ctl = run_core_loop(get_scenario('flat'), 'impedance', 0.05, record=False)
+    last = ctl.last_tau.copy()
+
+    def singular(*args, **kwargs):
+        raise LinAlgError('singular 3x3 matrix')
+
+    monkeypatch.setattr(ctl_module, 'leg_acceleration_for_foot', singular)
+    from biped_impedance_controller.controller import ControllerInput
+    from biped_model.kinematics import standing_configuration
+    q = standing_configuration(ctl.model.params, 0.58, (0.0, 0.0), (0.008, 0.008))
+    tau = ctl.update(ControllerInput(0.051, q, np.zeros(9),
+                                     {'left': np.array([0.0, 78.0, 0.0]),
+                                      'right': np.array([0.0, 78.0, 0.0])},
+                                     {'left': 'single_support', 'right': 'single_support'}))
+    assert ctl.singular_ticks == 1
+    np.testing.assert_array_equal(tau, np.clip(last, -300, 300))

@@ -521,7 +521,8 @@ class ControllerNode(Node):
             text = 'ok'
         values = dict(self.counts)
         values.update(mode=c.params.mode, strikes=len(c.strikes), fallen=c.fallen,
-                      clipped_ticks=c.clipped_ticks, holding=self._hold is not None,
+                      clipped_ticks=c.clipped_ticks, singular_ticks=c.singular_ticks,
+                      holding=self._hold is not None,
                       state_lost=self._state_lost, phase_lost=self._phase_lost)
         if self.compute_s:
             arr = np.array(self.compute_s[-self.status_period:]) * 1e6
