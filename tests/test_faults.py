@@ -320,7 +320,14 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
     # nothing published once the in-flight messages are through, never a stamp not sent
     late = [(t - t_kill, topic, s) for t, topic, s in arrivals if t_kill + 0.5 < t < t_kill + 2.0]
     assert late == []
-    assert max(s for t, _, s in arrivals if t < t_kill + 2.0) <= last_state
+    # Every command answers a phase of its step (the gait-phase node lives on, so the probe hears
+    # all of them), and every phase a state the simulator sent. The probe's own latest state may
+    # lag the dead simulator's last one: samples still in flight to it die with the simulator.
+    before = [(topic, s) for t, topic, s in arrivals if t < t_kill + 2.0]
+    last_command = max(s for topic, s in before if topic == topics.JOINT_COMMANDS)
+    last_phase = max(s for topic, s in before if topic == topics.GAIT_PHASE)
+    assert last_command <= last_phase
+    assert last_phase <= last_state + 100 * PERIOD_NS
     # said once each
     assert quiet_logs[0].count('no /joint_states for 0.5 s') == 1
     assert quiet_logs[1].count('no /foot_contacts for 0.5 s') == 1
