@@ -87,7 +87,11 @@ def test_stamper_falls_back_to_the_latest_clock():
     unset = bytes(TS.serialize_cdr(
         JointState(Header(Time(0, 0), ''), [], np.zeros(0), np.zeros(0), np.zeros(0)),
         JointState.__msgtype__))
-    assert stamper('header', unset) == 5 * DT_NS  # zero stamp = not filled in
+    # a zero stamp at the start of a run is t = 0 (state 0 or its command, arriving after the
+    # clock moved on); later it means "not filled in"
+    assert stamper('header', unset) == 0
+    assert stamper('clock', clock(199)) == 200 * DT_NS
+    assert stamper('header', unset) == 200 * DT_NS
     assert stamper('header', joint_state(99)) == 100 * DT_NS
 
 

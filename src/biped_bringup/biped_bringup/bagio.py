@@ -104,12 +104,20 @@ def cdr_stamp_ns(data: bytes | memoryview) -> int:
     return sec * 1_000_000_000 + nsec
 
 
+#: a zero Header stamp is simulation time 0 while the clock is below this [ns], afterwards it
+#: means "not filled in"
+ZERO_STAMP_WINDOW_NS = 100_000_000
+
+
 @dataclass
 class SimTimeStamper:
     """Log time of each recorded message: its own sim-time stamp, else the latest ``/clock``.
 
-    A Header stamp of zero means "not filled in" and falls back to the latest clock, as does a
-    payload too short to hold a stamp. Before the first clock message the latest clock is 0.
+    A Header stamp of zero is the start of the run (state 0 and the command answering it) while
+    the latest clock is within :data:`ZERO_STAMP_WINDOW_NS`: those messages may reach the
+    recorder after ``/clock`` has moved on, and must still be logged at 0. Later a zero stamp
+    means "not filled in" and falls back to the latest clock, as does a payload too short to
+    hold a stamp. Before the first clock message the latest clock is 0.
     """
 
     latest_clock_ns: int = 0
@@ -122,7 +130,9 @@ class SimTimeStamper:
         if source == 'clock':
             self.latest_clock_ns = t_ns
             return t_ns
-        return t_ns if t_ns > 0 else self.latest_clock_ns
+        if t_ns > 0 or self.latest_clock_ns < ZERO_STAMP_WINDOW_NS:
+            return t_ns
+        return self.latest_clock_ns
 
 
 # ---------------------------------------------------------------- QoS

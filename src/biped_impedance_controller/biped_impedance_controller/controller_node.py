@@ -478,6 +478,9 @@ class ControllerNode(Node):
             msg = fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort)
         if self.counts['commands'] == 0:
             wait_for_readers(self.pub, self.values['min_command_readers'])
+            # That wait (up to seconds on a loaded machine) is ours, not the simulator's
+            # silence: a re-published state 0 queued meanwhile must not look like a restart.
+            self._last_input_wall = time.monotonic()
         delay = self.values['test_delay_fraction']
         if delay > 0.0 and self._rng.random() < delay:
             self.counts['delayed_for_test'] += 1
