@@ -178,10 +178,11 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         sim_log = sim.log()
         ctrl2_log = ctrl2.log()
     status = last_values(sim_status, 'biped_sim')
-    # noticed within the command timeout (plus the watchdog's period and scheduling slack),
-    # said once, simulated on; the probe hears it later still on a loaded machine
+    # noticed within the command timeout (plus the watchdog's 50 ms period and scheduling
+    # slack: a CI machine once starved the simulator for 0.5 s), said once, simulated on; the
+    # probe hears it later still on a loaded machine
     quiet_s = float(re.search(r'quiet for ([0-9.]+) s wall', sim_log).group(1))
-    assert timeout <= quiet_s < timeout + 0.5
+    assert timeout <= quiet_s < timeout + 1.5
     assert detect_s < timeout + 3.0
     assert sim_log.count('no /joint_commands stamped') == 1
     assert 'applying damped_hold' in sim_log and 'on_command_loss=continue' in sim_log
