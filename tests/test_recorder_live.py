@@ -106,7 +106,9 @@ def test_no_message_lost_at_1khz(recording):
     recorded = {t: v['count'] for t, v in recording['stats']['topics'].items()}
     assert recording['stats']['lost_reported_by_dds'] == {}
     assert recorded == recording['sent']
-    assert recording['sent']['/joint_states'] == TICKS
+    # (at least TICKS: ticks keep flowing while the recorder discovers the late topic, which can
+    # take longer than the rest of the run on a loaded machine)
+    assert recording['sent']['/joint_states'] >= TICKS
     info = bagio.open_bag(recording['bag'])
     assert {t: i.count for t, i in info.topics.items()} == recording['sent']
 
@@ -139,7 +141,7 @@ def test_log_times_are_simulation_time(recording):
             assert t_ns == (k + 1) * DT_NS
         elif topic == '/clock':
             assert t_ns == msg.clock.sec * 10**9 + msg.clock.nanosec
-    expected = [(k + 1) * DT_NS for k in range(TICKS)]
+    expected = [(k + 1) * DT_NS for k in range(recording['sent']['/clock'])]
     for topic in ('/clock', '/joint_states', '/l_foot/wrench', '/r_foot/wrench', '/gait_phase'):
         assert per_topic[topic] == expected, topic
     assert per_topic['/sim/status'] == [100 * 10**9] * 10
