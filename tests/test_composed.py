@@ -4,7 +4,9 @@ The strongest check of "same parameters and topics" is behavioural: a composed l
 records exactly the messages of the 3-process run of the same scenario (canonical bytes, see
 test_determinism.py). The same holds for the nodes' two message paths: a composed run with
 ``fast_cdr: false`` (rclpy message objects) records exactly the messages of the default runs
-(raw subscriptions decoded by ``biped_common.fastcdr``, messages published as CDR bytes).
+(raw subscriptions decoded by ``biped_common.fastcdr``, messages published as CDR bytes), and
+for the loop topics delivered inside the process (``biped_common.intra_ros``, the default) or
+over DDS (``--no-intra-process``).
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
              'composed', '--', *common, *sets, '--bag', str(tmp_path / name)],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             start_new_session=True)
-           for name, sets in (('composed', []), ('composed_rclpy', RCLPY_MESSAGES))},
+           for name, sets in (('composed', []), ('composed_rclpy', RCLPY_MESSAGES),
+                              ('composed_dds', ['--no-intra-process']))},
     }
     try:
         outputs = {k: p.communicate(timeout=240) for k, p in procs.items()}
@@ -116,3 +119,7 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
     c = bag_records(tmp_path / 'composed_rclpy')
     assert len(c['/joint_commands']) >= 800
     assert differences(a, c, max_missing=2) == []
+    # and so do the intra-process shortcut (default) and the loop over DDS in one process
+    d = bag_records(tmp_path / 'composed_dds')
+    assert len(d['/joint_commands']) >= 800
+    assert differences(a, d, max_missing=2) == []

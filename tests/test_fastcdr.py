@@ -288,3 +288,19 @@ def test_specific_malformations_are_explained():
     assert fastcdr.leading_stamp_ns(js[:12]) == 1_000_000
     assert math.isnan(fastcdr.decode_wrench_stamped(fastcdr.encode_wrench_stamped(
         0, '', (math.nan, 0, 0), (0, 0, 0))).wrench.force.x)
+
+
+def test_joint_state_names_seen_before_decode_like_new_ones():
+    """The names-block shortcut (same bytes at the same alignment) must give what a full
+    decode gives, for topics alternating in one process and frame ids shifting the padding."""
+    sets = [list(JOINT_NAMES), ['l_heel', 'l_toe', 'r_heel', 'r_toe'], ['a', 'bb', 'ccc']]
+    for rnd in range(3):
+        for frame in ('', 'x', 'yy', 'zzz', 'base_link'):
+            for names in sets:
+                n = len(names)
+                msg = JointState(name=names, position=[0.5 * rnd] * n, velocity=[], effort=[])
+                msg.header.frame_id = frame
+                got = fastcdr.decode_joint_state(serialize_message(msg))
+                assert got.name == names and got.header.frame_id == frame
+                assert got.position == [0.5 * rnd] * n and got.velocity == []
+                got.name.append('mutated')   # a caller's list is its own

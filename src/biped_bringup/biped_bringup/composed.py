@@ -4,9 +4,13 @@ The same node classes as the three executables (:class:`biped_sim.sim_node.SimNo
 :class:`biped_gait_phase.gait_phase_node.GaitPhaseNode`,
 :class:`biped_impedance_controller.controller_node.ControllerNode`), with the same node names,
 parameters and topics, on one executor (ros2/examples ``rclpy/executors/.../composed.py``). Only
-the transport changes: the three nodes share one DDS participant, so the lockstep ring
-state -> phase -> command costs no inter-process hop. The process exits when the simulator's
-``done`` future completes (``duration`` reached: code 0; diverged: 1), like ``biped_sim_node``.
+the transport changes: the loop topics (states, phase, commands) go from node to node inside the
+process (:mod:`biped_common.intra_ros`, what rclcpp's intra-process communication does for
+composed C++ nodes), and every message is still published on DDS, so a recorder or any other
+process sees the same traffic as from three processes. ``--no-intra-process`` sends the loop
+over DDS too (the three nodes then share one participant). The process exits when the
+simulator's ``done`` future completes (``duration`` reached: code 0; diverged: 1), like
+``biped_sim_node``.
 
 Parameters: give every node's parameter file on one command line. rcl applies a parameter file
 to every node of the context, and each node takes the ``<node_name>: ros__parameters:`` block
@@ -17,7 +21,8 @@ addressed to it (plus ``/**:``), so one file holding the blocks of all three nod
         --params-file config/biped_impedance_controller.yaml --params-file scenario.yaml
 
 Options before ``--ros-args``: ``--executor events|single`` (default events),
-``--nodes sim,gait_phase,controller`` (a subset, e.g. to test a node against a separate one).
+``--nodes sim,gait_phase,controller`` (a subset, e.g. to test a node against a separate one:
+a loop topic no node of the process publishes is subscribed over DDS), ``--no-intra-process``.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from biped_common import intra_ros as intra
 from biped_common.main_ros import make_executor, wait_for_acks
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
@@ -55,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='rclpy executor (events: rclpy.experimental.EventsExecutor, faster)')
     p.add_argument('--nodes', default=','.join(NODE_ORDER),
                    help='comma-separated subset of sim,gait_phase,controller (default: all)')
+    p.add_argument('--no-intra-process', dest='intra_process', action='store_false',
+                   help='deliver the loop topics over DDS between the nodes of this process '
+                        'too (default: directly, and on DDS for other processes)')
     return p
 
 
@@ -68,19 +77,21 @@ def parse_nodes(text: str) -> list[str]:
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
-              executor: str = 'events') -> int:
+              executor: str = 'events', intra_process: bool = True) -> int:
     """Create every node in one context, spin them on one executor, return the exit code.
 
     The run ends on SIGINT / SIGTERM, on context shutdown, or when a node's ``done`` future
     completes (its result is the exit code); in that last case the process first waits for
     every reliable subscriber to acknowledge what was published (:func:`wait_for_acks`). The
     same pattern as :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own
-    signal handlers), which it generalises to several nodes.
+    signal handlers), which it generalises to several nodes. With ``intra_process`` the loop
+    topics' intra-process queue is drained between executor turns (see :func:`_spin`).
     """
     rclpy.init(args=list(args))
     nodes: list[Node] = []
     code = 0
     ex = None
+    bus = intra.enable() if intra_process else None
     try:
         try:
             for factory in factories:
@@ -90,6 +101,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 node.destroy_node()
             rclpy.try_shutdown()
             exit_on_parameter_error(exc)
+        if bus is not None:
+            routes = bus.connect()
+            if routes and nodes:
+                nodes[0].get_logger().info(
+                    'loop topics: ' + ', '.join(f'{t} {r}' for t, r in sorted(routes.items())))
         ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
@@ -99,7 +115,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda signum, _frame: stop.append(signum))
         while not stop and rclpy.ok() and not any(f.done() for f in futures):
-            ex.spin_once(timeout_sec=0.1)
+            _spin(ex, bus)
         for f in futures:
             if f.done():
                 result = f.result()
@@ -116,7 +132,22 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
             except Exception:  # noqa: BLE001 -- tearing down after a signal must not trace
                 pass
         rclpy.try_shutdown()
+        intra.disable()
     return code
+
+
+def _spin(ex, bus: intra.IntraProcess | None) -> None:
+    """One turn: a batch of intra-process deliveries, then one executor event.
+
+    In lockstep the intra-process queue never runs dry (each command makes the next state), so
+    the executor gets a zero-timeout turn after every batch: its timers (watchdogs, realtime
+    pacing) and DDS inputs from other processes still run every few ticks.
+    """
+    if bus is not None and bus.queue:
+        bus.drain()
+        ex.spin_once(timeout_sec=0.0)
+    else:
+        ex.spin_once(timeout_sec=0.1)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     table = _factories()
     t0 = time.monotonic()
-    code = run_nodes([table[k] for k in keys], argv, ns.executor)
+    code = run_nodes([table[k] for k in keys], argv, ns.executor, ns.intra_process)
     print(f'biped-system: {"+".join(keys)} ran {time.monotonic() - t0:.1f} s wall, exit {code}',
           file=sys.stderr)
     return code

@@ -200,10 +200,11 @@ def summarize(parts: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
     return res
 
 
-def composed_argv(param_files: list[str], executable: str | None = None) -> list[str]:
+def composed_argv(param_files: list[str], executable: str | None = None,
+                  intra_process: bool = True) -> list[str]:
     """Command line of the composed system for these parameter files (in order)."""
     exe = executable or str(Path(sys.executable).parent / 'biped-system')
-    argv = [exe, '--ros-args']
+    argv = [exe, *([] if intra_process else ['--no-intra-process']), '--ros-args']
     for f in param_files:
         argv += ['--params-file', str(f)]
     return argv
@@ -231,7 +232,8 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
                 if key != 'sim':  # started inside the simulator's process below
                     self._node_configs = [*self._node_configs, files[0]]
                     return None
-                node_argv = composed_argv([files[0], *self._node_configs, *files[1:]])
+                node_argv = composed_argv([files[0], *self._node_configs, *files[1:]],
+                                          intra_process=self.args.intra_process)
                 key_run = 'composed'
             if probe_dir is not None:
                 node_argv = [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'node',

@@ -89,7 +89,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='zstd-compress the bag\'s MCAP chunks (about 5x smaller)')
     p.add_argument('--composed', action='store_true',
                    help='run simulator, gait phase and controller in one process (biped-system, '
-                        'about 1.7x faster; same parameters and topics)')
+                        'about 2.5x faster; same parameters and topics)')
+    p.add_argument('--no-intra-process', dest='intra_process', action='store_false',
+                   help='with --composed: pass the loop topics between the nodes over DDS '
+                        'too, not directly (biped-system --no-intra-process)')
     p.add_argument('--sim-mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
     p.add_argument('--timeout', type=float, default=0.0,
@@ -190,7 +193,9 @@ class Walk:
         if self.args.composed:
             # One process, one executor; the key 'sim' keeps progress and exit handling.
             cfg = config_dir()
-            self._start('sim', [find_executable('composed'), '--ros-args',
+            self._start('sim', [find_executable('composed'),
+                                *([] if self.args.intra_process else ['--no-intra-process']),
+                                '--ros-args',
                                 '--params-file', str(cfg / 'biped_sim.yaml'),
                                 '--params-file', str(cfg / 'biped_gait_phase.yaml'),
                                 '--params-file', str(cfg / 'biped_impedance_controller.yaml'),
@@ -289,6 +294,9 @@ def main(argv: list[str] | None = None) -> int:
     if not (0.0 < args.duration <= 3600.0):
         print(f'biped-walk: error: --duration {args.duration}: must be in (0, 3600] s',
               file=sys.stderr)
+        return 2
+    if not args.intra_process and not args.composed:
+        print('biped-walk: error: --no-intra-process needs --composed', file=sys.stderr)
         return 2
     walk = None
     try:

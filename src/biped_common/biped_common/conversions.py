@@ -243,16 +243,36 @@ def controller_measurements(joint_states: Any, odom: Any, left_wrench: Any, righ
     missing). Anything else raises :class:`MessageError` (a ValueError) with the reason, so the
     controller never computes with a corrupt state.
     """
-    pos, vel, _ = joint_state_arrays(joint_states, joint_names)
     pose, twist = odom_planar(odom)
+    names = joint_states.name
+    pos, vel = joint_states.position, joint_states.velocity
     n = 3 + len(joint_names)
-    q = checked_values('position (base x, z, pitch, joints)', np.concatenate([pose, pos]), n,
-                       STATE_LIMITS['position'])
-    v = checked_values('velocity (base, joints)', np.concatenate([twist, vel]), n,
-                       STATE_LIMITS['velocity'])
-    wrench = {leg: checked_values(f'{leg} foot wrench (f_x, f_z, m_y)', wrench_planar(msg), 3,
-                                  STATE_LIMITS['wrench'])
-              for leg, msg in (('left', left_wrench), ('right', right_wrench))}
+    try:
+        # The per-tick case (the simulator's own message: our names in our order, finite and
+        # in range) in plain floats; anything else takes the general, explaining path below.
+        fast = (list(names) == list(joint_names) and len(pos) == len(vel) == n - 3)
+        if fast:
+            qf = [float(x) for x in pose] + [float(x) for x in pos]
+            vf = [float(x) for x in twist] + [float(x) for x in vel]
+            wf = [wrench_planar(left_wrench), wrench_planar(right_wrench)]
+            lim_q, lim_v, lim_w = (STATE_LIMITS[k] for k in ('position', 'velocity', 'wrench'))
+            fast = (all(-lim_q <= x <= lim_q for x in qf)    # False for NaN too
+                    and all(-lim_v <= x <= lim_v for x in vf)
+                    and all(-lim_w <= x <= lim_w for w in wf for x in w))
+    except (TypeError, ValueError, OverflowError, MessageError):
+        fast = False
+    if fast:
+        q, v = np.array(qf), np.array(vf)
+        wrench = {'left': np.array(wf[0]), 'right': np.array(wf[1])}
+    else:
+        pos, vel, _ = joint_state_arrays(joint_states, joint_names)
+        q = checked_values('position (base x, z, pitch, joints)', np.concatenate([pose, pos]),
+                           n, STATE_LIMITS['position'])
+        v = checked_values('velocity (base, joints)', np.concatenate([twist, vel]), n,
+                           STATE_LIMITS['velocity'])
+        wrench = {leg: checked_values(f'{leg} foot wrench (f_x, f_z, m_y)', wrench_planar(msg),
+                                      3, STATE_LIMITS['wrench'])
+                  for leg, msg in (('left', left_wrench), ('right', right_wrench))}
     return q, v, wrench, (None if gait_phase is None else gait_phases(gait_phase))
 
 
@@ -271,6 +291,15 @@ def validate_joint_command(msg: Any, names: Sequence[str]) -> tuple[np.ndarray |
     """
     msg_names = list(msg.name)
     effort = msg.effort
+    if msg_names == list(names) and len(effort) == len(names):
+        # the controller's own message (our names, our order): only the values to check
+        try:
+            tau = [float(x) for x in effort]
+        except (TypeError, ValueError, OverflowError):
+            return None, 'non-numeric efforts'
+        if all(math.isfinite(x) for x in tau):
+            return np.array(tau), ''
+        return None, f'non-finite efforts {tau}'
     if len(effort) != len(msg_names):
         return None, f'{len(effort)} efforts for {len(msg_names)} names'
     if len(set(msg_names)) != len(msg_names):

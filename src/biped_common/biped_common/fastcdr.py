@@ -102,10 +102,15 @@ class _Reader:
         return _NS(sec=sec, nanosec=nanosec)
 
     def string(self) -> str:
-        n = self.u32()
+        pos = self.pos   # u32() inlined: a DiagnosticArray holds some 30 strings
+        pos += (-pos) % 4
+        if pos + 4 > self.end:
+            self.short(4, 'uint32')
+        n = _U32.unpack_from(self.buf, pos)[0]
+        pos += 4
+        self.pos = pos
         if n == 0:  # not what Fast CDR writes for '' (length 1), but unambiguous
             return ''
-        pos = self.pos
         end = pos + n - 1
         if end >= self.end:
             self.short(n, 'string')
@@ -176,12 +181,30 @@ def _size(data: Any) -> str:
         return type(data).__name__
 
 
+#: JointState start offset of the names block % 8 -> [(its bytes, the names)], newest first
+_JOINT_NAMES_SEEN: dict[int, list[tuple[bytes, tuple[str, ...]]]] = {}
+_NAMES_SEEN_MAX = 4
+
+
 @_decoder('sensor_msgs/msg/JointState')
 def decode_joint_state(r: _Reader) -> _NS:
     """sensor_msgs/JointState bytes -> object with header, name, position, velocity, effort
     (lists). CdrError if the bytes are not one."""
     header = r.header()
-    names = [r.string() for _ in range(r.count(_MIN_STRING, 'name'))]
+    start = r.pos
+    # A topic's names never change: a names block seen before (same bytes at the same start
+    # offset modulo 8, which fixes the padding inside it) gives the names without decoding.
+    seen = _JOINT_NAMES_SEEN.setdefault(start % 8, [])
+    buf = r.buf
+    for block, known in seen:
+        if buf[start:start + len(block)] == block:
+            r.pos = start + len(block)
+            names = list(known)
+            break
+    else:
+        names = [r.string() for _ in range(r.count(_MIN_STRING, 'name'))]
+        seen.insert(0, (bytes(buf[start:r.pos]), tuple(names)))
+        del seen[_NAMES_SEEN_MAX:]
     return _NS(header=header, name=names, position=r.double_seq(), velocity=r.double_seq(),
                effort=r.double_seq())
 

@@ -30,12 +30,14 @@ from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
 from biped_common.conversions import MessageError, foot_loads, set_stamp, stamp_to_ns
+from biped_common.intra_ros import create_loop_publisher, create_loop_subscription
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
                                      default_use_sim_time, specs_for_dataclass)
 from biped_common.qos import (
     EVENT_QOS, LOCKSTEP_QOS, RELIABILITY_CHOICES, loop_subscription_qos,
 )
+from biped_common.stamp_clock_ros import StampClock
 from biped_gait_phase.detector import LEGS, DetectorOutput, DetectorParams, GaitPhaseDetector
 
 NODE_NAME = 'biped_gait_phase'
@@ -73,6 +75,7 @@ class GaitPhaseNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         default_use_sim_time(self, True)
+        self.sim_clock = StampClock(self)  # sim time from the sample stamps, no /clock
         values = declare_parameters(self, PARAM_SPECS + NODE_SPECS)
         self.params: DetectorParams = build_dataclass(DetectorParams, PARAM_SPECS, values)
         self.detector = GaitPhaseDetector(self.params)
@@ -84,7 +87,8 @@ class GaitPhaseNode(Node):
         self._last_wall: float | None = None
         self._lost = False
         self.restarts = 0
-        self._pub_phase = self.create_publisher(DiagnosticArray, topics.GAIT_PHASE, LOCKSTEP_QOS)
+        self._pub_phase = create_loop_publisher(self, DiagnosticArray, topics.GAIT_PHASE,
+                                                LOCKSTEP_QOS)
         self._pub_strike = self.create_publisher(DiagnosticArray, topics.HEEL_STRIKE, EVENT_QOS)
         # One message reused for every sample: the rosidl setters' checks dominate otherwise.
         self._phase_msg = DiagnosticArray()
@@ -99,10 +103,10 @@ class GaitPhaseNode(Node):
         self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
         contacts_qos = loop_subscription_qos(values['qos_reliability'])
         if self.fast_cdr:
-            self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts_cdr,
-                                     contacts_qos, raw=True)
+            create_loop_subscription(self, JointState, topics.FOOT_CONTACTS,
+                                     self._on_contacts_cdr, contacts_qos, raw=True)
         else:
-            self.create_subscription(JointState, topics.FOOT_CONTACTS, self._on_contacts,
+            create_loop_subscription(self, JointState, topics.FOOT_CONTACTS, self._on_contacts,
                                      contacts_qos)
         # Wall clock: with use_sim_time a ROS timer would stop with the simulator's /clock.
         self.create_timer(min(0.1, self._state_timeout / 2.0), self._on_watchdog,
@@ -149,6 +153,7 @@ class GaitPhaseNode(Node):
                 f'{ns / 1e9:.3f} s): detector reset')
             self.detector.reset()
             self._last_ns = None
+        self.sim_clock.advance(ns)
         try:
             left, right = foot_loads(msg)
         except (KeyError, IndexError, ValueError) as exc:

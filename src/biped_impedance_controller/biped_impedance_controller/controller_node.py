@@ -52,6 +52,7 @@ from sensor_msgs.msg import JointState
 from biped_common import fastcdr, topics
 from biped_common.conversions import (MessageError, controller_measurements, fill_joint_state,
                                       stamp_to_ns)
+from biped_common.intra_ros import create_loop_publisher, create_loop_subscription
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
@@ -59,6 +60,7 @@ from biped_common.params_ros import (
 from biped_common.qos import (
     LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
 )
+from biped_common.stamp_clock_ros import StampClock
 from biped_model.params import JOINT_NAMES
 
 from biped_impedance_controller.controller import (
@@ -215,6 +217,7 @@ class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__('biped_impedance_controller')
         default_use_sim_time(self)
+        self.sim_clock = StampClock(self)  # sim time from the input stamps, no /clock
         c_specs = specs_for_dataclass(ControllerParams, CONTROLLER_TABLE)
         g_specs = specs_for_dataclass(GaitParams, GAIT_TABLE, prefix='gait.')
         values = declare_parameters(self, c_specs + g_specs + NODE_SPECS)
@@ -245,7 +248,7 @@ class ControllerNode(Node):
         self._next_collision_check = 0.0
         self._new_run_state()
         qos = loop_subscription_qos(values['qos_reliability'])
-        self.pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, LOCKSTEP_QOS)
+        self.pub = create_loop_publisher(self, JointState, topics.JOINT_COMMANDS, LOCKSTEP_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, topics.CONTROLLER_STATUS,
                                                 STATUS_QOS)
         inputs = (
@@ -259,12 +262,12 @@ class ControllerNode(Node):
         )
         for kind, msg_type, topic, decode in inputs:
             if self.fast_cdr:
-                self.create_subscription(
-                    msg_type, topic,
+                create_loop_subscription(
+                    self, msg_type, topic,
                     lambda data, k=kind, d=decode: self._on_cdr_input(k, d, data), qos,
                     raw=True)
             else:
-                self.create_subscription(msg_type, topic,
+                create_loop_subscription(self, msg_type, topic,
                                          lambda m, k=kind: self._on_input(k, m), qos)
         # Wall-clock watchdog: with use_sim_time a ROS timer stops with the simulator's /clock.
         self.create_timer(_WATCHDOG_S, self._on_watchdog,
@@ -310,6 +313,7 @@ class ControllerNode(Node):
         self._last_input_wall = now
         if kind == 'joint_states':
             self._last_state_wall = now
+            self.sim_clock.advance(stamp)
             if self._state_lost:
                 self._state_lost = False
                 self.get_logger().info(f'/joint_states are back (t = {stamp / 1e9:.3f} s)')

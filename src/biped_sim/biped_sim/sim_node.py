@@ -1,6 +1,6 @@
 """Simulator node: the pure :class:`biped_sim.simulator.Simulator` behind the lockstep protocol.
 
-Publishes (docs/interfaces.md; all stamped with the simulation time of state k, ``/clock`` first)
+Publishes (docs/interfaces.md; all stamped with the simulation time of state k, ``/clock`` last)
 ``/clock``, ``/joint_states``, ``/l_foot/wrench``, ``/r_foot/wrench``, ``/foot_contacts``,
 ``/ground_truth/odom`` after every control period, and ``/sim/status`` (~2 Hz wall and on change).
 Subscribes ``/joint_commands`` (sensor_msgs/JointState: name + effort, header.stamp = the stamp of
@@ -72,6 +72,8 @@ from biped_common import fastcdr, topics
 from biped_common.conversions import (MessageError, fill_odom, fill_wrench, key_values,
                                       pitch_to_quaternion, set_stamp, stamp_to_ns,
                                       validate_joint_command, world_to_base_velocity)
+from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription,
+                                    subscriber_count)
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
                                      declare_parameters, specs_for_dataclass)
@@ -236,13 +238,15 @@ class SimNode(Node):
         self._k_start = 0
 
         self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
-        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, LOCKSTEP_QOS)
-        self._pub_wrench = {leg: self.create_publisher(WrenchStamped, topics.FOOT_WRENCH[leg],
-                                                       LOCKSTEP_QOS)
+        self._pub_joints = create_loop_publisher(self, JointState, topics.JOINT_STATES,
+                                                 LOCKSTEP_QOS)
+        self._pub_wrench = {leg: create_loop_publisher(self, WrenchStamped,
+                                                       topics.FOOT_WRENCH[leg], LOCKSTEP_QOS)
                             for leg in ('left', 'right')}
-        self._pub_contacts = self.create_publisher(JointState, topics.FOOT_CONTACTS,
+        self._pub_contacts = create_loop_publisher(self, JointState, topics.FOOT_CONTACTS,
                                                    LOCKSTEP_QOS)
-        self._pub_odom = self.create_publisher(Odometry, topics.GROUND_TRUTH_ODOM, LOCKSTEP_QOS)
+        self._pub_odom = create_loop_publisher(self, Odometry, topics.GROUND_TRUTH_ODOM,
+                                               LOCKSTEP_QOS)
         self._pub_status = self.create_publisher(DiagnosticArray, topics.SIM_STATUS, STATUS_QOS)
         self._msg_clock = ClockMsg()
         self._msg_joints = JointState()
@@ -254,10 +258,10 @@ class SimNode(Node):
 
         command_qos = loop_subscription_qos(values['qos_reliability'])
         if self.fast_cdr:
-            self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command_cdr,
-                                     command_qos, raw=True)
+            create_loop_subscription(self, JointState, topics.JOINT_COMMANDS,
+                                     self._on_command_cdr, command_qos, raw=True)
         else:
-            self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command,
+            create_loop_subscription(self, JointState, topics.JOINT_COMMANDS, self._on_command,
                                      command_qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         watch = min(0.05, self.command_timeout / 4.0, values['startup_republish_period'] / 2.0)
@@ -298,10 +302,11 @@ class SimNode(Node):
         # /joint_commands and /gait_phase are published by other nodes: count their subscribers
         # in the graph (the simulator itself subscribes /joint_commands, the controller
         # /gait_phase), so a recorder misses neither the first commands nor the first phases.
-        ready = ready and all(self.count_subscribers(t) >= need
+        ready = ready and all(subscriber_count(self, t) >= need
                               for t in (topics.JOINT_COMMANDS, topics.GAIT_PHASE))
-        # /clock also feeds the sim-time nodes (gait phase, controller): the recorder is one more
-        ready = ready and self._pub_clock.get_subscription_count() >= need + 1
+        # /clock has one reader fewer: the loop nodes take sim time from the stamps
+        # (biped_common.stamp_clock_ros), only observers such as the recorder read it
+        ready = ready and self._pub_clock.get_subscription_count() >= need - 1
         # Matched on this side is not yet matched on the reader's side: give discovery a moment
         # to finish both ways before the first sample (a recorder otherwise lost one, rarely).
         if ready:
@@ -589,7 +594,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> None:
-        """Publish state k on the six state topics, ``/clock`` first, all stamped t_k."""
+        """Publish state k on the six state topics, ``/clock`` last, all stamped t_k."""
         if self.fast_cdr:
             self._publish_state_cdr()
         else:
@@ -602,7 +607,6 @@ class SimNode(Node):
         sim = self.sim
         q, v = sim.q, sim.v
         reading = sim.contact_reading()
-        self._pub_clock.publish(fastcdr.encode_clock(ns))
         # /foot_contacts first: the gait-phase node (on the other core) computes the phase
         # while the rest goes out, and the controller waits for that phase last
         self._pub_contacts.publish(fastcdr.encode_joint_state(
@@ -621,16 +625,14 @@ class SimNode(Node):
         self._pub_odom.publish(fastcdr.encode_odometry(
             ns, topics.ODOM_FRAME, topics.BASE_FRAME, (x, 0.0, z), pitch_to_quaternion(theta),
             (vx_b, 0.0, vz_b), (0.0, w, 0.0)))
+        # last: no loop node reads /clock (they take sim time from the stamps), observers do
+        self._pub_clock.publish(fastcdr.encode_clock(ns))
 
     def _publish_state_msgs(self) -> None:
         ns = self.k * self.period_ns
         sim = self.sim
         q, v = sim.q, sim.v
         reading = sim.contact_reading()
-        clock = self._msg_clock
-        set_stamp(clock.clock, ns)
-        self._pub_clock.publish(clock)
-
         fc = self._msg_contacts   # first: see _publish_state_cdr
         set_stamp(fc.header.stamp, ns)
         fc.position = reading.compression.tolist()
@@ -652,6 +654,10 @@ class SimNode(Node):
 
         odom = fill_odom(self._msg_odom, ns, topics.ODOM_FRAME, topics.BASE_FRAME, q[:3], v[:3])
         self._pub_odom.publish(odom)
+
+        clock = self._msg_clock   # last: see _publish_state_cdr
+        set_stamp(clock.clock, ns)
+        self._pub_clock.publish(clock)
 
     def _publish_status(self, force: bool = False) -> None:
         now = time.monotonic()

@@ -1,0 +1,183 @@
+"""Intra-process delivery of the lockstep topics between nodes composed in one process.
+
+rclcpp's intra-process communication hands a message from a publisher to the subscriptions of
+the same process without the middleware, while subscribers in other processes still get it
+over DDS. rclpy has no such thing: with the three nodes composed on one executor (``biped-system``)
+every state, phase and command still went through Fast DDS, the rmw take and an executor event,
+about 0.4 ms of the 0.55 ms tick (benchmarks/RESULTS_pipeline.md). This module is that shortcut
+for the loop topics, and only for them:
+
+- :func:`create_loop_publisher` returns a :class:`LoopPublisher`: it always publishes on DDS
+  (a recorder or any other process sees exactly the same traffic) and, when intra-process
+  delivery is on, also queues the message for the process' own subscriptions of that topic.
+- :func:`create_loop_subscription` subscribes over DDS, unless intra-process delivery is on:
+  then the subscription is held until :meth:`IntraProcess.connect`, which feeds it from the
+  queue when a node of this process publishes the topic, and over DDS otherwise (for example
+  ``biped-system --nodes sim,controller`` with the gait-phase node in another process).
+- The composed runner drains the queue (:meth:`IntraProcess.drain`) between executor turns, so a
+  callback never runs inside another one's publish: the lockstep ring stays a loop, not a
+  recursion.
+
+Without :func:`enable` (every node in its own process) both helpers are plain rclpy calls.
+Messages are passed as CDR bytes when the subscriber takes raw bytes (the nodes' ``fast_cdr``
+default), and as a fresh deserialized message otherwise, never as the publisher's own object
+(publishers reuse theirs).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict, deque
+from typing import Any, Callable
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message, serialize_message
+
+Callback = Callable[[Any], None]
+
+_active: 'IntraProcess | None' = None
+
+
+class _Subscription:
+    """A held subscription: node, type, topic, callback, QoS, raw."""
+
+    __slots__ = ('node', 'msg_type', 'topic', 'callback', 'qos', 'raw', 'intra')
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, callback: Callback,
+                 qos: QoSProfile, raw: bool) -> None:
+        self.node, self.msg_type, self.topic = node, msg_type, topic
+        self.callback, self.qos, self.raw = callback, qos, raw
+        self.intra = False
+
+
+class IntraProcess:
+    """The process' intra-process delivery: published topics, subscriptions, pending messages.
+
+    ``queue`` holds ``(callback, message)`` pairs in publication order; :meth:`drain` runs them.
+    """
+
+    def __init__(self) -> None:
+        self.published: set[str] = set()
+        self.held: list[_Subscription] = []
+        self.subscribers: dict[str, list[_Subscription]] = defaultdict(list)
+        self.queue: deque[tuple[Callback, Any]] = deque()
+        self.connected = False
+
+    def connect(self) -> dict[str, str]:
+        """Route every held subscription: intra-process when a node of this process publishes
+        its topic, DDS otherwise. Returns {topic: 'intra' | 'dds'} for the log."""
+        routes: dict[str, str] = {}
+        for sub in self.held:
+            if sub.topic in self.published:
+                sub.intra = True
+                self.subscribers[sub.topic].append(sub)
+                routes[sub.topic] = 'intra'
+            else:
+                sub.node.create_subscription(sub.msg_type, sub.topic, sub.callback, sub.qos,
+                                             raw=sub.raw)
+                routes.setdefault(sub.topic, 'dds')
+        self.held.clear()
+        self.connected = True
+        return routes
+
+    def deliver(self, topic: str, msg_type: Any, data: Any) -> None:
+        """Queue ``data`` (CDR bytes or a message) for this process' subscribers of ``topic``."""
+        subs = self.subscribers.get(topic)
+        if not subs:
+            return
+        raw_bytes = data if isinstance(data, (bytes, bytearray)) else None
+        for sub in subs:
+            if sub.raw:
+                if raw_bytes is None:
+                    raw_bytes = serialize_message(data)
+                self.queue.append((sub.callback, raw_bytes))
+            else:
+                if raw_bytes is None:
+                    raw_bytes = serialize_message(data)
+                self.queue.append((sub.callback, deserialize_message(raw_bytes, msg_type)))
+
+    def drain(self, limit: int = 64) -> int:
+        """Run up to ``limit`` queued callbacks (they may queue more); returns how many ran."""
+        q = self.queue
+        n = 0
+        while q and n < limit:
+            callback, data = q.popleft()
+            callback(data)
+            n += 1
+        return n
+
+    def intra_count(self, topic: str) -> int:
+        """Subscriptions of this process fed intra-process on ``topic``."""
+        return len(self.subscribers.get(topic, ()))
+
+
+def enable() -> IntraProcess:
+    """Turn intra-process delivery on for the nodes created from now on (composed runner)."""
+    global _active
+    _active = IntraProcess()
+    return _active
+
+
+def disable() -> None:
+    """Back to plain DDS for nodes created from now on."""
+    global _active
+    _active = None
+
+
+class LoopPublisher:
+    """A publisher of a loop topic: DDS always, plus this process' own subscribers.
+
+    Offers what the nodes use of rclpy's Publisher; ``dds`` is the rclpy publisher itself.
+    """
+
+    __slots__ = ('dds', 'topic', 'msg_type', '_intra')
+
+    def __init__(self, dds: Any, topic: str, msg_type: Any,
+                 intra: IntraProcess | None) -> None:
+        self.dds, self.topic, self.msg_type, self._intra = dds, topic, msg_type, intra
+
+    def publish(self, data: Any) -> None:
+        """Publish ``data`` (a message or its CDR bytes) on DDS and to intra subscribers."""
+        self.dds.publish(data)
+        if self._intra is not None:
+            self._intra.deliver(self.topic, self.msg_type, data)
+
+    def get_subscription_count(self) -> int:
+        """Matched DDS readers plus intra-process subscriptions."""
+        extra = self._intra.intra_count(self.topic) if self._intra is not None else 0
+        return self.dds.get_subscription_count() + extra
+
+    @property
+    def topic_name(self) -> str:
+        return self.dds.topic_name
+
+    def wait_for_all_acked(self, timeout: Any) -> bool:
+        return self.dds.wait_for_all_acked(timeout)
+
+
+def create_loop_publisher(node: Node, msg_type: Any, topic: str,
+                          qos: QoSProfile) -> LoopPublisher:
+    """``node.create_publisher`` for a loop topic, intra-process capable (see the module)."""
+    if _active is not None:
+        _active.published.add(topic)
+    return LoopPublisher(node.create_publisher(msg_type, topic, qos), topic, msg_type, _active)
+
+
+def create_loop_subscription(node: Node, msg_type: Any, topic: str, callback: Callback,
+                             qos: QoSProfile, raw: bool = False) -> None:
+    """``node.create_subscription`` for a loop topic, intra-process capable (see the module).
+
+    ``raw``: ``callback`` takes CDR bytes (rclpy's ``raw=True``), else a message.
+    """
+    if _active is None:
+        node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+        return
+    if _active.connected:
+        raise RuntimeError(f'loop subscription to {topic} created after IntraProcess.connect()')
+    _active.held.append(_Subscription(node, msg_type, topic, callback, qos, raw))
+
+
+def subscriber_count(node: Node, topic: str) -> int:
+    """Subscribers of ``topic`` in the graph plus this process' intra-process ones."""
+    extra = _active.intra_count(topic) if _active is not None else 0
+    return node.count_subscribers(topic) + extra
