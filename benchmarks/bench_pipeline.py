@@ -13,7 +13,10 @@ processes (a load-independent cost). The breakdown runs are instrumented
 (``pipeline_bench.instrument``) and not recorded. Goals (issue 6): 3 processes >= 1.0,
 composed >= 2.0. ``--variants cdr,rclpy`` also runs every configuration with the nodes on rclpy
 message objects (``fast_cdr: false``; ``cdr``, the nodes' default, is raw subscriptions and CDR
-bytes, ``biped_common.fastcdr``).
+bytes, ``biped_common.fastcdr``). ``--composed-dds`` adds the composed layout with its loop over
+DDS (``--no-intra-process``) beside the default direct delivery (``biped_common.intra_ros``).
+``--repeats N`` runs every configuration N times, round after round, and the table gives
+medians (the machine is noisy: single runs vary by +-15 %).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -42,6 +46,10 @@ def main() -> int:
                    help='comma list of cdr,rclpy: the nodes\' message path (fast_cdr true / '
                         'false)')
     p.add_argument('--recorder', default='off,on', help='comma list of off,on')
+    p.add_argument('--repeats', type=int, default=1,
+                   help='rounds of every configuration, interleaved; the table gives medians')
+    p.add_argument('--composed-dds', action='store_true',
+                   help='also run the composed layout with --no-intra-process (loop over DDS)')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
     args = p.parse_args()
@@ -54,19 +62,28 @@ def main() -> int:
         p.error(f'--variants: unknown {unknown} (expected cdr, rclpy)')
     sets = {'cdr': [], 'rclpy': RCLPY_MESSAGES}
     records = [r == 'on' for r in args.recorder.split(',') if r]
-    runs = []
+    if args.repeats < 1:
+        p.error(f'--repeats {args.repeats}: must be >= 1')
+    configs = []   # (layout, variant, intra_process, record)
     for layout in layouts:
+        intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
         for variant in variants:
-            for record in records:
-                tag = f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
-                rec = ['--bag', str(tmp / f'{tag}_bag')] if record else ['--no-record']
-                r = run_walk([*base, *sets[variant], '--duration', str(args.duration), *rec],
-                             layout)
-                r['messages'] = variant
-                runs.append(r)
-                print(f"{tag:14s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
-                      f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s", file=sys.stderr,
-                      flush=True)
+            for intra in intras:
+                configs += [(layout, variant, intra, record) for record in records]
+    runs = []
+    for rnd in range(args.repeats):
+        for layout, variant, intra, record in configs:
+            tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
+                   f"{'' if intra else '_dds'}")
+            rec = ['--bag', str(tmp / f'{tag}_{rnd}_bag')] if record else ['--no-record']
+            extra = [] if intra else ['--no-intra-process']
+            r = run_walk([*base, *sets[variant], *extra, '--duration', str(args.duration),
+                          *rec], layout)
+            r.update(messages=variant, intra_process=intra, round=rnd)
+            runs.append(r)
+            print(f"{tag:14s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
+                  f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s", file=sys.stderr,
+                  flush=True)
     breakdowns = {}
     if args.breakdown_duration > 0:
         for layout in layouts:
@@ -83,12 +100,19 @@ def main() -> int:
                          f'python {platform.python_version()}',
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
-    lines = ['| layout | messages | recorder | rtf (wall) | steady rtf | child CPU [s] |',
-             '|---|---|---|---|---|---|']
-    for r in runs:
-        lines.append(f"| {r['layout']} | {r['messages']} | "
-                     f"{'on' if r['recorded'] else 'off'} | {r['rtf']:.3f} "
-                     f"| {r['steady_rtf']} | {r['cpu_s']} |")
+    lines = ['| layout | loop in process | messages | recorder | runs | rtf (wall) | steady rtf '
+             '| steady rtf, each run | child CPU [s] |',
+             '|---|---|---|---|---|---|---|---|---|']
+    for layout, variant, intra, record in configs:
+        rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'],
+                                  r['recorded']) == (layout, variant, intra, record)]
+        steady = [r['steady_rtf'] for r in rs if r['steady_rtf'] is not None]
+        med = f'{statistics.median(steady):.3f}' if steady else '-'
+        loop = '-' if layout == 'processes' else ('direct' if intra else 'DDS')
+        lines.append(f"| {layout} | {loop} | {variant} | {'on' if record else 'off'} "
+                     f"| {len(rs)} | {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
+                     f"| {', '.join(f'{x:.2f}' for x in steady)} "
+                     f"| {statistics.median(r['cpu_s'] for r in rs):.1f} |")
     if breakdowns:
         lines += ['', '| per tick [us] median / p99 | ' + ' | '.join(breakdowns) + ' |',
                   '|---|' + '---|' * len(breakdowns)]

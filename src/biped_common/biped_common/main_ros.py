@@ -108,9 +108,12 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
             signal.signal(sig, lambda signum, _frame: stop.append(signum))
         # spin_once in a loop, not spin(): in rclpy 7.1 EventsExecutor.spin() burns ~35 % of a
         # core while idle and does not return on SIGTERM; spin_once(timeout) is idle-quiet and
-        # lets the signal flag be checked every 0.1 s.
-        while not stop and rclpy.ok() and not (done is not None and done.done()):
-            ex.spin_once(timeout_sec=0.1)
+        # lets the signal flag be checked every 0.1 s. One event per turn, several per tick:
+        # the loop's own checks are bound once.
+        ok, spin_once = node.context.ok, ex.spin_once
+        finished = done.done if done is not None else (lambda: False)
+        while not stop and ok() and not finished():
+            spin_once(timeout_sec=0.1)
         if done is not None and done.done():
             result = done.result()
             code = int(result) if result is not None else 0
