@@ -195,3 +195,19 @@ def test_sensor_kernel_reused_by_the_next_step_changes_nothing():
         Simulator._kernel_at_state = original
     np.testing.assert_array_equal(np.array(cached.q), np.array(fresh.q))
     np.testing.assert_array_equal(np.array(cached.vertical_force), np.array(fresh.vertical_force))
+
+
+class _IndefiniteModel(BipedModel):
+    """A mass matrix the step's LDL^T factorisation cannot take (what float64 overflow of the
+    pad terms of a diverged state produces in practice)."""
+
+    def kernel(self, q, v, gravity=None, with_feet=False):
+        mm, h, pts, feet = super().kernel(q, v, gravity, with_feet)
+        mm[2][2] = -1.0
+        return mm, h, pts, feet
+
+
+def test_unsolvable_step_is_a_divergence_not_a_value_error():
+    sim = Simulator(model=_IndefiniteModel())
+    with pytest.raises(SimulationDiverged, match='not solvable at t = 0.000000'):
+        sim.advance(np.zeros(6))

@@ -227,7 +227,8 @@ def checked_values(what: str, values: Any, length: int, limit: float) -> np.ndar
     bad = np.flatnonzero(~np.isfinite(arr) | (np.abs(arr) > limit))
     if len(bad):
         i = int(bad[0])
-        raise MessageError(f'{what}[{i}] = {arr[i]!r} is not finite or beyond +-{limit:g}')
+        raise MessageError(f'{what}[{i}] = {float(arr[i])!r} is not finite or beyond '
+                           f'+-{limit:g}')
     return arr
 
 

@@ -336,7 +336,15 @@ class Simulator:
                 dirs.append((points[2 * leg + 1][4], _COLS_X[2 * leg + 1]) + hz)
         theta = prm.implicit_stiffness
         for _ in range(5):
-            vp = implicit_velocity(mm, force, v, dt, dirs, _TREE, theta)
+            try:
+                vp = implicit_velocity(mm, force, v, dt, dirs, _TREE, theta)
+            except ValueError as exc:
+                # M + dt (D + theta dt S) J^T J is positive definite for every finite state;
+                # a failed factorisation means the pad terms have outgrown float64 (a point
+                # driven metres into the ground at km/s): the run has diverged.
+                raise SimulationDiverged(
+                    f'step system not solvable at t = {self.t:.6f} s ({exc}; max |v| = '
+                    f'{max(abs(x) for x in v):.3g}); reduce dt or check the torques') from None
             # The linearised damper may pull if the pad extends faster than 1/(1.5 alpha)
             # within the step: release those points (the clamp of Eq. 1) and solve again.
             keep = []
