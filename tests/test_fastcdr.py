@@ -304,3 +304,26 @@ def test_joint_state_names_seen_before_decode_like_new_ones():
                 assert got.name == names and got.header.frame_id == frame
                 assert got.position == [0.5 * rnd] * n and got.velocity == []
                 got.name.append('mutated')   # a caller's list is its own
+
+
+def test_light_messages_are_what_the_decoders_return():
+    """fastcdr.make_* (the intra-process message form) == decode(encode(same arguments))."""
+    cases = [
+        ('joint_state', (7_000_123, list(JOINT_NAMES), [0.1, -2.5, 3, 0.0, 1e-300, 7.0],
+                         [1.0] * 6, [math.pi] * 6)),
+        ('joint_state', (5, ['a'], (), (), [2.0], 'frame')),
+        ('wrench_stamped', (1_500_000_000, 'l_sole', (1.5, 0.0, -80.25), (0.0, 3, 0.0))),
+        ('odometry', (2_000_000_001, 'odom', 'base_link', (0.1, 0.0, 0.8),
+                      (0.0, 0.05, 0.0, 0.99875), (0.3, 0.0, -0.01), (0.0, 0.2, 0.0))),
+        ('diagnostic_array', (3, [(b'\x00', 'left_leg', 'swing', 'left_foot_force',
+                                   (('contact', 'false'), ('load_n', '0.0'))),
+                                  (2, 'right_leg', 'single_support', 'right_foot_force', ())],
+                              'f')),
+    ]
+    for kind, args in cases:
+        made = getattr(fastcdr, f'make_{kind}')(*args)
+        decoded = getattr(fastcdr, f'decode_{kind}')(getattr(fastcdr, f'encode_{kind}')(*args))
+        assert made == decoded, kind
+    pos = [1.0, 2.0]
+    made = fastcdr.make_joint_state(1, ['a', 'b'], pos)
+    assert made.position == pos and made.position is not pos   # never the caller's list

@@ -102,3 +102,20 @@ def test_stamp_clock_replaces_the_clock_subscription(context):
     node.set_parameters([Parameter('use_sim_time', value=False)])
     clock.advance(5_000_000_000)                        # wall time now: left alone
     assert node.get_clock().now().nanoseconds > 1_600_000_000 * 10**9
+
+
+def test_a_light_message_goes_to_the_subscriptions_that_take_one(context):
+    bus = intra.enable()
+    a, b = _node(context, 'sender'), _node(context, 'receiver')
+    values, raws = [], []
+    intra.create_loop_subscription(b, JointState, '/t_value', raws.append, LOCKSTEP_QOS,
+                                   raw=True, on_value=values.append)
+    pub = intra.create_loop_publisher(a, JointState, '/t_value', LOCKSTEP_QOS)
+    plain = intra.create_loop_publisher(a, JointState, '/t_nobody', LOCKSTEP_QOS)
+    bus.connect()
+    assert pub.local and not plain.local
+    intra.send(pub, 'joint_state', 9, ['j'], [1.5])
+    pub.publish(fastcdr.encode_joint_state(10, ['j'], [2.5]))     # bytes only
+    bus.drain()
+    assert values == [fastcdr.make_joint_state(9, ['j'], [1.5])]
+    assert raws == [fastcdr.encode_joint_state(10, ['j'], [2.5])]

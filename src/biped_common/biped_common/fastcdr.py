@@ -414,3 +414,56 @@ def encode_diagnostic_array(ns: int, statuses: Sequence[Status], frame_id: str =
             w.string(key)
             w.string(value)
     return bytes(w)
+
+
+# ----------------------------------------------------------------------------- light messages
+# What the decoders above return, built directly from the values an encoder is given: the
+# message form of intra-process delivery (biped_common.intra_ros), which, like rclcpp's, hands
+# the subscriber a message instead of bytes to decode. ``make_x(*args) == decode_x(encode_x(
+# *args))`` for every ``x`` (tests/test_fastcdr.py); the lists are fresh, never the caller's.
+
+def _header(ns: int, frame_id: str) -> _NS:
+    sec, nanosec = divmod(int(ns), _NS_PER_S)
+    return _NS(stamp=_NS(sec=sec, nanosec=nanosec), frame_id=frame_id)
+
+
+def make_joint_state(ns: int, names: Sequence[str], position: Sequence[float] = (),
+                     velocity: Sequence[float] = (), effort: Sequence[float] = (),
+                     frame_id: str = '') -> _NS:
+    """:func:`decode_joint_state` of :func:`encode_joint_state` with these arguments."""
+    return _NS(header=_header(ns, frame_id), name=list(names),
+               position=list(map(float, position)), velocity=list(map(float, velocity)),
+               effort=list(map(float, effort)))
+
+
+def make_wrench_stamped(ns: int, frame_id: str, force: Sequence[float],
+                        torque: Sequence[float]) -> _NS:
+    """:func:`decode_wrench_stamped` of :func:`encode_wrench_stamped` with these arguments."""
+    fx, fy, fz = map(float, force)
+    tx, ty, tz = map(float, torque)
+    return _NS(header=_header(ns, frame_id), wrench=_NS(force=_NS(x=fx, y=fy, z=fz),
+                                                        torque=_NS(x=tx, y=ty, z=tz)))
+
+
+def make_odometry(ns: int, frame_id: str, child_frame_id: str, position: Sequence[float],
+                  orientation: Sequence[float], linear: Sequence[float],
+                  angular: Sequence[float]) -> _NS:
+    """:func:`decode_odometry` of :func:`encode_odometry` with these arguments."""
+    px, py, pz = map(float, position)
+    ox, oy, oz, ow = map(float, orientation)
+    lx, ly, lz = map(float, linear)
+    ax, ay, az = map(float, angular)
+    pose = _NS(position=_NS(x=px, y=py, z=pz), orientation=_NS(x=ox, y=oy, z=oz, w=ow))
+    twist = _NS(linear=_NS(x=lx, y=ly, z=lz), angular=_NS(x=ax, y=ay, z=az))
+    return _NS(header=_header(ns, frame_id), child_frame_id=child_frame_id,
+               pose=_NS(pose=pose), twist=_NS(twist=twist))
+
+
+def make_diagnostic_array(ns: int, statuses: Sequence[Status], frame_id: str = '') -> _NS:
+    """:func:`decode_diagnostic_array` of :func:`encode_diagnostic_array` with these
+    arguments."""
+    return _NS(header=_header(ns, frame_id), status=[
+        _NS(level=level if isinstance(level, bytes) else bytes((level,)), name=name,
+            message=message, hardware_id=hardware_id,
+            values=[_NS(key=k, value=v) for k, v in values])
+        for level, name, message, hardware_id, values in statuses])

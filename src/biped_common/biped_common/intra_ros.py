@@ -19,9 +19,12 @@ for the loop topics, and only for them:
   recursion.
 
 Without :func:`enable` (every node in its own process) both helpers are plain rclpy calls.
-Messages are passed as CDR bytes when the subscriber takes raw bytes (the nodes' ``fast_cdr``
-default), and as a fresh deserialized message otherwise, never as the publisher's own object
-(publishers reuse theirs).
+Like rclcpp's, the shortcut hands over messages, not bytes: a publisher that gives the light
+message of its CDR bytes (``fastcdr.make_*``, what ``fastcdr.decode_*`` would return) has it
+delivered as is to the subscriptions that take one (``on_value``; the nodes' ``fast_cdr``
+default), so nothing is decoded. Otherwise a subscriber gets the CDR bytes when it takes raw
+bytes, and a fresh deserialized message when it takes messages, never the publisher's own
+object (publishers reuse theirs).
 """
 
 from __future__ import annotations
@@ -33,20 +36,22 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
+from biped_common import fastcdr
+
 Callback = Callable[[Any], None]
 
 _active: 'IntraProcess | None' = None
 
 
 class _Subscription:
-    """A held subscription: node, type, topic, callback, QoS, raw."""
+    """A held subscription: node, type, topic, callback, QoS, raw, on_value."""
 
-    __slots__ = ('node', 'msg_type', 'topic', 'callback', 'qos', 'raw', 'intra')
+    __slots__ = ('node', 'msg_type', 'topic', 'callback', 'qos', 'raw', 'on_value', 'intra')
 
     def __init__(self, node: Node, msg_type: Any, topic: str, callback: Callback,
-                 qos: QoSProfile, raw: bool) -> None:
+                 qos: QoSProfile, raw: bool, on_value: Callback | None) -> None:
         self.node, self.msg_type, self.topic = node, msg_type, topic
-        self.callback, self.qos, self.raw = callback, qos, raw
+        self.callback, self.qos, self.raw, self.on_value = callback, qos, raw, on_value
         self.intra = False
 
 
@@ -80,14 +85,18 @@ class IntraProcess:
         self.connected = True
         return routes
 
-    def deliver(self, topic: str, msg_type: Any, data: Any) -> None:
-        """Queue ``data`` (CDR bytes or a message) for this process' subscribers of ``topic``."""
+    def deliver(self, topic: str, msg_type: Any, data: Any, value: Any = None) -> None:
+        """Queue ``data`` (CDR bytes or a message) for this process' subscribers of ``topic``;
+        ``value``, the light message of those bytes (:mod:`biped_common.fastcdr` ``make_*``),
+        goes instead to the subscribers that take one."""
         subs = self.subscribers.get(topic)
         if not subs:
             return
         raw_bytes = data if isinstance(data, (bytes, bytearray)) else None
         for sub in subs:
-            if sub.raw:
+            if value is not None and sub.on_value is not None:
+                self.queue.append((sub.on_value, value))
+            elif sub.raw:
                 if raw_bytes is None:
                     raw_bytes = serialize_message(data)
                 self.queue.append((sub.callback, raw_bytes))
@@ -136,11 +145,20 @@ class LoopPublisher:
                  intra: IntraProcess | None) -> None:
         self.dds, self.topic, self.msg_type, self._intra = dds, topic, msg_type, intra
 
-    def publish(self, data: Any) -> None:
-        """Publish ``data`` (a message or its CDR bytes) on DDS and to intra subscribers."""
+    def publish(self, data: Any, value: Any = None) -> None:
+        """Publish ``data`` (a message or its CDR bytes) on DDS and to intra subscribers.
+
+        ``value``: the light message of ``data`` (``fastcdr.make_*``), for the subscribers of
+        this process that take one (no decoding); build it only when :attr:`local` is true.
+        """
         self.dds.publish(data)
         if self._intra is not None:
-            self._intra.deliver(self.topic, self.msg_type, data)
+            self._intra.deliver(self.topic, self.msg_type, data, value)
+
+    @property
+    def local(self) -> bool:
+        """True when a subscription of this process is fed intra-process."""
+        return self._intra is not None and self._intra.intra_count(self.topic) > 0
 
     def get_subscription_count(self) -> int:
         """Matched DDS readers plus intra-process subscriptions."""
@@ -164,20 +182,34 @@ def create_loop_publisher(node: Node, msg_type: Any, topic: str,
 
 
 def create_loop_subscription(node: Node, msg_type: Any, topic: str, callback: Callback,
-                             qos: QoSProfile, raw: bool = False) -> None:
+                             qos: QoSProfile, raw: bool = False,
+                             on_value: Callback | None = None) -> None:
     """``node.create_subscription`` for a loop topic, intra-process capable (see the module).
 
     ``raw``: ``callback`` takes CDR bytes (rclpy's ``raw=True``), else a message.
+    ``on_value``: takes the light message (``fastcdr.decode_*`` form) when an intra-process
+    publisher provides one; ``callback`` gets everything else.
     """
     if _active is None:
         node.create_subscription(msg_type, topic, callback, qos, raw=raw)
         return
     if _active.connected:
         raise RuntimeError(f'loop subscription to {topic} created after IntraProcess.connect()')
-    _active.held.append(_Subscription(node, msg_type, topic, callback, qos, raw))
+    _active.held.append(_Subscription(node, msg_type, topic, callback, qos, raw, on_value))
 
 
 def subscriber_count(node: Node, topic: str) -> int:
     """Subscribers of ``topic`` in the graph plus this process' intra-process ones."""
     extra = _active.intra_count(topic) if _active is not None else 0
     return node.count_subscribers(topic) + extra
+
+
+def send(pub: LoopPublisher, kind: str, *args: Any) -> None:
+    """Publish ``fastcdr.encode_<kind>(*args)`` on ``pub``, with the light message
+    ``fastcdr.make_<kind>(*args)`` when a subscriber of this process takes it."""
+    encode, make = _CODECS[kind]
+    pub.publish(encode(*args), make(*args) if pub.local else None)
+
+
+_CODECS = {kind: (getattr(fastcdr, f'encode_{kind}'), getattr(fastcdr, f'make_{kind}'))
+           for kind in ('joint_state', 'wrench_stamped', 'odometry', 'diagnostic_array')}

@@ -104,7 +104,8 @@ class GaitPhaseNode(Node):
         contacts_qos = loop_subscription_qos(values['qos_reliability'])
         if self.fast_cdr:
             create_loop_subscription(self, JointState, topics.FOOT_CONTACTS,
-                                     self._on_contacts_cdr, contacts_qos, raw=True)
+                                     self._on_contacts_cdr, contacts_qos, raw=True,
+                                     on_value=self._on_contacts)
         else:
             create_loop_subscription(self, JointState, topics.FOOT_CONTACTS, self._on_contacts,
                                      contacts_qos)
@@ -189,8 +190,11 @@ class GaitPhaseNode(Node):
                      repr(state.time_in_phase_s), str(state.liftoffs), str(state.liftoffs_total))
             statuses.append((status.level, status.name, state.phase.value, status.hardware_id,
                              tuple(zip(_VALUE_KEYS, texts))))
+        value = None
         if self.fast_cdr:
             data = fastcdr.encode_diagnostic_array(ns, statuses)
+            if self._pub_phase.local:
+                value = fastcdr.make_diagnostic_array(ns, statuses)
         else:
             set_stamp(self._phase_msg.header.stamp, ns)
             for leg, (_, _, phase, _, values) in zip(LEGS, statuses):
@@ -202,7 +206,7 @@ class GaitPhaseNode(Node):
         if not self._phase_published:
             self._phase_published = True
             wait_for_readers(self._pub_phase, self._min_phase_readers)
-        self._pub_phase.publish(data)
+        self._pub_phase.publish(data, value)
 
     def _publish_strikes(self, ns: int, out: DetectorOutput) -> None:
         arr = DiagnosticArray()

@@ -265,7 +265,7 @@ class ControllerNode(Node):
                 create_loop_subscription(
                     self, msg_type, topic,
                     lambda data, k=kind, d=decode: self._on_cdr_input(k, d, data), qos,
-                    raw=True)
+                    raw=True, on_value=lambda m, k=kind: self._on_input(k, m))
             else:
                 create_loop_subscription(self, msg_type, topic,
                                          lambda m, k=kind: self._on_input(k, m), qos)
@@ -476,8 +476,11 @@ class ControllerNode(Node):
             self.counts['dropped_for_test'] += 1
             return
         effort = [float(x) for x in tau]
+        value = None
         if self.fast_cdr:
             msg: Any = fastcdr.encode_joint_state(stamp, JOINT_NAMES, effort=effort)
+            if self.pub.local:
+                value = fastcdr.make_joint_state(stamp, JOINT_NAMES, effort=effort)
         else:
             msg = fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort)
         if self.counts['commands'] == 0:
@@ -493,7 +496,7 @@ class ControllerNode(Node):
                 self._delay_timer = self.create_timer(
                     0.001, self._release_delayed, clock=Clock(clock_type=ClockType.STEADY_TIME))
             return
-        self.pub.publish(msg)
+        self.pub.publish(msg, value)
         self.counts['commands'] += 1
         if self.counts['commands'] % self.status_period == 0:
             self._publish_status(stamp)

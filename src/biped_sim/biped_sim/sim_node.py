@@ -72,7 +72,7 @@ from biped_common import fastcdr, topics
 from biped_common.conversions import (MessageError, fill_odom, fill_wrench, key_values,
                                       pitch_to_quaternion, set_stamp, stamp_to_ns,
                                       validate_joint_command, world_to_base_velocity)
-from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription,
+from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription, send,
                                     subscriber_count)
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
@@ -259,7 +259,8 @@ class SimNode(Node):
         command_qos = loop_subscription_qos(values['qos_reliability'])
         if self.fast_cdr:
             create_loop_subscription(self, JointState, topics.JOINT_COMMANDS,
-                                     self._on_command_cdr, command_qos, raw=True)
+                                     self._on_command_cdr, command_qos, raw=True,
+                                     on_value=self._on_command)
         else:
             create_loop_subscription(self, JointState, topics.JOINT_COMMANDS, self._on_command,
                                      command_qos)
@@ -609,22 +610,21 @@ class SimNode(Node):
         reading = sim.contact_reading()
         # /foot_contacts first: the gait-phase node (on the other core) computes the phase
         # while the rest goes out, and the controller waits for that phase last
-        self._pub_contacts.publish(fastcdr.encode_joint_state(
-            ns, topics.CONTACT_POINT_NAMES, reading.compression.tolist(),
-            reading.compression_rate.tolist(), reading.vertical_force.tolist()))
-        self._pub_joints.publish(fastcdr.encode_joint_state(
-            ns, JOINT_NAMES, q[3:].tolist(), v[3:].tolist(), sim.applied_torque.tolist()))
+        send(self._pub_contacts, 'joint_state', ns, topics.CONTACT_POINT_NAMES,
+             reading.compression.tolist(), reading.compression_rate.tolist(),
+             reading.vertical_force.tolist())
+        send(self._pub_joints, 'joint_state', ns, JOINT_NAMES, q[3:].tolist(), v[3:].tolist(),
+             sim.applied_torque.tolist())
         for leg in ('left', 'right'):
             fx, fz, my = reading.wrench[leg].tolist()
-            self._pub_wrench[leg].publish(fastcdr.encode_wrench_stamped(
-                ns, topics.SOLE_FRAME[leg], (fx, 0.0, fz), (0.0, my, 0.0)))
+            send(self._pub_wrench[leg], 'wrench_stamped', ns, topics.SOLE_FRAME[leg],
+                 (fx, 0.0, fz), (0.0, my, 0.0))
         # as conversions.fill_odom: pitch quaternion, twist rotated into base_link
         x, z, theta = (float(a) for a in q[:3])
         vx, vz, w = (float(a) for a in v[:3])
         vx_b, vz_b = world_to_base_velocity(theta, vx, vz)
-        self._pub_odom.publish(fastcdr.encode_odometry(
-            ns, topics.ODOM_FRAME, topics.BASE_FRAME, (x, 0.0, z), pitch_to_quaternion(theta),
-            (vx_b, 0.0, vz_b), (0.0, w, 0.0)))
+        send(self._pub_odom, 'odometry', ns, topics.ODOM_FRAME, topics.BASE_FRAME,
+             (x, 0.0, z), pitch_to_quaternion(theta), (vx_b, 0.0, vz_b), (0.0, w, 0.0))
         # last: no loop node reads /clock (they take sim time from the stamps), observers do
         self._pub_clock.publish(fastcdr.encode_clock(ns))
 
