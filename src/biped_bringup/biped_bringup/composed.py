@@ -39,7 +39,7 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from biped_common import intra_ros as intra
-from biped_common.main_ros import make_executor, wait_for_acks
+from biped_common.main_ros import freeze_heap, make_executor, wait_for_acks
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
@@ -109,6 +109,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
         ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
+        freeze_heap()
         futures = [f for f in (getattr(n, 'done', None) for n in nodes) if f is not None]
         stop: list[int] = []
         # installed after the executor: the EventsExecutor sets process-wide handlers of its own

@@ -13,6 +13,7 @@ ignores SIGTERM, so the loop below calls ``spin_once(timeout_sec=0.1)`` instead.
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import time
@@ -71,6 +72,18 @@ def wait_for_readers(publisher, count: int, timeout_s: float = 5.0) -> bool:
     return True
 
 
+def freeze_heap() -> None:
+    """Move everything allocated so far (modules, numpy, rclpy, the node) out of the garbage
+    collector's reach before the loop starts.
+
+    The loop allocates many short-lived objects (messages, lists), so generation-0 collections
+    come often and an occasional full collection walks the whole start-up heap; frozen objects
+    are never scanned again (``gc.freeze``, CPython's recommendation for this pattern).
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def make_executor(kind: str = 'events'):
     """``'events'``: rclpy.experimental.EventsExecutor (about 2x lower latency here, see
     REFERENCE.md); ``'single'``: SingleThreadedExecutor."""
@@ -99,6 +112,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
             exit_on_parameter_error(exc)
         ex = make_executor(executor)
         ex.add_node(node)
+        freeze_heap()
         done = getattr(node, 'done', None)
         # Our own handlers, installed after the executor (the EventsExecutor sets asio handlers
         # of its own): the default ones raise KeyboardInterrupt anywhere, even inside a
