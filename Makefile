@@ -25,8 +25,15 @@ walk: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
+# every benchmark of BENCHMARKS.md with the options quoted there (~25 min on 2 cores)
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/python benchmarks/bench_physics.py --repeats 5
+	$(BIN)/python benchmarks/bench_gait_phase.py
+	$(BIN)/python benchmarks/bench_controller.py --duration 4 --repeats 5
+	$(BIN)/python benchmarks/bench_messages.py
+	$(BIN)/python benchmarks/bench_recorder.py
+	$(BIN)/python benchmarks/bench_core_loop.py --duration 8
+	$(BIN)/python benchmarks/bench_pipeline.py --duration 8 --composed-dds --repeats 3
 
 clean:
 	rm -rf $(VENV) build install log

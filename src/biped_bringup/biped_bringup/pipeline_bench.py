@@ -18,6 +18,7 @@ Marks of tick k (stamp t_k), in loop order::
 ``period``       sim_pub_start[k+1] - sim_pub_start[k]: the wall time of one control period
 ``physics``, ``detector``, ``controller``   the pure calls
 ``sim_publish``  sim_pub_end - sim_pub_start (6 messages)
+``state_to_gait_phase``  gp_in - sim_pub_start: ``/foot_contacts`` is the first of them
 ``state_to_controller``  ctl_last_in - sim_pub_end: DDS delivery of the five inputs (includes
                  the gait-phase hop and, in one process, the callbacks that run in between)
 ``controller_node``  ctl_out - ctl_last_in - controller: pairing, parsing, command publish
@@ -174,7 +175,7 @@ def breakdown(data: dict[str, dict[int, float]], skip_s: float = 0.2) -> dict[st
         'period': np.array([start[nxt[k]] - start[k] for k in complete]),
         'physics': dur('physics'), 'detector': dur('detector'), 'controller': dur('controller'),
         'sim_publish': diff('sim_pub_end', 'sim_pub_start'),
-        'state_to_gait_phase': diff('gp_in', 'sim_pub_end'),
+        'state_to_gait_phase': diff('gp_in', 'sim_pub_start'),
         'state_to_controller': diff('ctl_last_in', 'sim_pub_end'),
         'command_transit': diff('sim_cmd_in', 'ctl_out'),
     }
