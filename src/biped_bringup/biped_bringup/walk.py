@@ -89,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='zstd-compress the bag\'s MCAP chunks (about 5x smaller)')
     p.add_argument('--composed', action='store_true',
                    help='run simulator, gait phase and controller in one process (biped-system, '
-                        'about 2.5x faster; same parameters and topics)')
+                        'about 3x faster; same parameters and topics)')
     p.add_argument('--no-intra-process', dest='intra_process', action='store_false',
                    help='with --composed: pass the loop topics between the nodes over DDS '
                         'too, not directly (biped-system --no-intra-process)')
