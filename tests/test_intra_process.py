@@ -119,3 +119,19 @@ def test_a_light_message_goes_to_the_subscriptions_that_take_one(context):
     bus.drain()
     assert values == [fastcdr.make_joint_state(9, ['j'], [1.5])]
     assert raws == [fastcdr.encode_joint_state(10, ['j'], [2.5])]
+
+
+def test_what_is_published_before_connect_is_delivered_by_it(context):
+    # the simulator publishes state 0 from its constructor, before the runner connects
+    bus = intra.enable()
+    a, b = _node(context, 'early_pub'), _node(context, 'early_sub')
+    got = []
+    intra.create_loop_subscription(b, JointState, '/t_early', got.append, LOCKSTEP_QOS,
+                                   raw=True)
+    pub = intra.create_loop_publisher(a, JointState, '/t_early', LOCKSTEP_QOS)
+    data = fastcdr.encode_joint_state(0, ['j'], [0.0])
+    pub.publish(data)
+    assert not bus.queue
+    bus.connect()
+    bus.drain()
+    assert got == [data]

@@ -46,13 +46,12 @@ _active: 'IntraProcess | None' = None
 class _Subscription:
     """A held subscription: node, type, topic, callback, QoS, raw, on_value."""
 
-    __slots__ = ('node', 'msg_type', 'topic', 'callback', 'qos', 'raw', 'on_value', 'intra')
+    __slots__ = ('node', 'msg_type', 'topic', 'callback', 'qos', 'raw', 'on_value')
 
     def __init__(self, node: Node, msg_type: Any, topic: str, callback: Callback,
                  qos: QoSProfile, raw: bool, on_value: Callback | None) -> None:
         self.node, self.msg_type, self.topic = node, msg_type, topic
         self.callback, self.qos, self.raw, self.on_value = callback, qos, raw, on_value
-        self.intra = False
 
 
 class IntraProcess:
@@ -67,6 +66,9 @@ class IntraProcess:
         self.subscribers: dict[str, list[_Subscription]] = defaultdict(list)
         self.queue: deque[tuple[Callback, Any]] = deque()
         self.connected = False
+        # published while the nodes were still being created (the simulator sends state 0 from
+        # its constructor): delivered by connect(), as DDS would once the readers match
+        self._early: list[tuple[str, Any, Any, Any]] = []
 
     def connect(self) -> dict[str, str]:
         """Route every held subscription: intra-process when a node of this process publishes
@@ -74,7 +76,6 @@ class IntraProcess:
         routes: dict[str, str] = {}
         for sub in self.held:
             if sub.topic in self.published:
-                sub.intra = True
                 self.subscribers[sub.topic].append(sub)
                 routes[sub.topic] = 'intra'
             else:
@@ -83,12 +84,18 @@ class IntraProcess:
                 routes.setdefault(sub.topic, 'dds')
         self.held.clear()
         self.connected = True
+        early, self._early = self._early, []
+        for args in early:
+            self.deliver(*args)
         return routes
 
     def deliver(self, topic: str, msg_type: Any, data: Any, value: Any = None) -> None:
         """Queue ``data`` (CDR bytes or a message) for this process' subscribers of ``topic``;
         ``value``, the light message of those bytes (:mod:`biped_common.fastcdr` ``make_*``),
         goes instead to the subscribers that take one."""
+        if not self.connected:
+            self._early.append((topic, msg_type, data, value))
+            return
         subs = self.subscribers.get(topic)
         if not subs:
             return
