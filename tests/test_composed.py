@@ -123,3 +123,17 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
     d = bag_records(tmp_path / 'composed_dds')
     assert len(d['/joint_commands']) >= 800
     assert differences(a, d, max_missing=2) == []
+
+
+def test_realtime_composed_answers_every_state_even_when_catching_up(tmp_path, ros_env):
+    """Realtime pacing composed: when the wall clock runs ahead the simulator steps several
+    times in one timer call, and between those steps the queued intra-process deliveries run,
+    so the controller answers every state (over DDS those steps would hold the last command)."""
+    overrides = tmp_path / 'realtime.yaml'
+    overrides.write_text(yaml.safe_dump({'biped_sim': {'ros__parameters': {
+        'mode': 'realtime', 'duration': 1.5}}}))
+    res = _system(overrides, ros_env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = [ln for ln in res.stderr.splitlines() if 'run summary' in ln]
+    assert summary and 'missed deadlines 0 (0.0 % of steps), held 0' in summary[-1], \
+        res.stderr[-2000:]

@@ -57,6 +57,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from typing import Any, Callable
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -237,6 +238,11 @@ class SimNode(Node):
         self._wall_start = math.nan
         self._k_start = 0
 
+        #: realtime catch-up (several steps in one timer call, the wall clock ran ahead): called
+        #: between those steps. The composed runner sets it to run the queued intra-process
+        #: deliveries, so the controller answers each state as it would if it kept up; over DDS
+        #: (None) the steps go out back to back and hold the last command.
+        self.between_steps: Callable[[], Any] | None = None
         self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
         self._pub_joints = create_loop_publisher(self, JointState, topics.JOINT_STATES,
                                                  LOCKSTEP_QOS)
@@ -541,7 +547,9 @@ class SimNode(Node):
             self._wall_start = now
             self._k_start = self.k
             behind = 1
-        for _ in range(max(0, behind)):
+        for i in range(max(0, behind)):
+            if i and self.between_steps is not None:
+                self.between_steps()   # composed: let the controller answer the last state
             self._step(self._realtime_torque())
             if self.finished:
                 break
