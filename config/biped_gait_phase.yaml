@@ -2,7 +2,7 @@
 # Contact per foot: Schmitt trigger on heel + toe vertical pad force with a hold time.
 biped_gait_phase:
   ros__parameters:
-    use_sim_time: true          # stamps come from the force samples; logs use sim time
+    use_sim_time: true          # node clock = the samples' stamps (StampClock), no /clock
     make_threshold_n: 15.0      # load that starts a contact [N] (static stance: ~90 N per foot)
     break_threshold_n: 3.0      # load that ends a contact [N], must be below make_threshold_n
     min_hold_s: 0.002           # a threshold must hold this long before contact changes [s]

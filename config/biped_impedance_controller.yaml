@@ -2,7 +2,7 @@
 # GaitParams; doubles need a decimal point.
 biped_impedance_controller:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: true              # node clock = the inputs' stamps (StampClock), no /clock
     mode: impedance                 # impedance | impedance_no_modulation | computed_torque
     control_period_s: 0.001
     swing_mass: [1.0, 1.0, 0.02]
