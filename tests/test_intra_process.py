@@ -11,7 +11,6 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr
@@ -75,7 +74,7 @@ def test_local_topics_go_intra_in_publication_order_in_both_message_forms(contex
     assert kinds == ['raw', 'msg', 'raw', 'msg']
     assert got[0][1] == data                                     # the very bytes
     assert got[1][1].name == ['j'] and list(got[1][1].position) == [0.5]
-    assert got[2][1] == serialize_message(msg)                   # what DDS would carry
+    assert got[2][1] == intra.cdr_bytes(msg)                     # what DDS would carry
     assert got[3][1] is not msg and got[3][1].name == ['k']      # a copy, never the object
     assert got[3][1].header.stamp.nanosec == 8
 
@@ -135,3 +134,27 @@ def test_what_is_published_before_connect_is_delivered_by_it(context):
     bus.connect()
     bus.drain()
     assert got == [data]
+
+
+def test_taps_get_exact_cdr_bytes_of_bytes_and_of_messages(context):
+    """A tap (the recorder of a composed process) gets what a DDS reader would: the published
+    bytes, or exact CDR for a message object (rclpy's serialize_message pads a JointState)."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    bus = intra.enable()
+    node = _node(context, 'tapped')
+    pub = intra.create_loop_publisher(node, JointState, '/t_tap', LOCKSTEP_QOS)
+    got: list[bytes] = []
+    bus.tap('/t_tap', got.append)
+    bus.connect()
+    assert pub.get_subscription_count() >= 1 and not pub.local   # a reader, but no queue
+    data = fastcdr.encode_joint_state(4, ['j'], [1.0])
+    pub.publish(data)
+    msg = JointState(name=['l_hip_pitch', 'r_knee_pitch'], effort=[1.0, -2.0])
+    msg.header.stamp.sec = 2
+    pub.publish(msg)
+    assert got[0] is data and not bus.queue
+    decoded = store.deserialize_cdr(got[1], 'sensor_msgs/msg/JointState')  # size checked
+    assert list(decoded.name) == msg.name and list(decoded.effort) == [1.0, -2.0]
+    assert decoded.header.stamp.sec == 2
+    assert intra.cdr_bytes(msg) == got[1]

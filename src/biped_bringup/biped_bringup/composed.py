@@ -31,6 +31,7 @@ import argparse
 import signal
 import sys
 import time
+from pathlib import Path
 from typing import Callable, Sequence
 
 import rclpy
@@ -64,7 +65,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--no-intra-process', dest='intra_process', action='store_false',
                    help='deliver the loop topics over DDS between the nodes of this process '
                         'too (default: directly, and on DDS for other processes)')
+    p.add_argument('--record', type=Path, metavar='DIR',
+                   help='also record a bag in this process (biped-record\'s recorder; the '
+                        'loop topics are taken as they are published, the others over DDS)')
+    p.add_argument('--record-topics', nargs='+', metavar='TOPIC',
+                   help='with --record: only these topics (default: every topic)')
+    p.add_argument('--record-stats', type=Path, metavar='FILE',
+                   help='with --record: per-topic counts as JSON when the bag is closed')
+    p.add_argument('--record-compress', action='store_true',
+                   help='with --record: zstd-compress the MCAP chunks')
     return p
+
+
+def recorder_args(ns: argparse.Namespace) -> argparse.Namespace | None:
+    """``biped-record`` options for ``--record`` (None without it); ValueError if the bag
+    exists already."""
+    if ns.record is None:
+        return None
+    if ns.record.exists():
+        raise ValueError(f'--record {ns.record}: exists already, refusing to overwrite it')
+    from biped_bringup.recorder import build_parser as recorder_parser
+    argv = ['--output', str(ns.record)]
+    argv += ['--topics', *ns.record_topics] if ns.record_topics else []
+    argv += ['--stats', str(ns.record_stats)] if ns.record_stats else []
+    argv += ['--compress'] if ns.record_compress else []
+    return recorder_parser().parse_args(argv)
 
 
 def parse_nodes(text: str) -> list[str]:
@@ -77,7 +102,8 @@ def parse_nodes(text: str) -> list[str]:
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
-              executor: str = 'events', intra_process: bool = True) -> int:
+              executor: str = 'events', intra_process: bool = True,
+              record: argparse.Namespace | None = None) -> int:
     """Create every node in one context, spin them on one executor, return the exit code.
 
     The run ends on SIGINT / SIGTERM, on context shutdown, or when a node's ``done`` future
@@ -86,12 +112,16 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
     same pattern as :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own
     signal handlers), which it generalises to several nodes. With ``intra_process`` the loop
     topics' intra-process queue is drained between executor turns (see :func:`_spin`).
+    ``record`` (``biped-record`` options): a recorder node in the same process, its bag closed
+    whatever ends the run.
     """
     rclpy.init(args=list(args))
     nodes: list[Node] = []
     code = 0
     ex = None
     bus = intra.enable() if intra_process else None
+    recorder = None
+    t0 = time.monotonic()
     try:
         try:
             for factory in factories:
@@ -101,6 +131,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 node.destroy_node()
             rclpy.try_shutdown()
             exit_on_parameter_error(exc)
+        if record is not None:
+            from biped_bringup.recorder import Recorder, drain as drain_recorder
+            # after the other nodes, so that it finds their publishers; before connect(), so
+            # that it takes what they published while being created
+            recorder = Recorder(record, record.output, intra=bus)
         if bus is not None:
             routes = bus.connect()
             for node in nodes:
@@ -110,7 +145,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 nodes[0].get_logger().info(
                     'loop topics: ' + ', '.join(f'{t} {r}' for t, r in sorted(routes.items())))
         ex = make_executor(executor)
-        for node in nodes:
+        for node in nodes + ([recorder] if recorder is not None else []):
             ex.add_node(node)
         freeze_heap()
         futures = [f for f in (getattr(n, 'done', None) for n in nodes) if f is not None]
@@ -127,9 +162,17 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 break
         if not stop:
             wait_for_acks(nodes)
+        if recorder is not None:
+            drain_recorder(recorder, ex, quiet_s=0.2, max_s=2.0)  # its DDS topics (status)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if recorder is not None:
+            try:
+                print(recorder.finish(record.output, time.monotonic() - t0, record.stats),
+                      file=sys.stderr)
+            finally:
+                recorder.destroy_node()
         for node in reversed(nodes):
             try:
                 node.destroy_node()
@@ -163,9 +206,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f'biped-system: error: {exc}', file=sys.stderr)
         return 2
+    try:
+        record = recorder_args(ns)
+    except ValueError as exc:
+        print(f'biped-system: error: {exc}', file=sys.stderr)
+        return 2
     table = _factories()
     t0 = time.monotonic()
-    code = run_nodes([table[k] for k in keys], argv, ns.executor, ns.intra_process)
+    code = run_nodes([table[k] for k in keys], argv, ns.executor, ns.intra_process, record)
     print(f'biped-system: {"+".join(keys)} ran {time.monotonic() - t0:.1f} s wall, exit {code}',
           file=sys.stderr)
     return code

@@ -202,10 +202,11 @@ def summarize(parts: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
 
 
 def composed_argv(param_files: list[str], executable: str | None = None,
-                  intra_process: bool = True) -> list[str]:
-    """Command line of the composed system for these parameter files (in order)."""
+                  intra_process: bool = True, record: list[str] = ()) -> list[str]:
+    """Command line of the composed system for these parameter files (in order);
+    ``record``: its ``--record ...`` options."""
     exe = executable or str(Path(sys.executable).parent / 'biped-system')
-    argv = [exe, *([] if intra_process else ['--no-intra-process']), '--ros-args']
+    argv = [exe, *([] if intra_process else ['--no-intra-process']), *record, '--ros-args']
     for f in param_files:
         argv += ['--params-file', str(f)]
     return argv
@@ -225,6 +226,8 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
 
         def _start(self, key: str, node_argv: list[str]) -> None:
             if key == 'recorder':
+                if layout == 'composed' and self.args.intra_process:
+                    return None   # recorded inside the composed process, as biped-walk does
                 return super()._start(key, node_argv)
             # walk.py's node argv: exe --ros-args --params-file <node yaml> --params-file <scen>
             files = node_argv[node_argv.index('--ros-args') + 1:][1::2]
@@ -233,8 +236,11 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
                 if key != 'sim':  # started inside the simulator's process below
                     self._node_configs = [*self._node_configs, files[0]]
                     return None
+                record = (self.record_options() if self.bag is not None
+                          and self.args.intra_process else [])
                 node_argv = composed_argv([files[0], *self._node_configs, *files[1:]],
-                                          intra_process=self.args.intra_process)
+                                          intra_process=self.args.intra_process,
+                                          record=record)
                 key_run = 'composed'
             if probe_dir is not None:
                 node_argv = [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'node',

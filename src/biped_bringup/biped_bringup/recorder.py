@@ -49,12 +49,26 @@ def qos_to_bag(profile: QoSProfile) -> bagio.Qos:
         avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
 
 
-class Recorder(Node):
-    """Subscribe to topics as they appear and write every message to a :class:`BagWriter`."""
+class _LocalTap:
+    """Stands for a subscription where the recorder taps an intra-process publisher."""
 
-    def __init__(self, args: argparse.Namespace, out: Path) -> None:
+    @staticmethod
+    def get_publisher_count() -> int:
+        return 1
+
+
+class Recorder(Node):
+    """Subscribe to topics as they appear and write every message to a :class:`BagWriter`.
+
+    ``intra``: in a composed process (``biped-system --record``), the loop topics its nodes
+    publish are taken at publication from :class:`biped_common.intra_ros.IntraProcess` (the
+    same CDR bytes, no DDS reader); every other topic is subscribed over DDS as usual.
+    """
+
+    def __init__(self, args: argparse.Namespace, out: Path, intra: Any = None) -> None:
         super().__init__('biped_recorder')
         self._args = args
+        self._intra = intra
         self._requested = set(args.topics or ())
         self._exclude = re.compile(args.exclude) if args.exclude else None
         self.writer = bagio.BagWriter(out, chunk_bytes=args.chunk_size, compress=args.compress)
@@ -116,6 +130,12 @@ class Recorder(Node):
             write(topic, stamp(source, data), data)
             self.received += 1
 
+        if self._intra is not None and topic in self._intra.published:
+            self._intra.tap(topic, on_message)
+            self._subs[topic] = _LocalTap()
+            self.get_logger().info(f'recording {topic} [{msgtype}] intra-process')
+            return
+
         def on_lost(info: Any, topic: str = topic) -> None:
             self.lost[topic] = self.lost.get(topic, 0) + int(info.total_count_change)
             self.get_logger().warning(f'DDS reports {info.total_count_change} message(s) '
@@ -142,6 +162,21 @@ class Recorder(Node):
         Path(self._args.ready_file).write_text(json.dumps(sorted(self._subs)) + '\n')
         self._ready_written = True
 
+    def finish(self, out: Path, wall_s: float, stats: Path | None) -> str:
+        """Close the bag (summary + metadata.yaml), write ``stats``; the one-line summary."""
+        counts = self.writer.close()
+        total = sum(counts.values())
+        if stats:
+            stats.write_text(json.dumps({
+                'bag': str(out), 'wall_s': round(wall_s, 3), 'total': total,
+                'lost_reported_by_dds': dict(sorted(self.lost.items())),
+                'topics': {t: {'type': self.writer.topics[t], 'count': n}
+                           for t, n in sorted(counts.items())}}, indent=1) + '\n')
+        summary = ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
+        return (f'biped-record: wrote {total} messages on {len(counts)} topics to {out} '
+                f'in {wall_s:.1f} s ({summary})'
+                + (f'; DDS reported lost: {self.lost}' if self.lost else ''))
+
     def _check_stop(self) -> None:
         self._maybe_ready()
         duration = self._args.duration
@@ -151,7 +186,7 @@ class Recorder(Node):
             self.done.set_result(True)
 
 
-def _drain(node: Recorder, executor: Any, quiet_s: float = 0.5, max_s: float = 10.0) -> None:
+def drain(node: Recorder, executor: Any, quiet_s: float = 0.5, max_s: float = 10.0) -> None:
     """Keep taking messages until none arrived for ``quiet_s`` (bounded by ``max_s``)."""
     t_end = time.monotonic() + max_s
     last, t_quiet = node.received, time.monotonic()
@@ -248,26 +283,14 @@ def main(argv: list[str] | None = None) -> int:
         while not node.done.done():
             # Always with a timeout: the Jazzy EventsExecutor never returns without one.
             executor.spin_until_future_complete(node.done, timeout_sec=0.5)
-        _drain(node, executor)
+        drain(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         # A second signal during closing must not leave a half-written summary.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        counts = node.writer.close()
-        wall = time.monotonic() - t0
-        total = sum(counts.values())
-        if args.stats:
-            args.stats.write_text(json.dumps({
-                'bag': str(out), 'wall_s': round(wall, 3), 'total': total,
-                'lost_reported_by_dds': dict(sorted(node.lost.items())),
-                'topics': {t: {'type': node.writer.topics[t], 'count': n}
-                           for t, n in sorted(counts.items())}}, indent=1) + '\n')
-        summary = ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
-        print(f'biped-record: wrote {total} messages on {len(counts)} topics to {out} '
-              f'in {wall:.1f} s ({summary})'
-              + (f'; DDS reported lost: {node.lost}' if node.lost else ''), file=sys.stderr)
+        print(node.finish(out, time.monotonic() - t0, args.stats), file=sys.stderr)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -185,16 +185,22 @@ class Walk:
             params.setdefault('biped_gait_phase', {'ros__parameters': {}})[
                 'ros__parameters']['min_phase_readers'] = 2
             overrides.write_text(yaml.safe_dump(params, sort_keys=False))
+        record_in_process = (self.bag is not None and self.args.composed
+                             and self.args.intra_process)
+        if self.bag is not None and not record_in_process:
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
                                      '--topics', *RECORDED_TOPICS,
                                      '--stats', str(self.tmp / 'recorder_stats.json'),
                                      '--ready-file', str(self.tmp / 'recorder.ready')]
                         + (['--compress'] if self.args.compress else []))
         if self.args.composed:
-            # One process, one executor; the key 'sim' keeps progress and exit handling.
+            # One process, one executor; the key 'sim' keeps progress and exit handling. With
+            # the loop handed over in the process, the recorder runs there too: it takes the
+            # loop topics as they are published instead of being a remote DDS reader of each.
             cfg = config_dir()
             self._start('sim', [find_executable('composed'),
                                 *([] if self.args.intra_process else ['--no-intra-process']),
+                                *(self.record_options() if record_in_process else []),
                                 '--ros-args',
                                 '--params-file', str(cfg / 'biped_sim.yaml'),
                                 '--params-file', str(cfg / 'biped_gait_phase.yaml'),
@@ -208,6 +214,12 @@ class Walk:
         # The recorder subscribes to topics as they appear; give it the subscribers' head start.
         time.sleep(0.5)
         self._start('sim', self._node_argv('sim', 'biped_sim.yaml', overrides))
+
+    def record_options(self) -> list[str]:
+        """``biped-system`` options recording this walk's bag in the composed process."""
+        return (['--record', str(self.bag), '--record-topics', *RECORDED_TOPICS,
+                 '--record-stats', str(self.tmp / 'recorder_stats.json')]
+                + (['--record-compress'] if self.args.compress else []))
 
     def wait(self) -> None:
         args = self.args

@@ -35,6 +35,7 @@ from typing import Any, Callable
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr
 
@@ -65,6 +66,8 @@ class IntraProcess:
         self.held: list[_Subscription] = []
         self.subscribers: dict[str, list[_Subscription]] = defaultdict(list)
         self.queue: deque[tuple[Callback, Any]] = deque()
+        #: topic -> callbacks taking the CDR bytes of every message, at publication (recorder)
+        self.taps: dict[str, list[Callback]] = defaultdict(list)
         self.connected = False
         # published while the nodes were still being created (the simulator sends state 0 from
         # its constructor): delivered by connect(), as DDS would once the readers match
@@ -96,20 +99,26 @@ class IntraProcess:
         if not self.connected:
             self._early.append((topic, msg_type, data, value))
             return
+        raw_bytes = data if isinstance(data, (bytes, bytearray)) else None
+        taps = self.taps.get(topic)
+        if taps:
+            if raw_bytes is None:
+                raw_bytes = cdr_bytes(data)
+            for tap in taps:
+                tap(raw_bytes)
         subs = self.subscribers.get(topic)
         if not subs:
             return
-        raw_bytes = data if isinstance(data, (bytes, bytearray)) else None
         for sub in subs:
             if value is not None and sub.on_value is not None:
                 self.queue.append((sub.on_value, value))
             elif sub.raw:
                 if raw_bytes is None:
-                    raw_bytes = serialize_message(data)
+                    raw_bytes = cdr_bytes(data)
                 self.queue.append((sub.callback, raw_bytes))
             else:
                 if raw_bytes is None:
-                    raw_bytes = serialize_message(data)
+                    raw_bytes = cdr_bytes(data)
                 self.queue.append((sub.callback, deserialize_message(raw_bytes, msg_type)))
 
     def drain(self, limit: int = 64) -> int:
@@ -122,9 +131,34 @@ class IntraProcess:
             n += 1
         return n
 
+    def tap(self, topic: str, callback: Callback) -> None:
+        """Hand ``callback`` the CDR bytes of every message a node of this process publishes on
+        ``topic``, when it is published (a recorder in the process: no DDS reader, no queue)."""
+        self.taps[topic].append(callback)
+
     def intra_count(self, topic: str) -> int:
         """Subscriptions of this process fed intra-process on ``topic``."""
         return len(self.subscribers.get(topic, ()))
+
+    def reader_count(self, topic: str) -> int:
+        """Intra-process readers of ``topic``: subscriptions and taps."""
+        return len(self.subscribers.get(topic, ())) + len(self.taps.get(topic, ()))
+
+
+def cdr_bytes(msg: Any) -> bytes:
+    """The CDR bytes a DDS reader would get for the rclpy message ``msg``.
+
+    ``rclpy.serialization.serialize_message`` returns a sensor_msgs/JointState with trailing
+    bytes past its end (seen: 8 for 6 names and efforts; rosbags then rejects the message as
+    "CDR message size mismatch"), so JointState is written by :func:`fastcdr.encode_joint_state`
+    (the same bytes, padding zeroed); every other type by ``serialize_message``.
+    """
+    if isinstance(msg, JointState):
+        st = msg.header.stamp
+        return fastcdr.encode_joint_state(
+            st.sec * 1_000_000_000 + st.nanosec, list(msg.name), list(msg.position),
+            list(msg.velocity), list(msg.effort), msg.header.frame_id)
+    return serialize_message(msg)
 
 
 def enable() -> IntraProcess:
@@ -168,8 +202,8 @@ class LoopPublisher:
         return self._intra is not None and self._intra.intra_count(self.topic) > 0
 
     def get_subscription_count(self) -> int:
-        """Matched DDS readers plus intra-process subscriptions."""
-        extra = self._intra.intra_count(self.topic) if self._intra is not None else 0
+        """Matched DDS readers plus intra-process readers (subscriptions, taps)."""
+        extra = self._intra.reader_count(self.topic) if self._intra is not None else 0
         return self.dds.get_subscription_count() + extra
 
     @property
@@ -206,9 +240,14 @@ def create_loop_subscription(node: Node, msg_type: Any, topic: str, callback: Ca
 
 
 def subscriber_count(node: Node, topic: str) -> int:
-    """Subscribers of ``topic`` in the graph plus this process' intra-process ones."""
-    extra = _active.intra_count(topic) if _active is not None else 0
+    """Subscribers of ``topic`` in the graph plus this process' intra-process readers."""
+    extra = _active.reader_count(topic) if _active is not None else 0
     return node.count_subscribers(topic) + extra
+
+
+def active() -> IntraProcess | None:
+    """The process' intra-process delivery, if :func:`enable` turned it on."""
+    return _active
 
 
 def send(pub: LoopPublisher, kind: str, *args: Any) -> None:

@@ -243,7 +243,9 @@ class SimNode(Node):
         #: deliveries, so the controller answers each state as it would if it kept up; over DDS
         #: (None) the steps go out back to back and hold the last command.
         self.between_steps: Callable[[], Any] | None = None
-        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, CLOCK_QOS)
+        # a loop publisher too: no loop node reads /clock, but a recorder in a composed
+        # process takes it at publication like the state topics
+        self._pub_clock = create_loop_publisher(self, ClockMsg, topics.CLOCK, CLOCK_QOS)
         self._pub_joints = create_loop_publisher(self, JointState, topics.JOINT_STATES,
                                                  LOCKSTEP_QOS)
         self._pub_wrench = {leg: create_loop_publisher(self, WrenchStamped,
