@@ -137,3 +137,12 @@ def test_realtime_composed_answers_every_state_even_when_catching_up(tmp_path, r
     summary = [ln for ln in res.stderr.splitlines() if 'run summary' in ln]
     assert summary and 'missed deadlines 0 (0.0 % of steps), held 0' in summary[-1], \
         res.stderr[-2000:]
+
+
+def test_record_into_an_existing_directory_is_refused_with_one_line(tmp_path, ros_env):
+    res = subprocess.run([str(VENV_BIN / 'biped-system'), '--record', str(tmp_path),
+                          '--ros-args', '--params-file', NODE_FILES[0]], env=ros_env,
+                         capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert res.returncode == 2, res.stderr[-2000:]
+    assert 'exists already' in res.stderr and 'Traceback' not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1

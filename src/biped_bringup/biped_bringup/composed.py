@@ -132,10 +132,15 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
             rclpy.try_shutdown()
             exit_on_parameter_error(exc)
         if record is not None:
+            from biped_bringup.bagio import BagError
             from biped_bringup.recorder import Recorder, drain as drain_recorder
             # after the other nodes, so that it finds their publishers; before connect(), so
             # that it takes what they published while being created
-            recorder = Recorder(record, record.output, intra=bus)
+            try:
+                recorder = Recorder(record, record.output, intra=bus)
+            except BagError as exc:
+                print(f'biped-system: error: --record {record.output}: {exc}', file=sys.stderr)
+                raise SystemExit(2) from None
         if bus is not None:
             routes = bus.connect()
             for node in nodes:
