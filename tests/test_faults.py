@@ -115,6 +115,20 @@ class System:
         self.close()
 
 
+_SUMMARY = re.compile(
+    r'run summary: (?P<steps>\d+) steps .*?\((?P<fallback_steps>\d+) fallback steps.*?'
+    r'stale (?P<stale_commands>\d+).*?missed deadlines (?P<missed_deadlines>\d+) .*?'
+    r'held (?P<held_steps>\d+)')
+
+
+def summary_counts(log: str) -> dict[str, str]:
+    """The realtime simulator's own end-of-run counters, from its ``run summary`` line (the
+    system's account, independent of which status messages a probe heard)."""
+    m = _SUMMARY.search(log)
+    assert m, f'no realtime run summary in the simulator log: {log[-1500:]}'
+    return m.groupdict()
+
+
 def last_values(msgs: list, name: str) -> dict[str, str]:
     """Values of the latest status called ``name`` in a list of DiagnosticArrays."""
     for m in reversed(msgs):
@@ -391,7 +405,6 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         commands = p.collect(topics.JOINT_COMMANDS, JointState, reliable(1000))
-        s_status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
         c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
         gp = sysm.start('gait_phase')
         ctrl = sysm.start('controller')
@@ -409,7 +422,7 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
                      [sim])
         p.spin_for(0.3)
         log = sim.log()
-    st = last_values(s_status, 'biped_sim')
+    st = summary_counts(log)   # the simulator's own counters (no probe can miss them)
     steps, missed = int(st['steps']), int(st['missed_deadlines'])
     held, fallback = int(st['held_steps']), int(st['fallback_steps'])
     assert steps == 450
@@ -445,8 +458,10 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
 
 def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
     """Best-effort subscriptions, 4 % of the commands lost and 4 % late (beyond a period)."""
+    # hold bound 40 periods (200 ms): far beyond the 15 ms delays, and beyond the ~100 ms stall
+    # a loaded CI machine once gave the controller (one fallback step with a 20-period bound)
     params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.2,
-                      'duration': 0.5, 'realtime_max_hold_steps': 20, 'command_timeout': 5.0,
+                      'duration': 0.5, 'realtime_max_hold_steps': 40, 'command_timeout': 5.0,
                       'qos_reliability': 'best_effort'},
               'gait_phase': {'qos_reliability': 'best_effort'},
               'controller': {'test_drop_fraction': 0.04, 'test_delay_fraction': 0.04,
@@ -454,9 +469,9 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
                              'qos_reliability': 'best_effort'}}
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
-        # (transient local, like the publishers: on a loaded machine the probe may discover them
-        # late, and the latest reports are what counts)
-        s_status = p.collect(topics.SIM_STATUS, DiagnosticArray, STATUS_QOS)
+        # (transient local, like the publisher: on a loaded machine the probe may discover it
+        # late, and the latest report is what counts; the simulator's counters come from its
+        # own run summary, which no probe can miss)
         c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, STATUS_QOS)
         gp = sysm.start('gait_phase')
         ctrl = sysm.start('controller')
@@ -467,7 +482,7 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
                      'a controller status')
         p.spin_for(0.5)
         log = sim.log()
-    st = last_values(s_status, 'biped_sim')
+    st = summary_counts(log)
     c = last_values(c_status, 'biped_impedance_controller')
     steps, missed = int(st['steps']), int(st['missed_deadlines'])
     held, fallback = int(st['held_steps']), int(st['fallback_steps'])
@@ -478,7 +493,7 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
     assert missed == held + fallback and missed >= dropped + delayed - 2
     # a late command arrives after a newer one: counted stale, never applied
     assert int(st['stale_commands']) >= delayed - 2
-    # 15 ms late at 5 ms a period: far inside the 20-period bound, so no fallback
+    # 15 ms late at 5 ms a period: far inside the 40-period bound, so no fallback
     assert fallback == 0
     assert 'realtime: missed deadlines' in log and 'run summary: 500 steps' in log
     assert all(np.all(np.isfinite(m.effort)) for m in states)
