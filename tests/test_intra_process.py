@@ -51,8 +51,8 @@ def test_local_topics_go_intra_in_publication_order_in_both_message_forms(contex
     bus = intra.enable()
     a, b = _node(context, 'pub_node'), _node(context, 'sub_node')
     got: list[tuple[str, object]] = []
-    intra.create_loop_subscription(b, JointState, '/t_loop', lambda d: got.append(('raw', d)),
-                                   LOCKSTEP_QOS, raw=True)
+    intra.create_loop_subscription(b, JointState, '/t_loop', lambda m: got.append(('value', m)),
+                                   LOCKSTEP_QOS, on_bytes=lambda d: got.append(('raw', d)))
     intra.create_loop_subscription(b, JointState, '/t_loop', lambda m: got.append(('msg', m)),
                                    LOCKSTEP_QOS)
     intra.create_loop_subscription(b, JointState, '/t_remote', lambda m: None, LOCKSTEP_QOS)
@@ -107,8 +107,8 @@ def test_a_light_message_goes_to_the_subscriptions_that_take_one(context):
     bus = intra.enable()
     a, b = _node(context, 'sender'), _node(context, 'receiver')
     values, raws = [], []
-    intra.create_loop_subscription(b, JointState, '/t_value', raws.append, LOCKSTEP_QOS,
-                                   raw=True, on_value=values.append)
+    intra.create_loop_subscription(b, JointState, '/t_value', values.append, LOCKSTEP_QOS,
+                                   on_bytes=raws.append)
     pub = intra.create_loop_publisher(a, JointState, '/t_value', LOCKSTEP_QOS)
     plain = intra.create_loop_publisher(a, JointState, '/t_nobody', LOCKSTEP_QOS)
     bus.connect()
@@ -125,8 +125,8 @@ def test_what_is_published_before_connect_is_delivered_by_it(context):
     bus = intra.enable()
     a, b = _node(context, 'early_pub'), _node(context, 'early_sub')
     got = []
-    intra.create_loop_subscription(b, JointState, '/t_early', got.append, LOCKSTEP_QOS,
-                                   raw=True)
+    intra.create_loop_subscription(b, JointState, '/t_early', lambda m: None, LOCKSTEP_QOS,
+                                   on_bytes=got.append)
     pub = intra.create_loop_publisher(a, JointState, '/t_early', LOCKSTEP_QOS)
     data = fastcdr.encode_joint_state(0, ['j'], [0.0])
     pub.publish(data)

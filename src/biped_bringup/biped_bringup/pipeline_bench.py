@@ -226,7 +226,7 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
 
         def _start(self, key: str, node_argv: list[str]) -> None:
             if key == 'recorder':
-                if layout == 'composed' and self.args.intra_process:
+                if self.records_in_process(layout == 'composed'):
                     return None   # recorded inside the composed process, as biped-walk does
                 return super()._start(key, node_argv)
             # walk.py's node argv: exe --ros-args --params-file <node yaml> --params-file <scen>
@@ -236,8 +236,7 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
                 if key != 'sim':  # started inside the simulator's process below
                     self._node_configs = [*self._node_configs, files[0]]
                     return None
-                record = (self.record_options() if self.bag is not None
-                          and self.args.intra_process else [])
+                record = self.record_options() if self.records_in_process(True) else []
                 node_argv = composed_argv([files[0], *self._node_configs, *files[1:]],
                                           intra_process=self.args.intra_process,
                                           record=record)

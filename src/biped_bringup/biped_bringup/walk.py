@@ -185,8 +185,7 @@ class Walk:
             params.setdefault('biped_gait_phase', {'ros__parameters': {}})[
                 'ros__parameters']['min_phase_readers'] = 2
             overrides.write_text(yaml.safe_dump(params, sort_keys=False))
-        record_in_process = (self.bag is not None and self.args.composed
-                             and self.args.intra_process)
+        record_in_process = self.records_in_process(self.args.composed)
         if self.bag is not None and not record_in_process:
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
                                      '--topics', *RECORDED_TOPICS,
@@ -214,6 +213,11 @@ class Walk:
         # The recorder subscribes to topics as they appear; give it the subscribers' head start.
         time.sleep(0.5)
         self._start('sim', self._node_argv('sim', 'biped_sim.yaml', overrides))
+
+    def records_in_process(self, composed: bool) -> bool:
+        """Whether this walk's bag is recorded inside a composed process (``--composed``
+        with the loop handed over in the process) rather than by a separate recorder."""
+        return self.bag is not None and composed and self.args.intra_process
 
     def record_options(self) -> list[str]:
         """``biped-system`` options recording this walk's bag in the composed process."""

@@ -21,10 +21,10 @@ for the loop topics, and only for them:
 Without :func:`enable` (every node in its own process) both helpers are plain rclpy calls.
 Like rclcpp's, the shortcut hands over messages, not bytes: a publisher that gives the light
 message of its CDR bytes (``fastcdr.make_*``, what ``fastcdr.decode_*`` would return) has it
-delivered as is to the subscriptions that take one (``on_value``; the nodes' ``fast_cdr``
-default), so nothing is decoded. Otherwise a subscriber gets the CDR bytes when it takes raw
-bytes, and a fresh deserialized message when it takes messages, never the publisher's own
-object (publishers reuse theirs).
+delivered as is, as a message, to the subscriptions on the bytes path (``on_bytes``; the
+nodes' ``fast_cdr`` default), so nothing is decoded. Otherwise a subscriber on the bytes path
+gets the CDR bytes, and one on messages a fresh deserialized message, never the publisher's
+own object (publishers reuse theirs).
 """
 
 from __future__ import annotations
@@ -222,21 +222,23 @@ def create_loop_publisher(node: Node, msg_type: Any, topic: str,
     return LoopPublisher(node.create_publisher(msg_type, topic, qos), topic, msg_type, _active)
 
 
-def create_loop_subscription(node: Node, msg_type: Any, topic: str, callback: Callback,
-                             qos: QoSProfile, raw: bool = False,
-                             on_value: Callback | None = None) -> None:
+def create_loop_subscription(node: Node, msg_type: Any, topic: str, on_msg: Callback,
+                             qos: QoSProfile, on_bytes: Callback | None = None) -> None:
     """``node.create_subscription`` for a loop topic, intra-process capable (see the module).
 
-    ``raw``: ``callback`` takes CDR bytes (rclpy's ``raw=True``), else a message.
-    ``on_value``: takes the light message (``fastcdr.decode_*`` form) when an intra-process
-    publisher provides one; ``callback`` gets everything else.
+    ``on_msg`` takes a message. ``on_bytes`` (the nodes' ``fast_cdr`` path): the subscription
+    takes CDR bytes (rclpy's ``raw=True``) and hands them to ``on_bytes``, except that a light
+    message (``fastcdr.decode_*`` form) from an intra-process publisher goes to ``on_msg``.
     """
+    raw = on_bytes is not None
+    callback = on_bytes if raw else on_msg
     if _active is None:
         node.create_subscription(msg_type, topic, callback, qos, raw=raw)
         return
     if _active.connected:
         raise RuntimeError(f'loop subscription to {topic} created after IntraProcess.connect()')
-    _active.held.append(_Subscription(node, msg_type, topic, callback, qos, raw, on_value))
+    _active.held.append(_Subscription(node, msg_type, topic, callback, qos, raw,
+                                      on_msg if raw else None))
 
 
 def subscriber_count(node: Node, topic: str) -> int:

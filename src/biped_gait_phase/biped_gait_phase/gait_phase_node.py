@@ -102,13 +102,9 @@ class GaitPhaseNode(Node):
             self._statuses[leg] = status
         self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
         contacts_qos = loop_subscription_qos(values['qos_reliability'])
-        if self.fast_cdr:
-            create_loop_subscription(self, JointState, topics.FOOT_CONTACTS,
-                                     self._on_contacts_cdr, contacts_qos, raw=True,
-                                     on_value=self._on_contacts)
-        else:
-            create_loop_subscription(self, JointState, topics.FOOT_CONTACTS, self._on_contacts,
-                                     contacts_qos)
+        create_loop_subscription(self, JointState, topics.FOOT_CONTACTS, self._on_contacts,
+                                 contacts_qos,
+                                 on_bytes=self._on_contacts_cdr if self.fast_cdr else None)
         # Wall clock: with use_sim_time a ROS timer would stop with the simulator's /clock.
         self.create_timer(min(0.1, self._state_timeout / 2.0), self._on_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))

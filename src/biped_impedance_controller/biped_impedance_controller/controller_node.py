@@ -261,14 +261,10 @@ class ControllerNode(Node):
             ('gait_phase', DiagnosticArray, topics.GAIT_PHASE, fastcdr.decode_diagnostic_array),
         )
         for kind, msg_type, topic, decode in inputs:
-            if self.fast_cdr:
-                create_loop_subscription(
-                    self, msg_type, topic,
-                    lambda data, k=kind, d=decode: self._on_cdr_input(k, d, data), qos,
-                    raw=True, on_value=lambda m, k=kind: self._on_input(k, m))
-            else:
-                create_loop_subscription(self, msg_type, topic,
-                                         lambda m, k=kind: self._on_input(k, m), qos)
+            on_bytes = ((lambda data, k=kind, d=decode: self._on_cdr_input(k, d, data))
+                        if self.fast_cdr else None)
+            create_loop_subscription(self, msg_type, topic,
+                                     lambda m, k=kind: self._on_input(k, m), qos, on_bytes)
         # Wall-clock watchdog: with use_sim_time a ROS timer stops with the simulator's /clock.
         self.create_timer(_WATCHDOG_S, self._on_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -265,13 +265,9 @@ class SimNode(Node):
         self._msg_odom = Odometry()
 
         command_qos = loop_subscription_qos(values['qos_reliability'])
-        if self.fast_cdr:
-            create_loop_subscription(self, JointState, topics.JOINT_COMMANDS,
-                                     self._on_command_cdr, command_qos, raw=True,
-                                     on_value=self._on_command)
-        else:
-            create_loop_subscription(self, JointState, topics.JOINT_COMMANDS, self._on_command,
-                                     command_qos)
+        create_loop_subscription(self, JointState, topics.JOINT_COMMANDS, self._on_command,
+                                 command_qos,
+                                 on_bytes=self._on_command_cdr if self.fast_cdr else None)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         watch = min(0.05, self.command_timeout / 4.0, values['startup_republish_period'] / 2.0)
         self.create_timer(watch, self._on_watchdog, clock=steady)
