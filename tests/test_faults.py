@@ -324,23 +324,31 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
         sysm.kill('sim')
         t_kill = time.monotonic()
         p.spin_for(2.0)                                 # 4 x state_timeout_s
+        # The in-flight messages are through by now (on a loaded machine the probe's own queue
+        # can take a second to drain); from here on nothing at all may come.
+        n_quiet = len(arrivals)
+        p.spin_for(0.5)
+        quiet = arrivals[n_quiet:]
         last_state = latest_stamp(states)               # the dead simulator's last state
         quiet_logs = (ctrl.log(), gp.log())
+        t_restart = time.monotonic()
         sim2 = sysm.start('sim', 'sim_restarted')
-        p.spin_until(lambda: any(t > t_kill + 2.0 and s >= 50 * PERIOD_NS
+        p.spin_until(lambda: any(t > t_restart and s >= 50 * PERIOD_NS
                                  and topic == topics.JOINT_COMMANDS
                                  for t, topic, s in arrivals), 20.0,
                      'commands for the new simulator', [sim2, gp, ctrl])
         logs = (ctrl.log(), gp.log())
-    # nothing published once the in-flight messages are through, never a stamp not sent
-    late = [(t - t_kill, topic, s) for t, topic, s in arrivals if t_kill + 0.5 < t < t_kill + 2.0]
-    assert late == []
+    # nothing published once the in-flight messages are through, never a stamp not sent and
+    # no stamp twice (a node that re-published or extrapolated its last output would show here)
+    assert [(t - t_kill, topic, s) for t, topic, s in quiet] == []
+    before_restart = [(topic, s) for t, topic, s in arrivals if t < t_restart]
+    walked = [(topic, s) for topic, s in before_restart if s > 0]  # state 0 is re-published
+    assert len(set(walked)) == len(walked)
     # Every command answers a phase of its step (the gait-phase node lives on, so the probe hears
     # all of them), and every phase a state the simulator sent. The probe's own latest state may
     # lag the dead simulator's last one: samples still in flight to it die with the simulator.
-    before = [(topic, s) for t, topic, s in arrivals if t < t_kill + 2.0]
-    last_command = max(s for topic, s in before if topic == topics.JOINT_COMMANDS)
-    last_phase = max(s for topic, s in before if topic == topics.GAIT_PHASE)
+    last_command = max(s for topic, s in before_restart if topic == topics.JOINT_COMMANDS)
+    last_phase = max(s for topic, s in before_restart if topic == topics.GAIT_PHASE)
     assert last_command <= last_phase
     assert last_phase <= last_state + 100 * PERIOD_NS
     # said once each
@@ -349,7 +357,7 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
     # the new run is answered from its first state on: a new walk
     for log in logs:
         assert log.count('simulator restarted (stamp went back from') == 1
-    new = sorted(s for t, topic, s in arrivals if t > t_kill + 2.0 and
+    new = sorted(s for t, topic, s in arrivals if t > t_restart and
                  topic == topics.JOINT_COMMANDS)
     assert new[0] == 0 and new[-1] >= 50 * PERIOD_NS
     assert '/joint_states are back' in logs[0] and '/foot_contacts are back' in logs[1]

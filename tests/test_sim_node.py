@@ -147,9 +147,11 @@ def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
         p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(10))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
         p.spin_until(lambda: len(states) >= 3, 10.0, 'three start-up states', [sim])
-        # start-up: the same state 0 re-published, never a timeout
+        # start-up: the same state 0 re-published, never a timeout (the status comes every
+        # 0.5 s; a loaded machine can discover it after the first states)
+        p.spin_until(lambda: 'timeouts' in status_values(p), 5.0, 'a start-up status', [sim])
         assert {stamp_ns(m) for m in states} == {0}
-        assert status_values(p).get('timeouts') == '0'
+        assert status_values(p)['timeouts'] == '0'
         # answer state 0 once with a torque, then go silent
         p.spin_until(lambda: p.node.count_subscribers(topics.JOINT_COMMANDS) > 0, 5.0,
                      'command subscriber')
