@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -213,9 +214,7 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
     args = ros_args({'mode': 'realtime', 'duration': 0.4, 'initial.drop_height': 0.02,
                      'startup_republish_period': 0.1}, CONFIG / 'biped_sim.yaml')
     with NodeProcess('biped_sim_node', args, ros_env, tmp_path) as sim, RosProbe(ros_env) as p:
-        arrivals: list[float] = []
-        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000),
-                           callback=lambda _m: arrivals.append(time.monotonic()))
+        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable(1000))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
         p.spin_until(lambda: states and p.node.count_subscribers(topics.JOINT_COMMANDS) > 0,
@@ -233,9 +232,11 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
     by = by_stamp(states)
     assert sorted(by) == [k * PERIOD_NS for k in range(401)]
     assert all(list(by[k * PERIOD_NS].effort) == [2.0] * 6 for k in range(1, 401))
-    # paced by the wall clock: 0.4 s of simulated time took about 0.4 s of wall time
-    i1 = next(i for i, m in enumerate(states) if stamp_ns(m) == PERIOD_NS)
-    assert 0.3 < arrivals[-1] - arrivals[i1] < 0.6
+    # paced by the wall clock: 0.4 s of simulated time took about 0.4 s of wall time (the
+    # simulator's own account: a loaded probe drains its queue late, so its arrivals spread)
+    paced = re.search(r'(\d+) steps in ([\d.]+) s wall', sim.stderr())
+    assert paced, sim.stderr()
+    assert int(paced[1]) == 400 and 0.38 < float(paced[2]) < 0.6
     # the drop: no pad touches at first (2 cm above the pads), the weight is caught later
     assert sum(by_stamp(contacts)[0].effort) == 0.0
     assert max(sum(m.effort) for m in contacts) > WEIGHT

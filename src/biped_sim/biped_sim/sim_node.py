@@ -237,6 +237,7 @@ class SimNode(Node):
         self._finish_wall = math.inf
         self._wall_start = math.nan
         self._k_start = 0
+        self._realtime_began = (time.monotonic(), 0)
 
         #: realtime catch-up (several steps in one timer call, the wall clock ran ahead): called
         #: between those steps. The composed runner sets it to run the queued intra-process
@@ -491,8 +492,10 @@ class SimNode(Node):
                    f"{c['stale_commands']}, topic collisions {c['topic_collisions']}")
         if self.mode == 'realtime':
             share = 100.0 * c['missed_deadlines'] / max(c['steps'], 1)
+            wall0, k0 = self._realtime_began
             summary += (f"; realtime: missed deadlines {c['missed_deadlines']} ({share:.1f} % "
-                        f"of steps), held {c['held_steps']}, overruns {c['overruns']}")
+                        f"of steps), held {c['held_steps']}, overruns {c['overruns']}, "
+                        f"{self.k - k0} steps in {self._finish_wall - wall0:.3f} s wall")
         log = self.get_logger().info if code == 0 else self.get_logger().error
         log(summary)
         self._publish_status(force=True)
@@ -501,6 +504,7 @@ class SimNode(Node):
         self.started = True
         self._wall_start = time.monotonic()
         self._k_start = self.k
+        self._realtime_began = (self._wall_start, self.k)   # not moved by overruns
         self._last_command_wall = max(self._last_command_wall, self._wall_start)
 
     def _realtime_torque(self) -> np.ndarray:
