@@ -77,26 +77,14 @@ def test_invalid_parameter_exits_2_with_one_line(tmp_path, ros_env):
     assert 'Traceback' not in res.stderr
 
 
-def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
-    duration = '1.0'
-    env = dict(os.environ)  # each walk allocates its own domain
-    common = ['--scenario', 'flat', '--controller', 'impedance', '--duration', duration,
-              '--quiet']
-    procs = {
-        'processes': subprocess.Popen(
-            [str(VENV_BIN / 'biped-walk'), *common, '--bag', str(tmp_path / 'processes'),
-             '--json'], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            start_new_session=True),
-        **{name: subprocess.Popen(
-            [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'walk', '--layout',
-             'composed', '--', *common, *sets, '--bag', str(tmp_path / name)],
-            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            start_new_session=True)
-           for name, sets in (('composed', []), ('composed_rclpy', RCLPY_MESSAGES),
-                              ('composed_dds', ['--no-intra-process']))},
-    }
+def run_together(commands: dict[str, list[str]], timeout: float = 240.0) -> dict[str, str]:
+    """Run the commands side by side (each walk takes its own domain); their stdout by name.
+    Every one must exit 0."""
+    procs = {k: subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
+             for k, cmd in commands.items()}
     try:
-        outputs = {k: p.communicate(timeout=240) for k, p in procs.items()}
+        outputs = {k: p.communicate(timeout=timeout) for k, p in procs.items()}
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -104,11 +92,33 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
                 p.wait()
     for k, p in procs.items():
         assert p.returncode == 0, f'{k}: {outputs[k][1][-2000:]}'
-    result = json.loads(outputs['composed'][0])
+    return {k: out for k, (out, _err) in outputs.items()}
+
+
+def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
+    duration = '1.0'
+    common = ['--scenario', 'flat', '--controller', 'impedance', '--duration', duration,
+              '--quiet']
+    commands = {
+        'processes': [str(VENV_BIN / 'biped-walk'), *common, '--bag', str(tmp_path / 'processes'),
+                      '--json'],
+        **{name: [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'walk', '--layout',
+                  'composed', '--', *common, *sets, '--bag', str(tmp_path / name)]
+           for name, sets in (('composed', []), ('composed_rclpy', RCLPY_MESSAGES),
+                              ('composed_dds', ['--no-intra-process']))},
+    }
+    # Two walks at a time, a separate recorder process beside one that records in its own
+    # process: four at once can starve a separate recorder on 2 cores for longer than the nodes
+    # wait for acknowledgements at their end (the likely cause of a bag that once ended early
+    # on two topics).
+    outputs = {}
+    for batch in (('processes', 'composed'), ('composed_dds', 'composed_rclpy')):
+        outputs.update(run_together({k: commands[k] for k in batch}))
+    result = json.loads(outputs['composed'])
     assert result['layout'] == 'composed'
     nodes = ('sim', 'gait_phase', 'controller')
     assert result['fast_cdr'] == dict.fromkeys(nodes, True)
-    assert json.loads(outputs['composed_rclpy'][0])['fast_cdr'] == dict.fromkeys(nodes, False)
+    assert json.loads(outputs['composed_rclpy'])['fast_cdr'] == dict.fromkeys(nodes, False)
     run_yaml = yaml.safe_load((tmp_path / 'composed_rclpy' / 'run.yaml').read_text())
     assert run_yaml['parameters']['biped_sim']['ros__parameters']['fast_cdr'] is False
     a = bag_records(tmp_path / 'processes')

@@ -279,7 +279,8 @@ class Walk:
             except ProcessLookupError:
                 continue
             try:
-                # the simulator may wait up to 20 s for a lagging recorder to take the run's end
+                # a node waits up to ACK_WAIT_S for a lagging recorder to take the run's end, the
+                # recorder up to its drain bound (10 s) for the last messages to arrive
                 proc.wait(timeout=25.0)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
