@@ -17,7 +17,7 @@ biped_sim:
       b_h: 1000.0               # horizontal damping at the toe [N s/m]
       t_pad: 0.01               # pad thickness [m]
     # ground: step i starts at ground_step_x[i] with height ground_step_height[i] (0 before
-    # the first); empty lists = flat. Paper's uneven ground, e.g. [0.15, 0.35] / [-0.01, 0.01]
+    # the first); empty lists = flat. Paper's uneven ground, e.g. [0.18, 0.3] / [-0.01, 0.01]
     ground_step_x: []
     ground_step_height: []
     # initial state: standing on both feet at the static pad compression, at rest

@@ -1,4 +1,4 @@
-"""QoS profiles of the biped topics (docs/interfaces.md: reliable, keep-last 100 unless noted).
+"""QoS profiles of the biped topics (docs/interfaces.md: reliable, keep-last 1000 unless noted).
 
 Lockstep needs every state and every command delivered: best-effort (sensor-data QoS) would drop
 samples silently and a best-effort subscriber would not even connect to a reliable publisher's

@@ -126,7 +126,8 @@ GAIT_TABLE: dict[str, dict[str, Any]] = {
                                          'expected ground [m]', **_POS},
     'horizontal_start_fraction': {'description': 'swing fraction at which the horizontal '
                                                  'motion starts', 'low': 0.0, 'high': 0.9},
-    'horizontal_fraction': {'description': 'swing fraction for the horizontal motion',
+    'horizontal_fraction': {'description': 'swing fraction at which the horizontal '
+                                           'motion ends',
                             'low': 0.1, 'high': 1.0},
     'pad_thickness_m': {'description': 't_pad known to the controller [m]', **_POS},
     'stance_compression_m': {'description': 'expected pad compression under load [m]',
