@@ -151,7 +151,8 @@ def test_pad_params_validation(kwargs):
 
 
 def test_static_compression_does_not_bottom_out():
-    """REFERENCE.md: 16 kg on one foot compresses each point by 3.9 mm (< 10 mm pad)."""
+    """Closed form: 16 kg on one foot compresses each point by m g / (2 k_v) = 3.9 mm, less
+    than the 10 mm pad."""
     weight = 16.0 * 9.81
     p = weight / (2 * PAD.k_v)
     assert p == pytest.approx(3.92e-3, rel=1e-2)

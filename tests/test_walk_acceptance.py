@@ -104,3 +104,17 @@ def test_recorder_lost_nothing_of_the_whole_system(runs, name):
         assert repeats == got.count(0) - 1, topic     # only state 0 ever repeats
     # commands answer states 0..N-1, and usually the last state N too before the nodes stop
     assert rec['topics']['/joint_commands']['count'] in (steps - 1, steps)
+
+
+def test_unrecorded_walk_reports_its_speed_as_json_and_writes_no_bag(tmp_path):
+    from biped_common.dds import allocate_domain_id, isolated_env
+    proc = subprocess.run(
+        [str(BIN / 'biped-walk'), '--duration', '0.3', '--no-record', '--json', '--quiet'],
+        env=isolated_env(allocate_domain_id()), cwd=tmp_path, capture_output=True, text=True,
+        timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout)
+    assert out['bag'] is None and out['duration_s'] == 0.3
+    assert out['wall_s'] > 0 and out['real_time_factor'] == pytest.approx(0.3 / out['wall_s'],
+                                                                          rel=0.05)
+    assert list(tmp_path.iterdir()) == []     # no bags/ directory, nothing half-written

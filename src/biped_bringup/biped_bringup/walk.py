@@ -97,7 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
     p.add_argument('--timeout', type=float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
-    p.add_argument('--json', action='store_true', help='print the metrics as JSON')
+    p.add_argument('--json', action='store_true',
+                   help='print the metrics as JSON (with --no-record: wall time and real-time '
+                        'factor only)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
     p.add_argument('--set', action='append', default=[], metavar='NODE:PARAM:=VALUE',
                    help='extra parameter, e.g. controller:ct_natural_frequency:=30.0')
@@ -333,7 +335,15 @@ def main(argv: list[str] | None = None) -> int:
     walk.stop()
     walk.write_run_yaml()
     if walk.bag is None:
-        print(f'biped-walk: done in {walk.wall_s:.1f} s wall (not recorded)')
+        # without a bag there are no gait metrics, only the run's own figures
+        if args.json:
+            print(json.dumps({'bag': None, 'scenario': args.scenario,
+                              'controller': args.controller, 'duration_s': args.duration,
+                              'wall_s': round(walk.wall_s, 2),
+                              'real_time_factor': round(args.duration / walk.wall_s, 3)},
+                             indent=2))
+        else:
+            print(f'biped-walk: done in {walk.wall_s:.1f} s wall (not recorded)')
         return 0
     from biped_bringup.analyze import analyze_bag, format_table
     from biped_bringup.bagio import BagError
