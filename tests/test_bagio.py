@@ -234,7 +234,8 @@ def test_recover_cli_to_a_new_directory_and_refusals(tmp_path, capsys):
     (tmp_path / 'g').mkdir()
     (tmp_path / 'g' / 'g.mcap').write_bytes(b'garbage' * 10)
     assert bag_recover.main([str(tmp_path / 'g')]) == 1
-    assert 'bad magic' in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert 'g.mcap: not an MCAP file (bad magic)' in err and err.count('\n') == 1
 
 
 def test_recovery_stops_at_a_corrupt_chunk(tmp_path):

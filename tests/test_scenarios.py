@@ -39,3 +39,11 @@ def test_unknown_scenario_and_bad_set():
     params = {}
     apply_sets(params, ['sim:pad.k_v:=30000.0'])
     assert params['biped_sim']['ros__parameters']['pad']['k_v'] == 30000.0
+
+
+def test_bad_set_is_a_usage_error_before_anything_starts(capsys):
+    from biped_bringup import walk
+    assert walk.main(['--set', 'robot:x:=1.0', '--no-record']) == 2
+    err = capsys.readouterr().err
+    assert err == "biped-walk: error: --set 'robot:x:=1.0': unknown node 'robot' " \
+                  "(expected sim, controller, gait_phase)\n"

@@ -91,7 +91,10 @@ def scan_mcap(path: Path) -> tuple[dict[int, Schema], list[Channel], list[Messag
     fails to parse (corrupt chunk) ends the readable part like a cut-off one.
     """
     data = path.read_bytes()
-    records, used = _complete_records(data)
+    try:
+        records, used = _complete_records(data)
+    except BagError as exc:
+        raise BagError(f'{path}: {exc}') from None
     schemas: dict[int, Schema] = {}
     channels: list[Channel] = []
     messages: list[Message] = []

@@ -317,6 +317,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.intra_process and not args.composed:
         print('biped-walk: error: --no-intra-process needs --composed', file=sys.stderr)
         return 2
+    try:
+        apply_sets({}, args.set)   # a usage error, before anything starts
+    except WalkError as exc:
+        print(f'biped-walk: error: {exc}', file=sys.stderr)
+        return 2
     walk = None
     try:
         walk = Walk(args)
