@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 
 from biped_common import topics
 from biped_common.conversions import diagnostic_values, fill_joint_state
-from biped_common.qos import STATUS_QOS
+from biped_common.qos_ros import STATUS_QOS
 from biped_model.params import JOINT_NAMES
 from ros_helpers import CONFIG, NodeProcess, RosProbe, executable, reliable, ros_args, stamp_ns
 

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr
 from biped_common import intra_ros as intra
-from biped_common.qos import LOCKSTEP_QOS
+from biped_common.qos_ros import LOCKSTEP_QOS
 from biped_common.stamp_clock_ros import StampClock
 
 

@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-EXCLUDED_FILES = {('biped_common', 'qos.py'), ('biped_common', 'params_ros.py')}
 EXCLUDED_PACKAGES = {'biped_bringup'}
 
 
@@ -20,7 +19,7 @@ def pure_modules() -> list[str]:
         rel = path.relative_to(REPO / 'src' / pkg_dir)
         if pkg_dir in EXCLUDED_PACKAGES or rel.parts[0] != pkg_dir or 'egg-info' in str(rel):
             continue
-        if path.name.endswith(('_node.py', '_ros.py')) or (pkg_dir, path.name) in EXCLUDED_FILES:
+        if path.name.endswith(('_node.py', '_ros.py')):   # the nodes and their rclpy helpers
             continue
         if path.name in ('setup.py',):
             continue

@@ -34,7 +34,7 @@ from biped_common.intra_ros import create_loop_publisher, create_loop_subscripti
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
                                      default_use_sim_time, specs_for_dataclass)
-from biped_common.qos import (
+from biped_common.qos_ros import (
     EVENT_QOS, LOCKSTEP_QOS, RELIABILITY_CHOICES, loop_subscription_qos,
 )
 from biped_common.stamp_clock_ros import StampClock

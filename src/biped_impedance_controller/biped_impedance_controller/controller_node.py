@@ -57,7 +57,7 @@ from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
 )
-from biped_common.qos import (
+from biped_common.qos_ros import (
     LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
 )
 from biped_common.stamp_clock_ros import StampClock

@@ -78,7 +78,7 @@ from biped_common.intra_ros import (create_loop_publisher, create_loop_subscript
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
                                      declare_parameters, specs_for_dataclass)
-from biped_common.qos import (
+from biped_common.qos_ros import (
     CLOCK_QOS, LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
 )
 from biped_model.dynamics import BipedModel
