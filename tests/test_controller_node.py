@@ -65,7 +65,11 @@ class Rig:
                                      for topic, _ in INPUT_TOPICS.values())
                          and n.count_publishers(topics.JOINT_COMMANDS) >= 1, 15.0,
                          'controller up', [node])
-        probe.spin_for(0.5)   # the controller's discovery of our publishers
+        # the controller's discovery of our publishers: each of them matched with its reader
+        # (a reliable writer keeps no sample for a reader it matches later)
+        probe.spin_until(lambda: all(pub.get_subscription_count() >= 1
+                                     for pub in self.pubs.values()), 15.0,
+                         'our publishers matched', [node])
 
     def send(self, inputs: dict[str, object]) -> None:
         for kind, msg in inputs.items():

@@ -39,7 +39,10 @@ def test_replayed_force_trace(ros_env, tmp_path):
         pub = p.node.create_publisher(JointState, topics.FOOT_CONTACTS, reliable())
         p.spin_until(lambda: p.node.count_subscribers(topics.FOOT_CONTACTS) > 0 and
                      p.node.count_publishers(topics.GAIT_PHASE) > 0, 10.0, 'gait node', [node])
-        p.spin_for(0.3)  # let the gait node discover our publisher too
+        # the gait node's discovery of our publisher: matched (a reliable writer keeps no
+        # sample for a reader it matches later)
+        p.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, 'publisher matched',
+                     [node])
         contacts_raw = fastcdr.encode_joint_state(0, topics.CONTACT_POINT_NAMES, [0.0] * 4,
                                                   [0.0] * 4, [80.0] * 4)
         for k in range(n):

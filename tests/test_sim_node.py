@@ -98,8 +98,11 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
                      stamp_ns(ans.states[-1]) >= steps * PERIOD_NS, 15.0, 'lockstep steps',
                      [sim])
         wall = ans.arrival[steps * PERIOD_NS] - ans.arrival[PERIOD_NS]
-        p.spin_until(lambda: len(odom) >= steps + 1 and len(contacts) >= steps + 1, 3.0,
-                     'all state topics')
+        # every state topic up to the last state (/clock goes out last of all)
+        p.spin_until(lambda: all(msgs and max(map(stamp_ns, msgs)) >= steps * PERIOD_NS
+                                 for msgs in (wrl, wrr, contacts, odom)) and clocks and
+                     max(c.clock.sec * 10**9 + c.clock.nanosec for c in clocks)
+                     >= steps * PERIOD_NS, 3.0, 'all state topics')
 
     states = by_stamp(ans.states)
     stamps = sorted(states)
@@ -154,7 +157,7 @@ def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
         assert {stamp_ns(m) for m in states} == {0}
         assert status_values(p)['timeouts'] == '0'
         # answer state 0 once with a torque, then go silent
-        p.spin_until(lambda: p.node.count_subscribers(topics.JOINT_COMMANDS) > 0, 5.0,
+        p.spin_until(lambda: pub.get_subscription_count() > 0, 5.0,
                      'command subscriber')
         pub.publish(fill_joint_state(JointState(), 0, JOINT_NAMES, effort=[5.0] * 6))
         p.spin_until(lambda: any(stamp_ns(m) == 2 * PERIOD_NS for m in states), 5.0,
@@ -176,7 +179,7 @@ def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path, fast_cdr):
         states = p.collect(topics.JOINT_STATES, JointState, reliable())
         p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(10))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
-        p.spin_until(lambda: states and p.node.count_subscribers(topics.JOINT_COMMANDS) > 0,
+        p.spin_until(lambda: states and pub.get_subscription_count() > 0,
                      10.0, 'sim up', [sim])
         names = list(JOINT_NAMES)
         bad = [
@@ -217,7 +220,7 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable(1000))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
-        p.spin_until(lambda: states and p.node.count_subscribers(topics.JOINT_COMMANDS) > 0,
+        p.spin_until(lambda: states and pub.get_subscription_count() > 0,
                      10.0, 'sim up', [sim])
         # one command, any stamp: realtime starts on it and holds it
         pub.publish(fill_joint_state(JointState(), 12345, JOINT_NAMES, effort=[2.0] * 6))
