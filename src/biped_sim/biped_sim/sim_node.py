@@ -85,6 +85,7 @@ from biped_model.dynamics import BipedModel
 from biped_model.params import JOINT_NAMES, NJ
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
+from biped_sim.realtime import StepSource, WallPacer, realtime_step_source
 from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standing_state
 
 NODE_NAME = 'biped_sim'
@@ -173,7 +174,6 @@ PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
 ALL_SPECS = SIM_SPECS + PAD_SPECS + NODE_SPECS
 #: wall time kept alive after the last state so subscribers receive it before the node exits [s]
 _LINGER_S = 0.3
-_MAX_CATCHUP = 50
 
 
 class SimNode(Node):
@@ -235,9 +235,8 @@ class SimNode(Node):
         self._last_publish_wall = time.monotonic()
         self._last_command_wall = -math.inf
         self._finish_wall = math.inf
-        self._wall_start = math.nan
-        self._k_start = 0
-        self._realtime_began = (time.monotonic(), 0)
+        self._pacer = WallPacer(values['real_time_factor'] / period)
+        self._max_hold_ns = int(values['realtime_max_hold_steps']) * self.period_ns
 
         #: realtime catch-up (several steps in one timer call, the wall clock ran ahead): called
         #: between those steps. The composed runner sets it to run the queued intra-process
@@ -492,20 +491,19 @@ class SimNode(Node):
                    f"{c['stale_commands']}, topic collisions {c['topic_collisions']}")
         if self.mode == 'realtime':
             share = 100.0 * c['missed_deadlines'] / max(c['steps'], 1)
-            wall0, k0 = self._realtime_began
+            steps, wall = self._pacer.elapsed(self._finish_wall, self.k)
             summary += (f"; realtime: missed deadlines {c['missed_deadlines']} ({share:.1f} % "
                         f"of steps), held {c['held_steps']}, overruns {c['overruns']}, "
-                        f"{self.k - k0} steps in {self._finish_wall - wall0:.3f} s wall")
+                        f"{steps} steps in {wall:.3f} s wall")
         log = self.get_logger().info if code == 0 else self.get_logger().error
         log(summary)
         self._publish_status(force=True)
 
     def _start_realtime(self) -> None:
         self.started = True
-        self._wall_start = time.monotonic()
-        self._k_start = self.k
-        self._realtime_began = (self._wall_start, self.k)   # not moved by overruns
-        self._last_command_wall = max(self._last_command_wall, self._wall_start)
+        now = time.monotonic()
+        self._pacer.start(now, self.k)
+        self._last_command_wall = max(self._last_command_wall, now)
 
     def _realtime_torque(self) -> np.ndarray:
         """Torque of the next realtime step: the answer to state k, else the held command while
@@ -515,19 +513,19 @@ class SimNode(Node):
             self._lost_steps += 1
             return self._fallback_torque()
         k_ns = self.k * self.period_ns
-        if self._cmd_ns == k_ns:
+        source = realtime_step_source(k_ns, self._cmd_ns, self._max_hold_ns)
+        if source is StepSource.ANSWER:
             return self.last_tau
         self.counters['missed_deadlines'] += 1
-        bound = self.values['realtime_max_hold_steps']
-        age = k_ns - self._cmd_ns if self._cmd_ns is not None else 0
-        if bound and not 0 <= age <= bound * self.period_ns:
+        if source is StepSource.FALLBACK:
             self.counters['fallback_steps'] += 1
             if not self._rt_stale:
                 self._rt_stale = True
                 self.get_logger().warning(
-                    f'latest command is {age / 1e9:.3f} s older than state t = '
-                    f'{self._t_now():.3f} s (bound realtime_max_hold_steps = {bound}): '
-                    f'applying {self.fallback} until a fresh command arrives')
+                    f'latest command is {(k_ns - self._cmd_ns) / 1e9:.3f} s older than state '
+                    f"t = {self._t_now():.3f} s (bound realtime_max_hold_steps = "
+                    f"{self.values['realtime_max_hold_steps']}): applying {self.fallback} "
+                    'until a fresh command arrives')
             return self._fallback_torque()
         self.counters['held_steps'] += 1
         return self.last_tau
@@ -540,16 +538,10 @@ class SimNode(Node):
             self._begin_command_loss('no /joint_commands', now - self._last_command_wall)
             if self.finished:
                 return
-        rate = self.values['real_time_factor'] / (self.period_ns * 1e-9)
-        target = self._k_start + int((now - self._wall_start) * rate)
-        behind = target - self.k
-        if behind > _MAX_CATCHUP:
-            # Physics slower than the wall clock: drop the backlog rather than spiral.
+        due, overrun = self._pacer.due(now, self.k)
+        if overrun:
             self.counters['overruns'] += 1
-            self._wall_start = now
-            self._k_start = self.k
-            behind = 1
-        for i in range(max(0, behind)):
+        for i in range(due):
             if i and self.between_steps is not None:
                 self.between_steps()   # composed: let the controller answer the last state
             self._step(self._realtime_torque())
