@@ -208,10 +208,6 @@ def main(argv: list[str] | None = None) -> int:
     ns = build_parser().parse_args(remove_ros_args(argv)[1:])
     try:
         keys = parse_nodes(ns.nodes)
-    except ValueError as exc:
-        print(f'biped-system: error: {exc}', file=sys.stderr)
-        return 2
-    try:
         record = recorder_args(ns)
     except ValueError as exc:
         print(f'biped-system: error: {exc}', file=sys.stderr)

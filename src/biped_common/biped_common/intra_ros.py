@@ -112,14 +112,11 @@ class IntraProcess:
         for sub in subs:
             if value is not None and sub.on_value is not None:
                 self.queue.append((sub.on_value, value))
-            elif sub.raw:
-                if raw_bytes is None:
-                    raw_bytes = cdr_bytes(data)
-                self.queue.append((sub.callback, raw_bytes))
-            else:
-                if raw_bytes is None:
-                    raw_bytes = cdr_bytes(data)
-                self.queue.append((sub.callback, deserialize_message(raw_bytes, msg_type)))
+                continue
+            if raw_bytes is None:
+                raw_bytes = cdr_bytes(data)
+            self.queue.append((sub.callback, raw_bytes if sub.raw
+                               else deserialize_message(raw_bytes, msg_type)))
 
     def drain(self, limit: int = 64) -> int:
         """Run up to ``limit`` queued callbacks (they may queue more); returns how many ran."""
@@ -252,11 +249,11 @@ def active() -> IntraProcess | None:
     return _active
 
 
-def send(pub: LoopPublisher, kind: str, *args: Any) -> None:
-    """Publish ``fastcdr.encode_<kind>(*args)`` on ``pub``, with the light message
-    ``fastcdr.make_<kind>(*args)`` when a subscriber of this process takes it."""
+def send(pub: LoopPublisher, kind: str, *args: Any, **kwargs: Any) -> None:
+    """Publish ``fastcdr.encode_<kind>(*args, **kwargs)`` on ``pub``, with the light message
+    ``fastcdr.make_<kind>(*args, **kwargs)`` when a subscriber of this process takes it."""
     encode, make = _CODECS[kind]
-    pub.publish(encode(*args), make(*args) if pub.local else None)
+    pub.publish(encode(*args, **kwargs), make(*args, **kwargs) if pub.local else None)
 
 
 _CODECS = {kind: (getattr(fastcdr, f'encode_{kind}'), getattr(fastcdr, f'make_{kind}'))

@@ -30,7 +30,7 @@ from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
 from biped_common.conversions import MessageError, foot_loads, set_stamp, stamp_to_ns
-from biped_common.intra_ros import create_loop_publisher, create_loop_subscription
+from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
                                      default_use_sim_time, specs_for_dataclass)
@@ -186,23 +186,19 @@ class GaitPhaseNode(Node):
                      repr(state.time_in_phase_s), str(state.liftoffs), str(state.liftoffs_total))
             statuses.append((status.level, status.name, state.phase.value, status.hardware_id,
                              tuple(zip(_VALUE_KEYS, texts))))
-        value = None
-        if self.fast_cdr:
-            data = fastcdr.encode_diagnostic_array(ns, statuses)
-            if self._pub_phase.local:
-                value = fastcdr.make_diagnostic_array(ns, statuses)
-        else:
-            set_stamp(self._phase_msg.header.stamp, ns)
-            for leg, (_, _, phase, _, values) in zip(LEGS, statuses):
-                status = self._statuses[leg]
-                status.message = phase
-                for kv, (_, text) in zip(status.values, values):
-                    kv.value = text
-            data = self._phase_msg
         if not self._phase_published:
             self._phase_published = True
             wait_for_readers(self._pub_phase, self._min_phase_readers)
-        self._pub_phase.publish(data, value)
+        if self.fast_cdr:
+            send(self._pub_phase, 'diagnostic_array', ns, statuses)
+            return
+        set_stamp(self._phase_msg.header.stamp, ns)
+        for leg, (_, _, phase, _, values) in zip(LEGS, statuses):
+            status = self._statuses[leg]
+            status.message = phase
+            for kv, (_, text) in zip(status.values, values):
+                kv.value = text
+        self._pub_phase.publish(self._phase_msg)
 
     def _publish_strikes(self, ns: int, out: DetectorOutput) -> None:
         arr = DiagnosticArray()

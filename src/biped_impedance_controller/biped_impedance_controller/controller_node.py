@@ -52,7 +52,7 @@ from sensor_msgs.msg import JointState
 from biped_common import fastcdr, topics
 from biped_common.conversions import (MessageError, controller_measurements, fill_joint_state,
                                       stamp_to_ns)
-from biped_common.intra_ros import create_loop_publisher, create_loop_subscription
+from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
@@ -473,13 +473,6 @@ class ControllerNode(Node):
             self.counts['dropped_for_test'] += 1
             return
         effort = [float(x) for x in tau]
-        value = None
-        if self.fast_cdr:
-            msg: Any = fastcdr.encode_joint_state(stamp, JOINT_NAMES, effort=effort)
-            if self.pub.local:
-                value = fastcdr.make_joint_state(stamp, JOINT_NAMES, effort=effort)
-        else:
-            msg = fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort)
         if self.counts['commands'] == 0:
             wait_for_readers(self.pub, self.values['min_command_readers'])
             # That wait (up to seconds on a loaded machine) is ours, not the simulator's
@@ -488,12 +481,18 @@ class ControllerNode(Node):
         delay = self.values['test_delay_fraction']
         if delay > 0.0 and self._rng.random() < delay:
             self.counts['delayed_for_test'] += 1
+            msg: Any = (fastcdr.encode_joint_state(stamp, JOINT_NAMES, effort=effort)
+                        if self.fast_cdr else
+                        fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort))
             self._delayed.append((time.monotonic() + self.values['test_delay_s'], msg))
             if self._delay_timer is None:
                 self._delay_timer = self.create_timer(
                     0.001, self._release_delayed, clock=Clock(clock_type=ClockType.STEADY_TIME))
             return
-        self.pub.publish(msg, value)
+        if self.fast_cdr:
+            send(self.pub, 'joint_state', stamp, JOINT_NAMES, effort=effort)
+        else:
+            self.pub.publish(fill_joint_state(JointState(), stamp, JOINT_NAMES, effort=effort))
         self.counts['commands'] += 1
         if self.counts['commands'] % self.status_period == 0:
             self._publish_status(stamp)
