@@ -220,7 +220,12 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     # damped_hold: applied torque = last command - c_j x joint velocity of the step before,
     # 0 < c_j <= 5 N m s/rad (capped on the light foot): a pure damper on top of the hold,
     # which dissipates; 5 N m s/rad exactly on hips and knees
-    last_cmd_ns = max(s for s in cmd if s < k_lost)
+    # the simulator held the answer to the state before the one it waited for in vain (its
+    # log names that one; the probe's latest state at detection may lag behind it)
+    waited_ns = round(float(re.search(r'no /joint_commands stamped ([0-9.]+) s',
+                                      sim_log).group(1)) * 1e9)
+    last_cmd_ns = waited_ns - PERIOD_NS
+    assert last_cmd_ns in cmd, 'the held command is neither in the bag nor heard by the probe'
     hip_knee = [0, 1, 3, 4]
     missing = []   # stamps neither the probe nor the recorder heard: at most 2 tolerated
     for k in range(last_cmd_ns + 3 * PERIOD_NS, fallback_k, PERIOD_NS):

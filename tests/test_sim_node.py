@@ -220,7 +220,8 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable(1000))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
-        p.spin_until(lambda: states and pub.get_subscription_count() > 0,
+        # state 0 on both topics (republished until a command comes) before the command
+        p.spin_until(lambda: states and contacts and pub.get_subscription_count() > 0,
                      10.0, 'sim up', [sim])
         # one command, any stamp: realtime starts on it and holds it
         pub.publish(fill_joint_state(JointState(), 12345, JOINT_NAMES, effort=[2.0] * 6))
