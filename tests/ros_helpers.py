@@ -182,7 +182,13 @@ class RosProbe:
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float,
                    what: str = 'condition', procs: Iterable[NodeProcess] = ()) -> None:
-        """Spin until ``predicate()``; AssertionError (with the processes' stderr) on timeout."""
+        """Spin until ``predicate()``; AssertionError (with the processes' stderr) on timeout.
+
+        The predicate is checked every 10 ms of spinning, not after every callback: many are
+        O(messages heard), and a probe checking them 1000s of times a second falls behind the
+        nodes it watches. A process in ``procs`` that exits fails the wait only if the
+        predicate is still false once what it sent before exiting has been taken.
+        """
         end = time.monotonic() + timeout
         while not predicate():
             if time.monotonic() > end:
@@ -190,9 +196,15 @@ class RosProbe:
                 raise AssertionError(f'timed out after {timeout} s waiting for {what}\n{logs}')
             for p in procs:
                 if p.poll() is not None:
+                    self.spin_for(1.0)
+                    if predicate():
+                        return
                     raise AssertionError(f'{p.name} exited with {p.poll()} while waiting for '
                                          f'{what}:\n{p.stderr()[-3000:]}')
+            batch_end = time.monotonic() + 0.01
             self.executor.spin_once(timeout_sec=0.02)
+            while time.monotonic() < batch_end:
+                self.executor.spin_once(timeout_sec=max(0.0, batch_end - time.monotonic()))
 
     def topic_types(self) -> dict[str, list[str]]:
         return dict(self.node.get_topic_names_and_types())

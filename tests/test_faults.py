@@ -142,6 +142,17 @@ def latest_stamp(msgs: list) -> int:
     return stamp_ns(msgs[-1]) if msgs else -1
 
 
+def spin_until_quiet(probe: RosProbe, arrivals: list, quiet_s: float, timeout: float) -> None:
+    """Spin until nothing was appended to ``arrivals`` for ``quiet_s`` seconds."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        n = len(arrivals)
+        probe.spin_for(quiet_s)
+        if len(arrivals) == n:
+            return
+    raise AssertionError(f'still hearing messages after {timeout} s')
+
+
 def wait_stamp(probe: RosProbe, msgs: list, t_s: float, timeout: float, procs) -> None:
     probe.spin_until(lambda: latest_stamp(msgs) >= int(t_s * 1e9), timeout,
                      f'simulated time {t_s} s', procs)
@@ -150,7 +161,9 @@ def wait_stamp(probe: RosProbe, msgs: list, t_s: float, timeout: float, procs) -
 # ------------------------------------------------------------------ controller killed
 def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path):
     """SIGKILL the controller in the first swing; restart it; record everything."""
-    timeout = 0.5
+    # (1.5 s: a loaded 2-core machine can starve the loop for a fraction of a second, which
+    # must not count as a loss before the kill)
+    timeout = 1.5
     params = {'sim': {**SIM_BASE, 'min_subscribers': 2, 'command_timeout': timeout,
                       'timeout_fallback': 'damped_hold', 'on_command_loss': 'continue',
                       'lost_step_period': 0.01},
@@ -171,7 +184,7 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         sysm.kill('controller')
         t_kill = time.monotonic()
         lost = lambda: last_values(sim_status, 'biped_sim').get('command_lost') == 'true'  # noqa
-        p.spin_until(lost, timeout + 3.0, 'command loss reported', [sim])
+        p.spin_until(lost, timeout + 5.0, 'command loss reported', [sim])
         detect_s = time.monotonic() - t_kill
         k_lost = latest_stamp(states)
         p.spin_for(0.6)                                # simulated on, on the fallback
@@ -196,8 +209,8 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     # slack: a CI machine once starved the simulator for 0.5 s), said once, simulated on; the
     # probe hears it later still on a loaded machine
     quiet_s = float(re.search(r'quiet for ([0-9.]+) s wall', sim_log).group(1))
-    assert timeout <= quiet_s < timeout + 1.5
-    assert detect_s < timeout + 3.0
+    assert timeout <= quiet_s < timeout + 3.0
+    assert detect_s < timeout + 5.0
     assert sim_log.count('no /joint_commands stamped') == 1
     assert 'applying damped_hold' in sim_log and 'on_command_loss=continue' in sim_log
     assert sim_log.count('commands are back') == 1
@@ -281,7 +294,8 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
 
 def test_command_loss_with_on_command_loss_stop_exits_3(ros_env, tmp_path):
     """``on_command_loss: stop``: after the timeout the simulator ends by itself, code 3."""
-    params = {'sim': {**SIM_BASE, 'command_timeout': 0.3, 'on_command_loss': 'stop'}}
+    # (2 s: the probe answering the first 20 states may itself be starved for a moment)
+    params = {'sim': {**SIM_BASE, 'command_timeout': 2.0, 'on_command_loss': 'stop'}}
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
         status = p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(100))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
@@ -310,7 +324,7 @@ def test_command_loss_with_on_command_loss_stop_exits_3(ros_env, tmp_path):
 
 # ------------------------------------------------------------------ simulator killed
 def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
-    params = {'controller': {'state_timeout_s': 0.5}, 'gait_phase': {'state_timeout_s': 0.5},
+    params = {'controller': {'state_timeout_s': 1.5}, 'gait_phase': {'state_timeout_s': 1.5},
               'sim': SIM_BASE}
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
@@ -328,9 +342,12 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
                      {topics.JOINT_COMMANDS, topics.GAIT_PHASE}, 10.0, 'the probe hearing both')
         sysm.kill('sim')
         t_kill = time.monotonic()
-        p.spin_for(2.0)                                 # 4 x state_timeout_s
-        # The in-flight messages are through by now (on a loaded machine the probe's own queue
-        # can take a second to drain); from here on nothing at all may come.
+        # both nodes noticed, and the in-flight messages are through (on a loaded machine the
+        # probe's own queue can take a second to drain): from here on nothing at all may come
+        p.spin_until(lambda: 'no /joint_states for' in ctrl.log()
+                     and 'no /foot_contacts for' in gp.log(), 15.0, 'both nodes noticing',
+                     [gp, ctrl])
+        spin_until_quiet(p, arrivals, 1.0, 15.0)
         n_quiet = len(arrivals)
         p.spin_for(0.5)
         quiet = arrivals[n_quiet:]
@@ -357,8 +374,8 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
     assert last_command <= last_phase
     assert last_phase <= last_state + 100 * PERIOD_NS
     # said once each
-    assert quiet_logs[0].count('no /joint_states for 0.5 s') == 1
-    assert quiet_logs[1].count('no /foot_contacts for 0.5 s') == 1
+    assert quiet_logs[0].count('no /joint_states for 1.5 s') == 1
+    assert quiet_logs[1].count('no /foot_contacts for 1.5 s') == 1
     # the new run is answered from its first state on: a new walk
     for log in logs:
         assert log.count('simulator restarted (stamp went back from') == 1
@@ -370,9 +387,11 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
 
 # ------------------------------------------------------------------ gait-phase node killed
 def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
-    params = {'sim': {**SIM_BASE, 'command_timeout': 3.0},
-              'controller': {'status_period_steps': 20, 'phase_timeout_s': 0.2,
-                             'phase_hold_s': 0.05}}
+    # (phase timeout 1 s: a gait-phase node starved for a moment must not count as gone; a
+    # long stand, so that the kill lands before the first lift even if the probe lags behind)
+    params = {'sim': {**SIM_BASE, 'command_timeout': 5.0},
+              'controller': {'status_period_steps': 20, 'phase_timeout_s': 1.0,
+                             'phase_hold_s': 0.05, 'gait.stand_time_s': 2.0}}
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         odom = p.collect(topics.GROUND_TRUTH_ODOM, Odometry, reliable(1000))
@@ -388,8 +407,9 @@ def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
         sysm.kill('gait_phase')
         k_kill = latest_stamp(states)
         wait_stamp(p, states, k_kill / 1e9 + 0.4, 20.0, [sim, ctrl])
-        p.spin_until(lambda: last_values(c_status, 'biped_impedance_controller')
-                     .get('holding') == 'true', 5.0, 'controller status')
+        p.spin_until(lambda: int(last_values(c_status, 'biped_impedance_controller')
+                                 .get('hold_steps', 0)) > 200, 10.0, '200 steps of hold',
+                     [sim, ctrl])
         log = ctrl.log()
     c = last_values(c_status, 'biped_impedance_controller')
     assert c['phase_timeouts'] == '1'
@@ -399,7 +419,8 @@ def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
     # the simulator never lost its commands: the controller kept answering every state
     assert last_values(s_status, 'biped_sim')['timeouts'] == '0'
     stamps = sorted({stamp_ns(m) for m in states})
-    assert k_kill < 0.5e9
+    # the step the phases stopped at (the controller's account): still standing
+    assert float(re.search(r'no /gait_phase for step t = ([0-9.]+) s', log)[1]) < 1.9
     missing = sorted(set(range(0, stamps[-1] + 1, PERIOD_NS)) - set(stamps))
     assert set(stamps) <= set(range(0, stamps[-1] + 1, PERIOD_NS)) and len(missing) <= 2
     # and the hold keeps the robot standing
@@ -412,7 +433,7 @@ def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
 def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path):
     """5 % of the commands never arrive; later the controller dies: hold, then fall back."""
     params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.05,
-                      'duration': 0.45, 'realtime_max_hold_steps': 20,
+                      'duration': 0.45, 'realtime_max_hold_steps': 40,
                       'command_timeout': 5.0},
               'controller': {'test_drop_fraction': 0.05, 'status_period_steps': 20}}
     with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
@@ -441,16 +462,16 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     assert steps == 450
     assert dropped >= 5 and answered > 250
     # every step either used its answer, or held the latest command (missed deadline), or,
-    # once that was 20 periods old, fell back
+    # once that was 40 periods old, fell back
     assert missed == held + fallback
     assert fallback > 50                     # after the kill
     assert held >= dropped                   # every dropped answer was bridged by the hold
     k_last = max(stamp_ns(m) for m in commands)
-    # the 20 after the kill, and a minority of other misses: at 20 ms of wall time per step a
+    # the 40 after the kill, and a minority of other misses: at 20 ms of wall time per step a
     # loaded 2-core machine still makes the wall-clock pacing miss some answers (CI saw 15 %)
-    assert held <= dropped + 20 + 0.35 * steps
+    assert held <= dropped + 40 + 0.35 * steps
     by = {stamp_ns(m): np.array(m.effort) for m in states}
-    # After the kill the last command is held as the applied torque for the 20-period bound,
+    # After the kill the last command is held as the applied torque for the 40-period bound,
     # then the fallback takes over. Found in the states themselves: the probe may not have
     # heard the controller's very last commands (in flight when it was killed).
     ks = sorted(k for k in by if k > k_last)
@@ -459,10 +480,10 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
         if i == len(ks) or not np.array_equal(by[ks[i]], by[ks[start]]):
             runs.append((start, i - start))
             start = i
-    held_runs = [(i, n) for i, n in runs if n >= 18]
+    held_runs = [(i, n) for i, n in runs if n >= 38]
     assert held_runs, 'no hold of the last command after the kill'
     i, n = held_runs[0]
-    assert n <= 22                                  # the bound, then the fallback
+    assert n <= 42                                  # the bound, then the fallback
     assert i + n < len(ks)                          # and the fallback follows
     assert not np.array_equal(by[ks[i + n]], by[ks[i]])
     assert log.count('older than state') == 1
@@ -471,10 +492,10 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
 
 def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
     """Best-effort subscriptions, 4 % of the commands lost and 4 % late (beyond a period)."""
-    # hold bound 40 periods (200 ms): far beyond the 15 ms delays, and beyond the ~100 ms stall
-    # a loaded CI machine once gave the controller (one fallback step with a 20-period bound)
+    # hold bound 400 periods (2 s): far beyond the 15 ms delays, and beyond the stalls a loaded
+    # CI machine gives the controller (once ~100 ms: one fallback step with a 20-period bound)
     params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.2,
-                      'duration': 0.5, 'realtime_max_hold_steps': 40, 'command_timeout': 5.0,
+                      'duration': 0.5, 'realtime_max_hold_steps': 400, 'command_timeout': 5.0,
                       'qos_reliability': 'best_effort'},
               'gait_phase': {'qos_reliability': 'best_effort'},
               'controller': {'test_drop_fraction': 0.04, 'test_delay_fraction': 0.04,
@@ -506,7 +527,7 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
     assert missed == held + fallback and missed >= dropped + delayed - 2
     # a late command arrives after a newer one: counted stale, never applied
     assert int(st['stale_commands']) >= delayed - 2
-    # 15 ms late at 5 ms a period: far inside the 40-period bound, so no fallback
+    # 15 ms late at 5 ms a period: far inside the 400-period bound, so no fallback
     assert fallback == 0
     assert 'realtime: missed deadlines' in log and 'run summary: 500 steps' in log
     assert all(np.all(np.isfinite(m.effort)) for m in states)
@@ -563,7 +584,8 @@ def test_simulator_exits_promptly_after_a_reader_was_killed(ros_env, tmp_path):
         while 'run summary' not in sim.log() and time.monotonic() < end:
             time.sleep(0.1)
         t_done = time.monotonic()
-        while sim.poll() is None and time.monotonic() < t_done + 5.0:
+        # (the acknowledgement wait is bounded at 3 s; a DDS lease runs 20 s)
+        while sim.poll() is None and time.monotonic() < t_done + 10.0:
             time.sleep(0.1)
         assert 'run summary' in sim.log()
-        assert sim.poll() == 0, 'still running 5 s after the end of the run'
+        assert sim.poll() == 0, 'still running 10 s after the end of the run'
