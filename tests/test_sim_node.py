@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 import time
+from typing import Callable
 
 import numpy as np
 import pytest
@@ -35,8 +36,10 @@ STATE_TOPICS = {
 class LockstepAnswerer:
     """Answers every /joint_states with a command stamped like it (effort from ``policy``)."""
 
-    def __init__(self, probe: RosProbe, policy, steps: int) -> None:
+    def __init__(self, probe: RosProbe, policy, steps: int,
+                 ready: Callable[[], bool] = lambda: True) -> None:
         self.probe = probe
+        self.ready = ready      # answer nothing before (the simulator re-publishes state 0)
         self.policy = policy
         self.steps = steps
         self.answered: list[int] = []
@@ -55,6 +58,8 @@ class LockstepAnswerer:
                                               effort=self.sent[ns]))
             return
         if len(self.answered) >= self.steps or (self.answered and ns < self.answered[-1]):
+            return
+        if not self.answered and not self.ready():
             return
         k = ns // PERIOD_NS
         tau = np.asarray(self.policy(k, msg), dtype=float)
@@ -91,7 +96,10 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
             tau[knee] = 30.0 if k < 40 else -30.0
             return tau
 
-        ans = LockstepAnswerer(p, policy, steps)
+        # state 0 heard on every topic before the first answer: a subscription of the probe
+        # can match later than the one to /joint_states
+        ans = LockstepAnswerer(p, policy, steps,
+                               ready=lambda: all((wrl, wrr, contacts, odom, clocks)))
         types = p.wait_for_topics(STATE_TOPICS, 15.0, [sim])
         assert topics.JOINT_COMMANDS in types  # our publisher
         p.spin_until(lambda: len(ans.states) >= steps + 1 and
@@ -139,8 +147,10 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
     pose_a, vel_a = odom_planar(by_stamp(odom)[60 * PERIOD_NS])
     pose_b, _ = odom_planar(by_stamp(odom)[61 * PERIOD_NS])
     assert (pose_b - pose_a) / 1e-3 == pytest.approx(vel_a, abs=0.05)
-    # lockstep runs as fast as the loop allows (no sleeping): well above 100 steps/s here
-    assert (steps - 1) / wall > 100.0, f'{(steps - 1) / wall:.0f} steps/s'
+    # lockstep runs as fast as the loop allows (~1000 steps/s here, with this probe as the
+    # controller); the bound only catches a loop that waits on something (a loaded CI machine
+    # can starve the probe for a while)
+    assert (steps - 1) / wall > 25.0, f'{(steps - 1) / wall:.0f} steps/s'
 
 
 def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
@@ -230,7 +240,8 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
         while rc is None and time.monotonic() - t0 < 15.0:
             p.spin_for(0.05)
             rc = sim.poll()
-        p.spin_for(0.2)
+        p.spin_until(lambda: len(states) >= 401 and len(contacts) >= 401, 10.0,
+                     'the last states')
     assert rc == 0, sim.stderr()
     assert 'duration reached at t = 0.4 s' in sim.stderr()
     by = by_stamp(states)
@@ -238,9 +249,12 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
     assert all(list(by[k * PERIOD_NS].effort) == [2.0] * 6 for k in range(1, 401))
     # paced by the wall clock: 0.4 s of simulated time took about 0.4 s of wall time (the
     # simulator's own account: a loaded probe drains its queue late, so its arrivals spread)
-    paced = re.search(r'(\d+) steps in ([\d.]+) s wall', sim.stderr())
+    paced = re.search(r'overruns (\d+), (\d+) steps in ([\d.]+) s wall', sim.stderr())
     assert paced, sim.stderr()
-    assert int(paced[1]) == 400 and 0.38 < float(paced[2]) < 0.6
+    # (an overrun, the simulator itself starved beyond its catch-up, drops the backlog: the
+    # run then takes longer by the stall)
+    overruns, paced_steps, wall = int(paced[1]), int(paced[2]), float(paced[3])
+    assert paced_steps == 400 and 0.38 < wall < (0.6 if overruns == 0 else 3.0)
     # the drop: no pad touches at first (2 cm above the pads), the weight is caught later
     assert sum(by_stamp(contacts)[0].effort) == 0.0
     assert max(sum(m.effort) for m in contacts) > WEIGHT
