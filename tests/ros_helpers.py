@@ -31,6 +31,19 @@ VENV_BIN = Path(sys.executable).parent
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / 'config'
 
+#: Wall-clock fault timeouts for the walks a test compares exactly or judges by their metrics:
+#: far above any stall of a loaded CI machine, so that a starved node never triggers a fallback
+#: that changes the walk (the defaults, 0.5-1 s, suit a user's machine).
+PATIENT = {'sim': {'command_timeout': 10.0},
+           'controller': {'phase_timeout_s': 5.0, 'state_timeout_s': 10.0},
+           'gait_phase': {'state_timeout_s': 10.0}}
+
+
+def patient_sets() -> list[str]:
+    """:data:`PATIENT` as ``biped-walk --set NODE:PARAM:=VALUE`` arguments."""
+    return [arg for node, params in PATIENT.items() for name, value in params.items()
+            for arg in ('--set', f'{node}:{name}:={value}')]
+
 
 def executable(name: str) -> str:
     """Path of a console script installed in the test venv."""

@@ -22,6 +22,7 @@ import yaml
 
 from biped_bringup.composed import NODE_ORDER, parse_nodes
 from biped_bringup.pipeline_bench import RCLPY_MESSAGES
+from ros_helpers import patient_sets
 from test_determinism import bag_records, differences
 
 VENV_BIN = Path(sys.executable).parent
@@ -98,7 +99,7 @@ def run_together(commands: dict[str, list[str]], timeout: float = 240.0) -> dict
 def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
     duration = '1.0'
     common = ['--scenario', 'flat', '--controller', 'impedance', '--duration', duration,
-              '--quiet']
+              '--quiet', *patient_sets()]
     commands = {
         'processes': [str(VENV_BIN / 'biped-walk'), *common, '--bag', str(tmp_path / 'processes'),
                       '--json'],

@@ -70,6 +70,7 @@ class Rig:
         probe.spin_until(lambda: all(pub.get_subscription_count() >= 1
                                      for pub in self.pubs.values()), 15.0,
                          'our publishers matched', [node])
+        probe.spin_for(0.2)   # and the reader's side of that discovery (as wait_for_readers)
 
     def send(self, inputs: dict[str, object]) -> None:
         for kind, msg in inputs.items():

@@ -34,6 +34,7 @@ import pytest
 
 from biped_bringup.bagio import jazzy_typestore, read_raw
 from biped_common import topics
+from ros_helpers import patient_sets
 
 VENV_BIN = Path(sys.executable).parent
 COMPARED_TOPICS = (
@@ -103,7 +104,8 @@ def differences(a: dict[str, list[tuple[int, bytes]]],
 def _walk(bag: Path, env: dict[str, str]) -> subprocess.Popen:
     return subprocess.Popen(
         [str(VENV_BIN / 'biped-walk'), '--scenario', 'flat', '--controller', 'impedance',
-         '--duration', str(DURATION_S), '--bag', str(bag), '--json', '--quiet'],
+         '--duration', str(DURATION_S), '--bag', str(bag), '--json', '--quiet',
+         *patient_sets()],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True)
 

@@ -38,7 +38,8 @@ def test_replayed_force_trace(ros_env, tmp_path):
         strikes = p.collect(topics.HEEL_STRIKE, DiagnosticArray, reliable())
         pub = p.node.create_publisher(JointState, topics.FOOT_CONTACTS, reliable())
         p.spin_until(lambda: p.node.count_subscribers(topics.FOOT_CONTACTS) > 0 and
-                     p.node.count_publishers(topics.GAIT_PHASE) > 0, 10.0, 'gait node', [node])
+                     p.node.count_publishers(topics.GAIT_PHASE) > 0 and
+                     p.node.count_publishers(topics.HEEL_STRIKE) > 0, 10.0, 'gait node', [node])
         # the gait node's discovery of our publisher: matched (a reliable writer keeps no
         # sample for a reader it matches later)
         p.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, 'publisher matched',
@@ -122,17 +123,18 @@ def test_against_the_simulator_stand_then_lift_a_leg(ros_env, tmp_path):
                      p.node.count_publishers(topics.FOOT_CONTACTS) >= 1 and
                      p.node.count_publishers(topics.GAIT_PHASE) >= 1, 10.0,
                      'sim and gait node up', [sim, gp])
-        p.spin_for(0.3)   # the gait node's own discovery of the simulator
+        # the gait node's own discovery of the simulator: it answers the re-published state 0
+        p.spin_until(lambda: any(stamp_ns(m) == 0 for m in phases), 10.0,
+                     'the gait phase of state 0', [sim, gp])
         go.append(True)
         p.spin_until(lambda: any(stamp_ns(m) >= steps * MS for m in phases), 20.0,
                      'gait phases up to the end', [sim, gp])
 
     got = {stamp_ns(m): gait_phase_from_msg(m) for m in phases}
-    ks = sorted(k // MS for k in got)
-    # every simulator step has its /gait_phase (the gait node saw state 0 at the latest on a
-    # re-publish, so the stamps are contiguous from there)
-    assert ks == list(range(ks[0], steps + 1))
-    standing = [got[k * MS] for k in range(ks[0], lift_at)]
+    ks = sorted(k // MS for k in got if k <= steps * MS)   # (state steps + 1 may be heard too)
+    # every simulator step has its /gait_phase, from state 0 on
+    assert ks == list(range(steps + 1))
+    standing = [got[k * MS] for k in range(lift_at)]
     assert all(g['left']['phase'] == g['right']['phase'] == 'single_support' for g in standing)
     assert all(g['left']['contact'] and g['right']['contact'] for g in standing)
     assert min(g['left']['load_n'] for g in standing) > 20.0

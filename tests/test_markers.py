@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -179,7 +180,13 @@ def test_node_publishes_markers_from_a_replayed_bag(tmp_path, ros_env):
                                  ros_env, tmp_path / 'logs')
             probe.spin_until(lambda: player.poll() is not None, 40.0, 'the replay to end',
                              [node])
-            probe.spin_for(1.0)
+            # what the node sent is through: both outputs, and 0.5 s without a new one
+            end = time.monotonic() + 10.0
+            while time.monotonic() < end:
+                seen = (len(markers), len(heights))
+                probe.spin_for(0.5)
+                if (len(markers), len(heights)) == seen and seen[0] == seen[1]:
+                    break
             assert player.poll() == 0, player.stderr()
             # Best-effort input may drop a sample on a loaded machine (by design: a viewer
             # never holds back the loop); the decimation then keeps about 1 in `every`.

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from biped_common import topics
+from ros_helpers import PATIENT
 from test_faults import SIM_BASE, System
 
 DURATION_S = 0.7          # stand 0.5 s, then the first lift-off: a short walk
@@ -66,11 +67,11 @@ def namespaces():
 
 def _run(env: dict[str, str], tmp: Path, prefix: dict | None = None) -> Path:
     params = {'sim': {**SIM_BASE, 'min_subscribers': 2, 'duration': DURATION_S,
-                      'command_timeout': 5.0},
+                      **PATIENT['sim']},
               # the recorder must be matched before the first command / phase (discovery
               # across the veth pair is slower than on loopback)
-              'controller': {'min_command_readers': 2},
-              'gait_phase': {'min_phase_readers': 2}}
+              'controller': {'min_command_readers': 2, **PATIENT['controller']},
+              'gait_phase': {'min_phase_readers': 2, **PATIENT['gait_phase']}}
     with System(env, tmp, params, prefix=prefix) as sysm:
         sysm.start('recorder')
         sysm.start('gait_phase')

@@ -35,7 +35,8 @@ class Listener:
         self.node = rclpy.create_node('listener', context=self.ctx)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.clock: list[int] = []
-        self.states: list[tuple[float, int, float]] = []  # wall, stamp ns, position[0]
+        # (source time [s]: when the player wrote it, CLOCK_REALTIME; stamp ns, position[0])
+        self.states: list[tuple[float, int, float]] = []
         self.node.create_subscription(
             Clock, '/clock', lambda m: self.clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
             qos)
@@ -45,9 +46,18 @@ class Listener:
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, msg: JointState, info: dict) -> None:
+        # the writer's source timestamp, not this thread's arrival time: the player's pacing,
+        # whatever a loaded machine does to this listener
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        self.states.append((time.monotonic(), stamp, msg.position[0]))
+        self.states.append((info['source_timestamp'] / 1e9, stamp, msg.position[0]))
+
+    def wait_for(self, count: int, timeout: float = 5.0) -> None:
+        """Until ``count`` states and clocks were taken (what the player sent before it exited
+        may still be queued here), at most ``timeout`` seconds."""
+        end = time.monotonic() + timeout
+        while min(len(self.states), len(self.clock)) < count and time.monotonic() < end:
+            time.sleep(0.02)
 
     def _spin(self) -> None:
         while self.ctx.ok():
@@ -81,7 +91,7 @@ def test_replays_messages_with_original_timing_and_bag_clock(tmp_path, listener,
     write_bag(bag, 600)  # 0.6 s of /clock + /joint_states at 1 kHz
     res = _play([str(bag), '--rate', '2.0', '--wait-subscribers', '10'], ros_env)
     assert res.returncode == 0, res.stderr
-    time.sleep(0.2)
+    listener.wait_for(600)
     stamps = [s for _, s, _ in listener.states]
     sent = [(k + 1) * DT_NS for k in range(600)]
     # in order, nothing foreign, at most a rare DDS loss on a loaded machine
@@ -102,7 +112,7 @@ def test_start_offset_topic_filter_and_synthesised_clock(tmp_path, listener, ros
     res = _play([str(bag), '--start', '0.2', '--topics', '/joint_states',
                  '--wait-subscribers', '10'], ros_env)
     assert res.returncode == 0, res.stderr
-    time.sleep(0.2)
+    listener.wait_for(200)
     stamps = [s for _, s, _ in listener.states]
     assert stamps == [(k + 1) * DT_NS for k in range(200, 400)]
     # /clock was filtered out of the bag's topics: synthesised from the log times.
@@ -191,7 +201,7 @@ def test_serialized_publish_is_byte_identical(tmp_path, listener, ros_env):
     bag = tmp_path / 'b'
     write_bag(bag, 5)
     assert _play([str(bag), '--wait-subscribers', '10'], ros_env).returncode == 0
-    time.sleep(0.2)
+    listener.wait_for(5)
     from rclpy.serialization import serialize_message
     msg = JointState()
     msg.header.stamp.nanosec = 3 * DT_NS

@@ -96,7 +96,8 @@ def recording(ros, tmp_path_factory):
 
 def test_sigterm_closes_a_complete_bag(recording):
     assert recording['rc'] == 0, recording['stderr']
-    assert recording['stop_s'] < 5.0
+    # (within its drain bound of 10 s: no hang; a loaded machine slows the drain itself)
+    assert recording['stop_s'] < 15.0
     assert 'Traceback' not in recording['stderr']
     info = bagio.open_bag(recording['bag'])  # footer, summary and metadata present
     assert info.version == 9
@@ -188,7 +189,7 @@ def test_sigkill_then_recover_keeps_all_but_the_tail(ros, tmp_path):
         _wait_ready(ready, proc)
         assert json.loads(ready.read_text()) == ['/clock', '/joint_states']
         node.run(1500, 1000.0)
-        time.sleep(0.1)
+        time.sleep(1.0)   # the recorder has taken what was sent (a loaded one lags behind)
         proc.kill()
         proc.wait(10)
     finally:

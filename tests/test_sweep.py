@@ -15,6 +15,7 @@ from biped_bringup.bagio import read_messages
 from biped_bringup.sweep import Cell, default_step_x, grid, walk_argv
 from biped_common import topics
 from biped_common.conversions import foot_contact_arrays, stamp_to_ns
+from ros_helpers import patient_sets
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -59,7 +60,7 @@ def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
     out = tmp_path / 'sweep'
     argv = [str(VENV_BIN / 'biped-sweep'), '--controllers', 'impedance',
             '--pad-k-v', '20000', '40000', '--duration', '1.6', '--workers', '2',
-            '--out', str(out), '--quiet']
+            '--out', str(out), '--quiet', *patient_sets()]
     res = subprocess.run(argv, capture_output=True, text=True, timeout=300,
                          stdin=subprocess.DEVNULL)
     assert res.returncode == 0, res.stderr[-2000:] + res.stdout[-1000:]

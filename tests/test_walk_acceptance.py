@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from ros_helpers import patient_sets
+
 BIN = Path(sys.executable).parent
 
 
@@ -21,7 +23,7 @@ def walk(tmp_path: Path, env: dict, scenario: str, controller: str, duration: fl
     bag = tmp_path / f'{scenario}_{controller}'
     proc = subprocess.run(
         [str(BIN / 'biped-walk'), '--scenario', scenario, '--controller', controller,
-         '--duration', str(duration), '--bag', str(bag), '--json', '--quiet'],
+         '--duration', str(duration), '--bag', str(bag), '--json', '--quiet', *patient_sets()],
         env=env, capture_output=True, text=True, timeout=60 + 40 * duration)
     assert proc.returncode == 0, proc.stderr[-2000:]
     metrics = json.loads(proc.stdout)

@@ -168,9 +168,14 @@ def _run(argv: list[str], args: argparse.Namespace, info: bagio.BagInfo, selecte
             clock_cls, time_cls = Clock, Time
         time.sleep(args.delay)
         t_wait = time.monotonic() + args.wait_subscribers
+        writers = [*pubs.values(), *([clock_pub] if clock_pub is not None else [])]
+        waited = False
         while time.monotonic() < t_wait and not stop.requested and any(
-                p.get_subscription_count() == 0 for p in pubs.values()):
+                p.get_subscription_count() == 0 for p in writers):
+            waited = True
             time.sleep(0.02)
+        if waited:
+            time.sleep(0.2)   # matched here; let the readers' side of discovery finish too
         total, passes = 0, 0
         t0 = time.monotonic()
         while not stop.requested:
