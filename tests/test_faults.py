@@ -215,8 +215,15 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert 'applying damped_hold' in sim_log and 'on_command_loss=continue' in sim_log
     assert sim_log.count('commands are back') == 1
     assert status['timeouts'] == '1' and status['recoveries'] == '1'
-    assert fallback_k - k_lost > 30 * PERIOD_NS     # simulated on while the controller was gone
-    assert int(status['fallback_steps']) >= (fallback_k - k_lost) // PERIOD_NS
+    # The simulator held the answer to the state before the one it waited for in vain (its
+    # log names that one; the probe's latest state at detection may lag behind it). That
+    # state carries the held command as its applied torque: the command in flight when the
+    # controller was killed may have reached the simulator only, not the recorder or the probe.
+    waited_ns = round(float(re.search(r'no /joint_commands stamped ([0-9.]+) s',
+                                      sim_log).group(1)) * 1e9)
+    last_cmd_ns = waited_ns - PERIOD_NS
+    assert fallback_k - waited_ns > 30 * PERIOD_NS  # simulated on while the controller was gone
+    assert int(status['fallback_steps']) >= (fallback_k - waited_ns) // PERIOD_NS
     assert status['fallback_steps'] == fallback_at_recovery   # none after the take-over
     assert status['command_lost'] == 'false'
     # What the probe heard, completed from the bag: on a loaded 2-core machine a reader in the
@@ -233,12 +240,9 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     # damped_hold: applied torque = last command - c_j x joint velocity of the step before,
     # 0 < c_j <= 5 N m s/rad (capped on the light foot): a pure damper on top of the hold,
     # which dissipates; 5 N m s/rad exactly on hips and knees
-    # the simulator held the answer to the state before the one it waited for in vain (its
-    # log names that one; the probe's latest state at detection may lag behind it)
-    waited_ns = round(float(re.search(r'no /joint_commands stamped ([0-9.]+) s',
-                                      sim_log).group(1)) * 1e9)
-    last_cmd_ns = waited_ns - PERIOD_NS
-    assert last_cmd_ns in cmd, 'the held command is neither in the bag nor heard by the probe'
+    held = np.array(by[waited_ns].effort)
+    if last_cmd_ns in cmd:
+        np.testing.assert_array_equal(held, np.clip(cmd[last_cmd_ns], -300, 300))
     hip_knee = [0, 1, 3, 4]
     missing = []   # stamps neither the probe nor the recorder heard: at most 2 tolerated
     for k in range(last_cmd_ns + 3 * PERIOD_NS, fallback_k, PERIOD_NS):
@@ -246,7 +250,7 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
             missing.append(k)
             continue
         v_prev = np.array(by[k - PERIOD_NS].velocity)
-        damper = cmd[last_cmd_ns] - np.array(by[k].effort)
+        damper = held - np.array(by[k].effort)
         assert np.all(damper * v_prev >= -1e-9)                        # opposes the motion
         assert np.all(np.abs(damper) <= 5.0 * np.abs(v_prev) + 1e-9)
         np.testing.assert_allclose(damper[hip_knee], 5.0 * v_prev[hip_knee], atol=1e-9)
