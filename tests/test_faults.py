@@ -557,8 +557,12 @@ def test_two_systems_isolated_and_collisions_warned(ros_env, tmp_path):
         p.spin_until(lambda: all(x.log().count('publishers on /joint_commands') == 1
                                  and x.log().count('publishers on /joint_states') == 1
                                  for x in (a, b)), 15.0, 'collision warnings', [a, b])
-        end = time.monotonic() + 2.5                        # several checks later: still once
-        while time.monotonic() < end:
+        # several checks later (2.5 s at least): still once; and both probes heard their
+        # simulators' odometry (re-published every 0.5 s until a command comes)
+        start = time.monotonic()
+        while time.monotonic() - start < 2.5 or not (
+                q_odom and len({round(m.pose.pose.position.z, 6) for m in p_odom}) == 2):
+            assert time.monotonic() - start < 20.0, 'no odometry heard by the probes'
             p.spin_for(0.1)
             q.spin_for(0.05)
         logs = {x.name: x.log() for x in (a, b, c)}

@@ -67,6 +67,7 @@ from biped_impedance_controller.controller import (
     MODES, ControllerInput, ControllerParams, WalkingController,
 )
 from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.step_assembly import Dropped, StepAssembler
 
 _POS = {'low': 0.0, 'high': 1e6}
 CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
@@ -137,7 +138,6 @@ GAIT_TABLE: dict[str, dict[str, Any]] = {
 }
 
 _INPUTS = ('joint_states', 'odom', 'left_wrench', 'right_wrench', 'gait_phase')
-_STATE_INPUTS = _INPUTS[:4]
 #: wall period of the fault watchdog (state silence, missing gait phase, collisions) [s]
 _WATCHDOG_S = 0.02
 _COLLISION_CHECK_S = 1.0
@@ -227,10 +227,8 @@ class ControllerNode(Node):
         self.values = values
         self.status_period = int(values['status_period_steps'])
         self.fast_cdr: bool = values['fast_cdr']
-        self.max_pending = int(values['max_pending_steps'])
         self.controller = WalkingController(self.params, self.gait)
-        self.pending: dict[int, dict[str, Any]] = {}
-        self.last_done_ns = -1
+        self.steps = StepAssembler(_INPUTS, 'gait_phase', int(values['max_pending_steps']))
         self.counts = {'commands': 0, 'incomplete_dropped': 0, 'late_inputs': 0,
                        'invalid_inputs': 0, 'compute_errors': 0, 'state_timeouts': 0,
                        'sim_restarts': 0, 'phase_timeouts': 0, 'phase_held_steps': 0,
@@ -274,7 +272,6 @@ class ControllerNode(Node):
 
     def _new_run_state(self) -> None:
         """Per-run fault state (reset when a new simulator run starts)."""
-        self._state_done_wall: dict[int, float] = {}  # stamp -> wall when its state completed
         self._first_step = True
         self._phase_wall: float | None = None
         self._phase_ns: int | None = None
@@ -314,9 +311,9 @@ class ControllerNode(Node):
             if self._state_lost:
                 self._state_lost = False
                 self.get_logger().info(f'/joint_states are back (t = {stamp / 1e9:.3f} s)')
-        if stamp <= self.last_done_ns and (
-                (stamp == 0 and self.last_done_ns > 0)
-                or silent >= self.values['state_timeout_s']):
+        last_done = self.steps.last_done_ns
+        if stamp <= last_done and ((stamp == 0 and last_done > 0)
+                                   or silent >= self.values['state_timeout_s']):
             self._restart(stamp)
         if kind == 'gait_phase':
             self._phase_wall = now
@@ -325,37 +322,28 @@ class ControllerNode(Node):
                 self.get_logger().info(f'/gait_phase is back (t = {stamp / 1e9:.3f} s)'
                                        + (' ; joint hold stays latched' if self._hold is not None
                                           else ''))
-        if stamp <= self.last_done_ns:
+        offered = self.steps.offer(kind, stamp, msg, now, self._phase_lost)
+        if offered.late:
             self.counts['late_inputs'] += 1
             self._warn(f'{kind} stamped {stamp} ns arrived after that step was answered')
             return
-        entry = self.pending.setdefault(stamp, {})
-        entry[kind] = msg
-        if len(entry) == len(_INPUTS):
-            del self.pending[stamp]
-            self._step(stamp, entry)
-        elif 'gait_phase' not in entry and len(entry) == len(_STATE_INPUTS):
-            if self._phase_lost:
-                del self.pending[stamp]
-                self._step(stamp, entry)
-            else:
-                self._state_done_wall[stamp] = now
-        elif len(self.pending) > self.max_pending:
-            oldest = min(self.pending)
-            missing = sorted(set(_INPUTS) - set(self.pending.pop(oldest)))
-            self._state_done_wall.pop(oldest, None)
+        self._count_dropped(offered.dropped)
+        if offered.step is not None:
+            self._step(*offered.step)
+
+    def _count_dropped(self, dropped: list[Dropped]) -> None:
+        for stamp, missing in dropped:
             self.counts['incomplete_dropped'] += 1
-            self._warn(f'dropped step {oldest} ns: never received {missing}')
+            self._warn(f'dropped step {stamp} ns: never received {missing}')
 
     def _restart(self, stamp: int) -> None:
         """A stamp went back: a new simulator run. Start over (fresh plan and detector state)."""
         self.counts['sim_restarts'] += 1
         self.get_logger().warning(
-            f'simulator restarted (stamp went back from {self.last_done_ns / 1e9:.3f} s to '
+            f'simulator restarted (stamp went back from {self.steps.last_done_ns / 1e9:.3f} s to '
             f'{stamp / 1e9:.3f} s): new run, the gait plan starts again')
         self.controller = WalkingController(self.params, self.gait)
-        self.pending.clear()
-        self.last_done_ns = -1
+        self.steps.reset()
         self._new_run_state()
         self._publish_status(stamp)
 
@@ -364,24 +352,19 @@ class ControllerNode(Node):
         timeout = self.values['state_timeout_s']
         # Armed once the simulator has stepped (state 0 is re-published slowly at start-up).
         if (self._last_state_wall is not None and not self._state_lost
-                and self.last_done_ns > 0 and now - self._last_state_wall > timeout):
+                and self.steps.last_done_ns > 0 and now - self._last_state_wall > timeout):
             self._state_lost = True
             self.counts['state_timeouts'] += 1
             self.get_logger().warning(
                 f'no /joint_states for {timeout} s (last answered t = '
-                f'{max(self.last_done_ns, 0) / 1e9:.3f} s): simulator gone? publishing '
+                f'{max(self.steps.last_done_ns, 0) / 1e9:.3f} s): simulator gone? publishing '
                 'nothing until states return')
-            self._publish_status(max(self.last_done_ns, 0))
+            self._publish_status(max(self.steps.last_done_ns, 0))
         # Before the first /gait_phase ever arrives the gait-phase node may still be starting
         # (discovery takes a while on a loaded machine): wait, do not fall back.
-        waited = [s for s, t0 in self._state_done_wall.items()
-                  if self._phase_wall is not None
-                  and now - t0 >= self.values['phase_timeout_s']]
-        for stamp in sorted(waited):
-            self._state_done_wall.pop(stamp, None)
-            entry = self.pending.get(stamp)
-            if entry is None or 'gait_phase' in entry:
-                continue
+        waited = (self.steps.waited_for_phase(now, self.values['phase_timeout_s'])
+                  if self._phase_wall is not None else [])
+        for stamp, entry in waited:
             if not self._phase_lost:
                 self._phase_lost = True
                 self.counts['phase_timeouts'] += 1
@@ -389,7 +372,6 @@ class ControllerNode(Node):
                     f"no /gait_phase for step t = {stamp / 1e9:.3f} s within "
                     f"{self.values['phase_timeout_s']} s: gait-phase node gone? using the last "
                     f"phases for up to {self.values['phase_hold_s']} s, then a joint hold")
-            del self.pending[stamp]
             self._step(stamp, entry)
         if now >= self._next_collision_check:
             self._next_collision_check = now + _COLLISION_CHECK_S
@@ -459,14 +441,7 @@ class ControllerNode(Node):
         return tau
 
     def _step(self, stamp: int, entry: dict[str, Any]) -> None:
-        # older incomplete steps can never complete now
-        for old in [s for s in self.pending if s < stamp]:
-            missing = sorted(set(_INPUTS) - set(self.pending.pop(old)))
-            self._state_done_wall.pop(old, None)
-            self.counts['incomplete_dropped'] += 1
-            self._warn(f'dropped step {old} ns: never received {missing}')
-        self.last_done_ns = stamp
-        self._state_done_wall.pop(stamp, None)
+        self._count_dropped(self.steps.begin(stamp))   # older ones can never complete now
         tau = self._compute(stamp, entry)
         drop = self.values['test_drop_fraction']
         if drop > 0.0 and self._rng.random() < drop:

@@ -1,0 +1,126 @@
+"""Lockstep step assembly: the controller's inputs of one simulation step, matched by stamp.
+
+The simulator publishes state k on several topics, all stamped t_k, and waits for the command
+stamped t_k; the gait-phase node answers the same state on ``/gait_phase``. The controller node
+collects those inputs per stamp and computes a step once all of them are there. This module is
+that bookkeeping, without ROS: which step is complete, which input arrived too late, which
+incomplete steps can never complete, and which steps waited too long for their gait phase.
+
+Stamps are integer nanoseconds; wall times are ``time.monotonic()`` seconds, passed in by the
+caller so that the logic is testable without clocks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+#: a dropped incomplete step: its stamp [ns] and the input kinds it never received
+Dropped = tuple[int, list[str]]
+
+
+@dataclass
+class Offered:
+    """What one input did to the assembly (see :meth:`StepAssembler.offer`)."""
+
+    #: ``(stamp, inputs by kind)`` of the step it completed, to be computed now
+    step: tuple[int, dict[str, Any]] | None = None
+    #: the input's step was already answered (or passed over): it was discarded
+    late: bool = False
+    #: incomplete steps given up to bound the memory (the oldest first)
+    dropped: list[Dropped] = field(default_factory=list)
+
+
+class StepAssembler:
+    """Inputs of pending steps by stamp; a step is complete when every kind is there.
+
+    Parameters
+    ----------
+    kinds : sequence of str
+        Every input kind of a step, the gait phase among them.
+    phase_kind : str
+        The kind that may be missing: a step whose other inputs are complete waits for it at
+        most ``phase_timeout_s`` (:meth:`waited_for_phase`), or not at all while the phases are
+        known to be lost (``phase_lost`` of :meth:`offer`).
+    max_pending : int
+        Incomplete steps kept; beyond that the oldest is dropped.
+    """
+
+    def __init__(self, kinds: Sequence[str], phase_kind: str, max_pending: int) -> None:
+        if phase_kind not in kinds:
+            raise ValueError(f"phase kind '{phase_kind}' is not one of the inputs {list(kinds)}")
+        if max_pending < 1:
+            raise ValueError(f'max_pending must be >= 1, got {max_pending}')
+        self.kinds = tuple(kinds)
+        self.phase_kind = phase_kind
+        self.max_pending = max_pending
+        self.pending: dict[int, dict[str, Any]] = {}
+        #: stamp of the latest step computed [ns] (-1 before the first)
+        self.last_done_ns = -1
+        self._state_complete_wall: dict[int, float] = {}  # stamp -> wall s, phase still missing
+
+    def reset(self) -> None:
+        """A new simulator run: forget every pending step and the last one done."""
+        self.pending.clear()
+        self._state_complete_wall.clear()
+        self.last_done_ns = -1
+
+    def is_late(self, stamp: int) -> bool:
+        """True if the step stamped ``stamp`` [ns] was already answered or passed over."""
+        return stamp <= self.last_done_ns
+
+    def offer(self, kind: str, stamp: int, msg: Any, now: float,
+              phase_lost: bool = False) -> Offered:
+        """Add input ``kind`` of the step stamped ``stamp`` [ns], received at wall ``now`` [s].
+
+        The step is returned complete (and removed) when it has every kind, or every kind but
+        the phase while ``phase_lost``. A step with everything but the phase starts waiting for
+        it (:meth:`waited_for_phase`).
+        """
+        if stamp <= self.last_done_ns:
+            return Offered(late=True)
+        entry = self.pending.setdefault(stamp, {})
+        entry[kind] = msg
+        n = len(entry)
+        if n == len(self.kinds):
+            del self.pending[stamp]
+            return Offered(step=(stamp, entry))
+        if self.phase_kind not in entry and n == len(self.kinds) - 1:
+            if phase_lost:
+                del self.pending[stamp]
+                return Offered(step=(stamp, entry))
+            self._state_complete_wall[stamp] = now
+            return Offered()
+        dropped: list[Dropped] = []
+        if len(self.pending) > self.max_pending:
+            oldest = min(self.pending)
+            dropped.append(self._drop(oldest))
+        return Offered(dropped=dropped)
+
+    def begin(self, stamp: int) -> list[Dropped]:
+        """Mark the step stamped ``stamp`` [ns] as being computed; returns the older pending
+        steps, which can never complete now (dropped, oldest first)."""
+        dropped = [self._drop(old) for old in sorted(s for s in self.pending if s < stamp)]
+        self.last_done_ns = stamp
+        self._state_complete_wall.pop(stamp, None)
+        return dropped
+
+    def waited_for_phase(self, now: float, timeout_s: float) -> list[tuple[int, dict[str, Any]]]:
+        """Steps complete but for their phase since at least ``timeout_s`` wall seconds at
+        ``now``: removed and returned ``(stamp, inputs)``, oldest first, to be computed
+        without a fresh phase."""
+        waited = sorted(s for s, t0 in self._state_complete_wall.items() if now - t0 >= timeout_s)
+        out = []
+        for stamp in waited:
+            del self._state_complete_wall[stamp]
+            entry = self.pending.get(stamp)
+            if entry is None or self.phase_kind in entry:
+                continue
+            del self.pending[stamp]
+            out.append((stamp, entry))
+        return out
+
+    def _drop(self, stamp: int) -> Dropped:
+        missing = sorted(set(self.kinds) - set(self.pending.pop(stamp)))
+        self._state_complete_wall.pop(stamp, None)
+        return stamp, missing
