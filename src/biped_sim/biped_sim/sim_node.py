@@ -84,13 +84,13 @@ from biped_common.qos_ros import (
 from biped_model.dynamics import BipedModel
 from biped_model.params import JOINT_NAMES, NJ
 from biped_sim.contact import PadParams
+from biped_sim.fallback import FALLBACKS, fallback_damping, fallback_torque
 from biped_sim.ground import GroundProfile
 from biped_sim.realtime import StepSource, WallPacer, realtime_step_source
 from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standing_state
 
 NODE_NAME = 'biped_sim'
 MODES = ('lockstep', 'realtime')
-FALLBACKS = ('zero_torque', 'hold_last', 'damped_hold')
 ON_COMMAND_LOSS = ('continue', 'stop')
 #: exit code of a simulator stopped because its commands were lost (on_command_loss: stop)
 EXIT_COMMAND_LOSS = 3
@@ -394,24 +394,13 @@ class SimNode(Node):
         self._step(tau)
 
     def _fallback_torque(self) -> np.ndarray:
-        if self.fallback == 'zero_torque':
-            return np.zeros(NJ)
-        if self.fallback == 'hold_last':
-            return self.last_tau
-        return self.last_tau - self._fallback_damping() * self.sim.v[3:]
-
-    def _fallback_damping(self) -> np.ndarray:
-        """Joint damping of damped_hold: ``min(fallback_damping, 0.5 I_j / T)`` [N m s/rad].
-
-        An explicit damper held for a control period T is stable only for ``c T / I < 2``,
-        ``I`` the effective joint inertia ``1 / (M^-1)_jj``; the foot about the ankle has
-        I ~ 1e-3 kg m^2, so 5 N m s/rad at 1 ms would make a swinging foot spin up instead of
-        stopping. 0.5 keeps the damper well inside the stable (non-oscillating) range.
-        """
-        mm = np.asarray(self.model.terms(self.sim.q, self.sim.v).mass_matrix, dtype=float)
-        inertia = 1.0 / np.diag(np.linalg.inv(mm))[3:]
-        cap = 0.5 * inertia / (self.period_ns * 1e-9)
-        return np.minimum(self.values['fallback_damping'], cap)
+        """``timeout_fallback`` at the current state (:mod:`biped_sim.fallback`)."""
+        damping = None
+        if self.fallback == 'damped_hold':
+            mm = self.model.terms(self.sim.q, self.sim.v).mass_matrix
+            damping = fallback_damping(mm, self.period_ns * 1e-9,
+                                       self.values['fallback_damping'])
+        return fallback_torque(self.fallback, self.last_tau, self.sim.v[3:], damping)
 
     def _t_now(self) -> float:
         return self.k * self.period_ns / 1e9
