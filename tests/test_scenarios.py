@@ -47,3 +47,22 @@ def test_bad_set_is_a_usage_error_before_anything_starts(capsys):
     err = capsys.readouterr().err
     assert err == "biped-walk: error: --set 'robot:x:=1.0': unknown node 'robot' " \
                   "(expected sim, controller, gait_phase)\n"
+
+
+def test_a_value_a_node_rejects_is_a_usage_error_too(tmp_path):
+    """The node finds the bad value (it owns the parameter's range); biped-walk passes its
+    one line on and exits 2, like a bad option."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from biped_common.dds import allocate_domain_id, isolated_env
+    walk = Path(sys.executable).parent / 'biped-walk'
+    res = subprocess.run([str(walk), '--no-record', '--quiet', '--duration', '0.2', '--set',
+                          'controller:mode:=bogus'], env=isolated_env(allocate_domain_id()),
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "biped-walk: error: controller: parameter 'mode' = 'bogus': "), res.stderr
+    assert 'Traceback' not in res.stderr and list(tmp_path.iterdir()) == []

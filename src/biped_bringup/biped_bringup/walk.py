@@ -24,7 +24,7 @@ import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 
@@ -32,6 +32,7 @@ from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
 from biped_common.dds import allocate_domain_id, isolated_env
+from biped_common.params_ros import EXIT_BAD_PARAMETER
 from biped_impedance_controller.controller import MODES
 
 NODE_EXECUTABLES = {
@@ -71,7 +72,15 @@ RECORDED_TOPICS = (
 
 
 class WalkError(Exception):
-    """A run could not be completed; the message is one line for the user."""
+    """A run could not be completed; the message is one line for the user.
+
+    ``exit_code`` is biped-walk's: 2 for a usage error (a bad option or parameter value), 1
+    for a run that failed.
+    """
+
+    def __init__(self, message: str, exit_code: int = 1) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -237,8 +246,7 @@ class Walk:
             now = time.monotonic()
             for key, proc in self.procs.items():
                 if key != 'sim' and proc.poll() is not None:
-                    raise WalkError(f'{key} exited early with code {proc.returncode}: '
-                                    f'{self._tail(key)}')
+                    self._raise_exited(key, 'exited early')
             if now - t0 > limit:
                 raise WalkError(f'the run did not finish within {limit:.0f} s wall '
                                 f'(simulator log: {self._tail("sim", 2)})')
@@ -252,8 +260,16 @@ class Walk:
             time.sleep(0.1)
         self.wall_s = time.monotonic() - t0
         if sim.returncode != 0:
-            raise WalkError(f'simulator exited with code {sim.returncode}: '
-                            f'{self._tail("sim")}')
+            self._raise_exited('sim', 'exited')
+
+    def _raise_exited(self, key: str, how: str) -> NoReturn:
+        """A node ended the run; a parameter it rejected (``--set``) is a usage error."""
+        code = self.procs[key].returncode
+        last = self._tail(key, 1)
+        if code == EXIT_BAD_PARAMETER and last.startswith('error: parameter '):
+            raise WalkError(f"{key}: {last[len('error: '):]}", exit_code=2)
+        name = 'simulator' if key == 'sim' else key
+        raise WalkError(f'{name} {how} with code {code}: {self._tail(key)}')
 
     def _sim_time(self) -> float | None:
         """Latest simulated time the simulator logged (its progress lines), if any."""
@@ -331,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'biped-walk: error: {exc}', file=sys.stderr)
         if walk is not None:
             walk.stop()
-        return 1
+        return exc.exit_code
     except KeyboardInterrupt:
         print('biped-walk: interrupted, stopping the nodes', file=sys.stderr)
         walk.stop()
