@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import bagio
+from .cli import finite_float
 
 CLOCK = '/clock'
 
@@ -56,15 +57,16 @@ def build_parser() -> argparse.ArgumentParser:
     """Command-line options of ``biped-play``."""
     p = argparse.ArgumentParser(prog='biped-play', description=__doc__.split('\n')[0])
     p.add_argument('bag', type=Path, help='bag directory (metadata.yaml + .mcap)')
-    p.add_argument('--rate', type=float, default=1.0, help='playback speed factor (default 1)')
-    p.add_argument('--start', type=float, default=0.0, metavar='S',
+    p.add_argument('--rate', type=finite_float, default=1.0,
+                   help='playback speed factor (default 1)')
+    p.add_argument('--start', type=finite_float, default=0.0, metavar='S',
                    help='skip the first S seconds of the bag')
     p.add_argument('--topics', nargs='+', metavar='TOPIC', help='replay only these topics')
     p.add_argument('--loop', action='store_true', help='start again at the end, until SIGINT')
-    p.add_argument('--delay', type=float, default=0.5, metavar='S',
+    p.add_argument('--delay', type=finite_float, default=0.5, metavar='S',
                    help='wait S wall seconds after creating the publishers so that '
                         'subscribers match before the first message (default 0.5)')
-    p.add_argument('--wait-subscribers', type=float, default=0.0, metavar='S',
+    p.add_argument('--wait-subscribers', type=finite_float, default=0.0, metavar='S',
                    help='additionally wait up to S seconds until every publisher has a '
                         'subscriber')
     p.add_argument('--depth', type=int, default=100, help='publisher queue depth (default 100)')
@@ -127,9 +129,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f'biped-play: error: --{name} {getattr(args, name)}: must be > {low}',
                   file=sys.stderr)
             return 2
-    if args.start < 0 or args.delay < 0:
-        print('biped-play: error: --start and --delay must be >= 0', file=sys.stderr)
-        return 2
+    for name in ('start', 'delay', 'wait_subscribers'):
+        if getattr(args, name) < 0:
+            print(f'biped-play: error: --{name.replace("_", "-")} {getattr(args, name)}: '
+                  'must be >= 0', file=sys.stderr)
+            return 2
     try:
         info = bagio.open_bag(args.bag)
         selected, synth_clock = plan(info, args.topics)

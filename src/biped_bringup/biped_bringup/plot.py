@@ -37,6 +37,7 @@ import numpy as np
 import yaml
 
 from biped_bringup.bagio import BagError, open_bag, read_messages
+from biped_bringup.cli import finite_float
 from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
                                    figure_impact, figure_strike_forces, figure_uneven_walk,
                                    phase_code, save_figure)
@@ -322,8 +323,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--strike', type=int, default=2,
                    help='strike number (1-based) of the close view (default 2)')
     p.add_argument('--animate', action='store_true', help='also write walk.gif')
-    p.add_argument('--fps', type=float, default=20.0, help='GIF frames per second (default 20)')
-    p.add_argument('--speed', type=float, default=1.0,
+    p.add_argument('--fps', type=finite_float, default=20.0,
+                   help='GIF frames per second (default 20)')
+    p.add_argument('--speed', type=finite_float, default=1.0,
                    help='GIF playback speed relative to simulation time (default 1)')
     p.add_argument('--markers', action='store_true',
                    help='also write OUT/markers: /robot_markers + /foot_heights for Foxglove')
@@ -340,14 +342,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f'biped-plot: error: {text}', file=sys.stderr)
         return 1
 
+    def usage(text: str) -> int:   # a bad option: exit 2, like argparse's own errors
+        print(f'biped-plot: error: {text}', file=sys.stderr)
+        return 2
+
     if args.strike < 1:
-        return fail(f'--strike {args.strike}: strike numbers start at 1')
+        return usage(f'--strike {args.strike}: strike numbers start at 1')
     if args.fps <= 0 or args.speed <= 0:
-        return fail('--fps and --speed must be positive')
+        return usage(f'--fps {args.fps} and --speed {args.speed} must be positive')
     if args.markers_every < 1:
-        return fail('--markers-every must be >= 1')
+        return usage(f'--markers-every {args.markers_every}: must be >= 1')
     if (args.compare is None) == (args.bag is None):
-        return fail('give one BAG, or --compare BAG_A BAG_B')
+        return usage('give one BAG, or --compare BAG_A BAG_B')
     try:
         if args.compare is not None:
             run_a, run_b = (load_run(b, warn) for b in args.compare)

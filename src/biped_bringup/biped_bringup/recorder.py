@@ -33,6 +33,7 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from . import bagio
+from .cli import finite_float
 
 #: ROS infrastructure topics left out unless asked for (not the system's data).
 DEFAULT_EXCLUDE = r'^/(rosout|parameter_events)$'
@@ -214,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     where = p.add_mutually_exclusive_group()
     where.add_argument('--name', help='bag name: writes bags/NAME (default: a timestamp)')
     where.add_argument('--output', type=Path, metavar='DIR', help='bag directory to create')
-    p.add_argument('--duration', type=float, default=0.0,
+    p.add_argument('--duration', type=finite_float, default=0.0,
                    help='stop after this many wall seconds (default: until SIGINT/SIGTERM)')
     p.add_argument('--stats', type=Path, metavar='FILE',
                    help='write per-topic message counts as JSON when the bag is closed')
@@ -228,10 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='subscription queue depth per topic (default 1000: 1 s at 1 kHz)')
     p.add_argument('--chunk-size', type=int, default=bagio.ROSBAGS_MAX_CHUNK_BYTES,
                    help='close an MCAP chunk at this many bytes (1024..1048576)')
-    p.add_argument('--chunk-interval', type=float, default=1.0,
+    p.add_argument('--chunk-interval', type=finite_float, default=1.0,
                    help='close the pending chunk at least this often [s]; bounds what a '
                         'SIGKILL loses (default 1.0)')
-    p.add_argument('--discovery-interval', type=float, default=0.2,
+    p.add_argument('--discovery-interval', type=finite_float, default=0.2,
                    help='how often to look for new topics [s] (default 0.2)')
     p.add_argument('--executor', choices=('events', 'single'), default='events',
                    help='rclpy executor (events: rclpy.experimental.EventsExecutor, faster)')
@@ -257,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in ('depth', 'chunk_interval', 'discovery_interval'):
         if getattr(args, name) <= 0:
             return _error(f'--{name.replace("_", "-")} {getattr(args, name)}: must be > 0')
+    if args.duration < 0:
+        return _error(f'--duration {args.duration}: must be >= 0 (0: until SIGINT/SIGTERM)')
 
     # Our own handlers: rclpy's would shut the context down before the queues are drained.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)

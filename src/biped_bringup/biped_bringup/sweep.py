@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+from biped_bringup.cli import finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
 from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams
@@ -245,13 +246,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help='gait of every cell (default uneven: its feet leave a gap for a step)')
     p.add_argument('--controllers', nargs='+', default=['impedance', 'computed_torque'],
                    choices=MODES)
-    p.add_argument('--ground-offsets', nargs='+', type=float, default=[0.0], metavar='M',
+    p.add_argument('--ground-offsets', nargs='+', type=finite_float, default=[0.0], metavar='M',
                    help='height of the ground step under the second gait [m]')
-    p.add_argument('--step-x', type=float, help='x of the ground step [m] (default: between '
-                   'the first and second footholds)')
-    p.add_argument('--pad-k-v', nargs='+', type=float, default=[20000.0], metavar='N_PER_M')
-    p.add_argument('--pad-alpha', nargs='+', type=float, default=[0.5], metavar='S_PER_M')
-    p.add_argument('--duration', type=float, default=4.0, help='simulated s per cell')
+    p.add_argument('--step-x', type=finite_float,
+                   help='x of the ground step [m] (default: between the first and second '
+                        'footholds)')
+    p.add_argument('--pad-k-v', nargs='+', type=finite_float, default=[20000.0], metavar='N_PER_M')
+    p.add_argument('--pad-alpha', nargs='+', type=finite_float, default=[0.5], metavar='S_PER_M')
+    p.add_argument('--duration', type=finite_float, default=4.0, help='simulated s per cell')
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='walks at a time (default: number of cores)')
     p.add_argument('--out', type=Path, help='output directory (default sweeps/<time>)')

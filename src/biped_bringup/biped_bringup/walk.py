@@ -28,6 +28,7 @@ from typing import Any, NoReturn
 
 import yaml
 
+from biped_bringup.cli import finite_float
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
@@ -89,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='ground and gait (default flat)')
     p.add_argument('--controller', default='impedance', choices=MODES,
                    help='control mode (default impedance: the paper\'s modulated impedance)')
-    p.add_argument('--duration', type=float, default=12.0,
+    p.add_argument('--duration', type=finite_float, default=12.0,
                    help='simulated seconds to run (default 12)')
     p.add_argument('--bag', type=Path, metavar='DIR',
                    help='bag directory to create (default bags/<scenario>_<controller>_<time>)')
@@ -104,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
                         'too, not directly (biped-system --no-intra-process)')
     p.add_argument('--sim-mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
-    p.add_argument('--timeout', type=float, default=0.0,
+    p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
                    help='print the metrics as JSON (with --no-record: wall time and real-time '
@@ -329,6 +330,10 @@ def main(argv: list[str] | None = None) -> int:
     if not (0.0 < args.duration <= 3600.0):
         print(f'biped-walk: error: --duration {args.duration}: must be in (0, 3600] s',
               file=sys.stderr)
+        return 2
+    if args.timeout < 0:
+        print(f'biped-walk: error: --timeout {args.timeout}: must be >= 0 (0: 60 + 30 x '
+              'duration)', file=sys.stderr)
         return 2
     if not args.intra_process and not args.composed:
         print('biped-walk: error: --no-intra-process needs --composed', file=sys.stderr)

@@ -1,0 +1,65 @@
+"""Numeric options of the biped-* tools: NaN, infinity and out-of-range values are usage errors
+(one line naming the value, exit 2, nothing written), never a traceback, a hang or a run."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+
+from biped_bringup import player, plot, recorder, sweep, walk
+from biped_bringup.cli import finite_float
+
+REPO = Path(__file__).resolve().parent.parent
+BAG = str(REPO / 'bags' / 'reference' / 'flat_impedance')
+
+
+def test_finite_float_takes_numbers_only():
+    assert finite_float('2.5') == 2.5 and finite_float('-1e-3') == -1e-3
+    for text in ('nan', 'inf', '-inf', '1e400', 'fast'):
+        with pytest.raises(argparse.ArgumentTypeError, match=repr(text)):
+            finite_float(text)
+
+
+def _run(main, argv):
+    try:
+        return main(argv)
+    except SystemExit as exc:    # argparse's own usage errors
+        return exc.code
+
+
+CASES = [
+    ('biped-play', player.main, ['biped-play', BAG, '--rate', 'nan'], "--rate: 'nan'"),
+    ('biped-play', player.main, ['biped-play', BAG, '--start', 'nan'], "--start: 'nan'"),
+    ('biped-play', player.main, ['biped-play', BAG, '--delay', 'inf'], "--delay: 'inf'"),
+    ('biped-play', player.main, ['biped-play', BAG, '--wait-subscribers', '-1'],
+     '--wait-subscribers -1.0'),
+    ('biped-plot', plot.main, [BAG, '--fps', 'nan', '--out', '{out}'], "--fps: 'nan'"),
+    ('biped-plot', plot.main, [BAG, '--speed', '0', '--out', '{out}'], '--speed 0.0'),
+    ('biped-record', recorder.main, ['biped-record', '--output', '{out}', '--duration', 'nan'],
+     "--duration: 'nan'"),
+    ('biped-record', recorder.main, ['biped-record', '--output', '{out}', '--duration', '-1'],
+     '--duration -1.0'),
+    ('biped-record', recorder.main,
+     ['biped-record', '--output', '{out}', '--chunk-interval', 'nan'], "--chunk-interval: 'nan'"),
+    ('biped-sweep', sweep.main, ['--step-x', 'nan', '--out', '{out}'], "--step-x: 'nan'"),
+    ('biped-sweep', sweep.main, ['--pad-k-v', 'inf', '--out', '{out}'], "--pad-k-v: 'inf'"),
+    ('biped-walk', walk.main, ['--timeout', 'nan', '--no-record'], "--timeout: 'nan'"),
+    ('biped-walk', walk.main, ['--timeout', '-1', '--no-record'], '--timeout -1.0'),
+    ('biped-walk', walk.main, ['--duration', 'inf', '--no-record'], "--duration: 'inf'"),
+]
+
+
+@pytest.mark.parametrize('tool, main, argv, named', CASES,
+                         ids=[f'{c[0]} {" ".join(c[2][-2:])}' for c in CASES])
+def test_bad_number_is_one_line_exit_2_nothing_written(
+        tool, main, argv, named, tmp_path, capsys):
+    out = tmp_path / 'out'
+    code = _run(main, [a.replace('{out}', str(out)) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f'{tool}: error: ') and named in last, err
+    assert 'Traceback' not in err
+    assert not out.exists()
