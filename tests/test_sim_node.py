@@ -240,8 +240,9 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
         while rc is None and time.monotonic() - t0 < 15.0:
             p.spin_for(0.05)
             rc = sim.poll()
-        p.spin_until(lambda: len(states) >= 401 and len(contacts) >= 401, 10.0,
-                     'the last states')
+        # the last state on both topics (state 0 was heard more than once: re-published)
+        p.spin_until(lambda: all(stamp_ns(m[-1]) == 400 * PERIOD_NS for m in (states, contacts)),
+                     10.0, 'the last states')
     assert rc == 0, sim.stderr()
     assert 'duration reached at t = 0.4 s' in sim.stderr()
     by = by_stamp(states)
