@@ -16,6 +16,9 @@ from biped_common.dds import allocate_domain_id, isolated_env  # noqa: E402
 # In-process rclpy (tests that create nodes themselves) must be isolated too, before any init.
 _SESSION_DOMAIN = allocate_domain_id()
 os.environ.update(isolated_env(_SESSION_DOMAIN))
+# the system's Fast DDS profile, as biped-walk sets it (config/fastdds_profiles.xml says why)
+os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
+                      str(REPO / 'config' / 'fastdds_profiles.xml'))
 
 
 @pytest.fixture

@@ -15,7 +15,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         # The workspace-level config/ is the one parameter source for every node.
         ('share/' + package_name + '/config', glob('../../config/*.yaml')
-         + glob('../../config/*.json')),
+         + glob('../../config/*.json') + glob('../../config/*.xml')),
         ('share/' + package_name + '/config/scenarios', glob('../../config/scenarios/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],

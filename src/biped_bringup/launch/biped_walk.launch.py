@@ -5,14 +5,16 @@
 
 Parameters: share/biped_bringup/config/<node>.yaml, then config/scenarios/<scenario>.yaml (the
 scenario's ground and gait, generated from biped_bringup.scenarios), then the arguments. With
-record:=true a `ros2 bag record` of every topic runs beside it (storage mcap).
+record:=true a `ros2 bag record` of every topic runs beside it (storage mcap). Unless
+FASTRTPS_DEFAULT_PROFILES_FILE is set, the processes use config/fastdds_profiles.xml.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, ExecuteProcess, RegisterEventHandler
+from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
+                            RegisterEventHandler, SetEnvironmentVariable)
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
@@ -40,7 +42,12 @@ def generate_launch_description():
         cmd=['ros2', 'bag', 'record', '--all', '--storage', 'mcap', '--use-sim-time',
              '--output', LaunchConfiguration('bag')],
         output='screen', condition=IfCondition(LaunchConfiguration('record')))
+    # the system's Fast DDS profile (reliable writers' heartbeat period), unless one is set
+    profiles = [] if os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') else [
+        SetEnvironmentVariable('FASTRTPS_DEFAULT_PROFILES_FILE',
+                               os.path.join(config, 'fastdds_profiles.xml'))]
     return LaunchDescription([
+        *profiles,
         DeclareLaunchArgument('scenario', default_value='flat', description='flat | uneven'),
         DeclareLaunchArgument('controller', default_value='impedance',
                               description='impedance | impedance_no_modulation | '

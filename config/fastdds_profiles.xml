@@ -1,0 +1,32 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS profile of the biped system (rmw_fastrtps_cpp, Fast DDS 2.14; biped-walk and the tests
+  set FASTRTPS_DEFAULT_PROFILES_FILE to this file unless it is set already; see README).
+
+  Reliable writers send a HEARTBEAT every 100 ms instead of Fast DDS's default 3 s. A sample
+  lost on its way (a starved reader's shared-memory port full) is repaired only after a
+  heartbeat; at 1 kHz a keep-last writer of depth 1000 holds a sample for 1 s, so with 3 s
+  heartbeats a recorder on a loaded machine could lose it for good (seen: one /gait_phase
+  sample of 2000 in the recorder's own test, under load). 100 ms is well inside that second.
+  Only the timing of the reliability protocol changes; the ROS QoS of every topic stays.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <data_writer profile_name="biped_default_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
+    <publisher profile_name="biped_default_publisher" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </publisher>
+  </profiles>
+</dds>
