@@ -6,8 +6,10 @@
   Reliable writers send a HEARTBEAT every 100 ms instead of Fast DDS's default 3 s. A sample
   lost on its way (a starved reader's shared-memory port full) is repaired only after a
   heartbeat; at 1 kHz a keep-last writer of depth 1000 holds a sample for 1 s, so with 3 s
-  heartbeats a recorder on a loaded machine could lose it for good (seen: one /gait_phase
-  sample of 2000 in the recorder's own test, under load). 100 ms is well inside that second.
+  heartbeats a recorder on a loaded machine could lose it for good, or end its drain (0.5 s of
+  quiet) before the repair (seen in the recorder's own test under load: one /gait_phase sample
+  of 2000 lost; the last few hundred messages of some topics missing). 100 ms is well inside
+  that second.
   Only the timing of the reliability protocol changes; the ROS QoS of every topic stays.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
