@@ -11,14 +11,13 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / 'tests'))
 
+from biped_bringup.paths import with_fastdds_profiles  # noqa: E402
 from biped_common.dds import allocate_domain_id, isolated_env  # noqa: E402
 
-# In-process rclpy (tests that create nodes themselves) must be isolated too, before any init.
+# In-process rclpy (tests that create nodes themselves) must be isolated too, before any init,
+# and use the system's Fast DDS profile as biped-walk's nodes do.
 _SESSION_DOMAIN = allocate_domain_id()
-os.environ.update(isolated_env(_SESSION_DOMAIN))
-# the system's Fast DDS profile, as biped-walk sets it (config/fastdds_profiles.xml says why)
-os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
-                      str(REPO / 'config' / 'fastdds_profiles.xml'))
+os.environ.update(with_fastdds_profiles(isolated_env(_SESSION_DOMAIN)))
 
 
 @pytest.fixture

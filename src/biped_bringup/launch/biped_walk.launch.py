@@ -12,6 +12,7 @@ FASTRTPS_DEFAULT_PROFILES_FILE is set, the processes use config/fastdds_profiles
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from biped_bringup.paths import FASTDDS_PROFILES_ENV, fastdds_profiles
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
                             RegisterEventHandler, SetEnvironmentVariable)
@@ -43,9 +44,8 @@ def generate_launch_description():
              '--output', LaunchConfiguration('bag')],
         output='screen', condition=IfCondition(LaunchConfiguration('record')))
     # the system's Fast DDS profile (reliable writers' heartbeat period), unless one is set
-    profiles = [] if os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') else [
-        SetEnvironmentVariable('FASTRTPS_DEFAULT_PROFILES_FILE',
-                               os.path.join(config, 'fastdds_profiles.xml'))]
+    profiles = ([] if os.environ.get(FASTDDS_PROFILES_ENV) else
+                [SetEnvironmentVariable(FASTDDS_PROFILES_ENV, str(fastdds_profiles()))])
     return LaunchDescription([
         *profiles,
         DeclareLaunchArgument('scenario', default_value='flat', description='flat | uneven'),

@@ -39,7 +39,7 @@ from __future__ import annotations
 import random
 import time
 from types import SimpleNamespace
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -311,9 +311,8 @@ class ControllerNode(Node):
             if self._state_lost:
                 self._state_lost = False
                 self.get_logger().info(f'/joint_states are back (t = {stamp / 1e9:.3f} s)')
-        last_done = self.steps.last_done_ns
-        if stamp <= last_done and ((stamp == 0 and last_done > 0)
-                                   or silent >= self.values['state_timeout_s']):
+        if self.steps.is_late(stamp) and ((stamp == 0 and self.steps.last_done_ns > 0)
+                                          or silent >= self.values['state_timeout_s']):
             self._restart(stamp)
         if kind == 'gait_phase':
             self._phase_wall = now
@@ -331,7 +330,7 @@ class ControllerNode(Node):
         if offered.step is not None:
             self._step(*offered.step)
 
-    def _count_dropped(self, dropped: list[Dropped]) -> None:
+    def _count_dropped(self, dropped: Sequence[Dropped]) -> None:
         for stamp, missing in dropped:
             self.counts['incomplete_dropped'] += 1
             self._warn(f'dropped step {stamp} ns: never received {missing}')

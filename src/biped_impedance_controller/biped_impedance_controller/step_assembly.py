@@ -12,14 +12,14 @@ caller so that the logic is testable without clocks.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 #: a dropped incomplete step: its stamp [ns] and the input kinds it never received
 Dropped = tuple[int, list[str]]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Offered:
     """What one input did to the assembly (see :meth:`StepAssembler.offer`)."""
 
@@ -28,7 +28,12 @@ class Offered:
     #: the input's step was already answered (or passed over): it was discarded
     late: bool = False
     #: incomplete steps given up to bound the memory (the oldest first)
-    dropped: list[Dropped] = field(default_factory=list)
+    dropped: tuple[Dropped, ...] = ()
+
+
+# the two outcomes without data, shared: offer() runs for every input of every tick
+_KEPT = Offered()
+_LATE = Offered(late=True)
 
 
 class StepAssembler:
@@ -78,7 +83,7 @@ class StepAssembler:
         it (:meth:`waited_for_phase`).
         """
         if stamp <= self.last_done_ns:
-            return Offered(late=True)
+            return _LATE
         entry = self.pending.setdefault(stamp, {})
         entry[kind] = msg
         n = len(entry)
@@ -90,12 +95,10 @@ class StepAssembler:
                 del self.pending[stamp]
                 return Offered(step=(stamp, entry))
             self._state_complete_wall[stamp] = now
-            return Offered()
-        dropped: list[Dropped] = []
+            return _KEPT
         if len(self.pending) > self.max_pending:
-            oldest = min(self.pending)
-            dropped.append(self._drop(oldest))
-        return Offered(dropped=dropped)
+            return Offered(dropped=(self._drop(min(self.pending)),))
+        return _KEPT
 
     def begin(self, stamp: int) -> list[Dropped]:
         """Mark the step stamped ``stamp`` [ns] as being computed; returns the older pending

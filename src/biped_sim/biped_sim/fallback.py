@@ -15,8 +15,8 @@ import numpy as np
 
 FALLBACKS = ('zero_torque', 'hold_last', 'damped_hold')
 
-#: fraction of the explicit-damper stability limit ``c T / I < 2`` that damped_hold uses at most
-STABLE_FRACTION = 0.25
+#: largest ``c T / I`` damped_hold uses: a quarter of the explicit damper's limit of 2
+MAX_DAMPING_RATIO = 0.5
 
 
 def fallback_damping(mass_matrix: np.ndarray, period_s: float, c_max: float) -> np.ndarray:
@@ -39,7 +39,7 @@ def fallback_damping(mass_matrix: np.ndarray, period_s: float, c_max: float) -> 
     """
     m = np.asarray(mass_matrix, dtype=float)
     inertia = 1.0 / np.diag(np.linalg.inv(m))[3:]
-    cap = 2.0 * STABLE_FRACTION * inertia / period_s
+    cap = MAX_DAMPING_RATIO * inertia / period_s
     return np.minimum(c_max, cap)
 
 
