@@ -86,7 +86,8 @@ class Rig:
 
 
 def controller(ros_env, tmp_path, fast_cdr: bool = True) -> NodeProcess:
-    args = ros_args({'status_period_steps': 1, 'fast_cdr': fast_cdr},
+    # (the probe feeds steps seconds apart: no state-silence episode in between)
+    args = ros_args({'status_period_steps': 1, 'fast_cdr': fast_cdr, 'state_timeout_s': 30.0},
                     CONFIG / 'biped_impedance_controller.yaml')
     return NodeProcess('biped_impedance_controller_node', args, ros_env, tmp_path)
 
@@ -114,8 +115,10 @@ def test_undecodable_inputs_are_invalid_inputs_not_crashes(ros_env, tmp_path):
         rig.send(standing_inputs(2 * MS))
         second = rig.command(2 * MS)
         assert all(math.isfinite(e) for e in second.effort) and any(second.effort)
-        p.spin_until(lambda: rig.counts().get('invalid_inputs') == '3', 5.0, 'counted', [node])
-        assert rig.counts()['commands'] == '3'
+        # (the status after the third command: others, e.g. one of a state-silence episode
+        # while this test waits, carry the counts of their own moment)
+        p.spin_until(lambda: rig.counts().get('invalid_inputs') == '3'
+                     and rig.counts().get('commands') == '3', 5.0, 'counted', [node])
         assert node.poll() is None
         log = node.stderr()
     assert 'invalid inputs (odom: undecodable nav_msgs/msg/Odometry' in log

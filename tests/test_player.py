@@ -99,11 +99,15 @@ def test_replays_messages_with_original_timing_and_bag_clock(tmp_path, listener,
     assert [p for _, s, p in listener.states] == pytest.approx([s / DT_NS * 1e-3 - 1e-3
                                                                 for s in stamps])
     assert set(listener.clock) <= set(sent) and len(listener.clock) >= 594
-    # 0.599 s of bag at rate 2: ~0.30 s of wall time between first and last message.
-    span = listener.states[-1][0] - listener.states[0][0]
+    # 0.599 s of bag at rate 2: ~0.30 s of wall time between first and last message, and no
+    # message written before its time (t0 + bag offset / rate). A stalled player catches up
+    # on its due times afterwards, as it should, so the middle is not pinned (CI once saw the
+    # first 300 take 0.33 s and the rest follow within the 0.45 s).
+    t0, k0 = listener.states[0][0], listener.states[0][1]
+    span = listener.states[-1][0] - t0
     assert 0.25 < span < 0.45
-    mid = listener.states[300][0] - listener.states[0][0]
-    assert 0.12 < mid < 0.22
+    early = max((k - k0) * 1e-9 / 2.0 - (t - t0) for t, k, _ in listener.states)
+    assert early < 2e-3, f'a message was written {early * 1e3:.1f} ms before its time'
 
 
 def test_start_offset_topic_filter_and_synthesised_clock(tmp_path, listener, ros_env):
