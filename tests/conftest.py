@@ -11,13 +11,14 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / 'tests'))
 
-from biped_bringup.paths import with_fastdds_profiles  # noqa: E402
-from biped_common.dds import allocate_domain_id, isolated_env  # noqa: E402
+from biped_common.dds import (allocate_domain_id, isolated_env,  # noqa: E402
+                              use_fastdds_profiles)
 
 # In-process rclpy (tests that create nodes themselves) must be isolated too, before any init,
-# and use the system's Fast DDS profile as biped-walk's nodes do.
+# and use the system's Fast DDS profile as the nodes do.
 _SESSION_DOMAIN = allocate_domain_id()
-os.environ.update(with_fastdds_profiles(isolated_env(_SESSION_DOMAIN)))
+os.environ.update(isolated_env(_SESSION_DOMAIN))
+use_fastdds_profiles()
 
 
 @pytest.fixture

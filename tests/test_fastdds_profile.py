@@ -1,18 +1,26 @@
-"""config/fastdds_profiles.xml: Fast DDS parses it, and biped-walk hands it to every node."""
+"""The system's Fast DDS profile: Fast DDS parses it, it ships with biped_common, and every
+process loads it by itself unless the user chose a profile."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+import time
+import zipfile
 from pathlib import Path
 
-from biped_bringup.paths import FASTDDS_PROFILES_ENV, fastdds_profiles, with_fastdds_profiles
+from biped_common.dds import (FASTDDS_CWD_PROFILES, FASTDDS_PROFILES_ENV, fastdds_profiles,
+                              use_fastdds_profiles, with_fastdds_profiles)
+from ros_helpers import NodeProcess, ros_args
 
-REPO = Path(__file__).resolve().parent.parent
+SRC = Path(__file__).resolve().parent.parent / 'src'
 
 _PUBLISH = '''
+import os, sys
 import rclpy
 from std_msgs.msg import String
+if len(sys.argv) > 1:  # set inside the process, before rclpy.init, as the nodes do
+    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = sys.argv[1]
 rclpy.init()
 node = rclpy.create_node('profile_check')
 pub = node.create_publisher(String, '/profile_check', 10)
@@ -23,25 +31,85 @@ print('published')
 '''
 
 
-def _publish_with(env: dict[str, str]) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-c', _PUBLISH], env=env, capture_output=True,
-                          text=True, timeout=60)
+def _without_profile(env: dict[str, str]) -> dict[str, str]:
+    return {k: v for k, v in env.items() if k != FASTDDS_PROFILES_ENV}
+
+
+def _publish_with(env: dict[str, str], *argv: str) -> str:
+    res = subprocess.run([sys.executable, '-c', _PUBLISH, *argv], env=env, capture_output=True,
+                         text=True, timeout=60)
+    out = res.stdout + res.stderr          # (Fast DDS logs its errors to stdout)
+    assert res.returncode == 0 and 'published' in res.stdout, out
+    return out
+
+
+def _broken_copy(tmp_path: Path) -> Path:
+    broken = tmp_path / 'broken.xml'
+    broken.write_text(fastdds_profiles().read_text().replace('<sec>0</sec>', '<sec>x</sec>'))
+    return broken
 
 
 def test_fast_dds_parses_the_profile_without_an_error(ros_env, tmp_path):
-    assert fastdds_profiles() == REPO / 'config' / 'fastdds_profiles.xml'
-    res = _publish_with({**ros_env, FASTDDS_PROFILES_ENV: str(fastdds_profiles())})
-    out = res.stdout + res.stderr          # (Fast DDS logs its errors to stdout)
-    assert res.returncode == 0 and 'published' in res.stdout, out
+    out = _publish_with({**ros_env, FASTDDS_PROFILES_ENV: str(fastdds_profiles())})
     assert 'XMLPARSER' not in out and 'Error' not in out, out
     # (and the check can fail: a broken copy of the profile is reported)
-    broken = tmp_path / 'broken.xml'
-    broken.write_text(fastdds_profiles().read_text().replace('<sec>0</sec>', '<sec>x</sec>'))
-    res = _publish_with({**ros_env, FASTDDS_PROFILES_ENV: str(broken)})
-    assert 'XMLPARSER' in res.stdout + res.stderr
+    assert 'XMLPARSER' in _publish_with({**ros_env, FASTDDS_PROFILES_ENV:
+                                         str(_broken_copy(tmp_path))})
 
 
-def test_launchers_set_the_profile_unless_the_user_did():
-    assert with_fastdds_profiles({})[FASTDDS_PROFILES_ENV] == str(fastdds_profiles())
+def test_fast_dds_reads_a_profile_set_inside_the_process(ros_env, tmp_path):
+    """What use_fastdds_profiles relies on: the variable is read at rclpy.init, not at exec."""
+    env = _without_profile(ros_env)
+    assert 'XMLPARSER' not in _publish_with(env)
+    assert 'XMLPARSER' in _publish_with(env, str(_broken_copy(tmp_path)))
+
+
+def test_the_user_s_profile_wins(tmp_path):
+    packaged = str(fastdds_profiles())
+    assert with_fastdds_profiles({}, cwd=str(tmp_path))[FASTDDS_PROFILES_ENV] == packaged
     mine = {FASTDDS_PROFILES_ENV: '/etc/my_profiles.xml'}
-    assert with_fastdds_profiles(mine) == mine
+    assert with_fastdds_profiles(mine, cwd=str(tmp_path)) == mine
+    (tmp_path / FASTDDS_CWD_PROFILES).write_text('<dds/>')  # Fast DDS would load this one
+    assert with_fastdds_profiles({}, cwd=str(tmp_path)) == {}
+    environ: dict[str, str] = {}
+    assert use_fastdds_profiles(environ) == packaged
+    assert environ == {FASTDDS_PROFILES_ENV: packaged}
+    assert use_fastdds_profiles(environ) is None          # set already: left alone
+    assert use_fastdds_profiles(mine) is None and mine[FASTDDS_PROFILES_ENV] == \
+        '/etc/my_profiles.xml'
+
+
+def test_a_node_started_by_hand_loads_the_profile_itself(ros_env, tmp_path):
+    """`ros2 run` in a plain shell: no variable set, the node sets it before rclpy.init (and
+    says so before the node's own first line)."""
+    args = ros_args({'state_timeout_s': 10.0})
+    with NodeProcess('biped_gait_phase_node', args, env=_without_profile(ros_env),
+                     log_dir=tmp_path / 'plain') as node:
+        _wait_for_log(node, 'gait phase', 30.0)
+    assert f'Fast DDS profile: {fastdds_profiles()}' in node.stdout() + node.stderr()
+    mine = tmp_path / 'mine.xml'
+    mine.write_text(fastdds_profiles().read_text())
+    with NodeProcess('biped_gait_phase_node', args,
+                     env={**ros_env, FASTDDS_PROFILES_ENV: str(mine)},
+                     log_dir=tmp_path / 'mine') as node:
+        _wait_for_log(node, 'gait phase', 30.0)
+    assert 'Fast DDS profile' not in node.stdout() + node.stderr()
+
+
+def _wait_for_log(node: NodeProcess, text: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in node.stdout() + node.stderr():
+        assert node.poll() is None, node.stdout() + node.stderr()
+        assert time.monotonic() < deadline, node.stdout() + node.stderr()
+        time.sleep(0.05)
+
+
+def test_the_profile_ships_in_the_biped_common_wheel(tmp_path):
+    """colcon and pip install package data the same way: the file lands beside dds.py."""
+    proc = subprocess.run([sys.executable, '-m', 'pip', 'wheel', '--no-deps', '-q',
+                           '-w', str(tmp_path), str(SRC / 'biped_common')],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    wheel = next(tmp_path.glob('biped_common-*.whl'))
+    assert 'biped_common/fastdds_profiles.xml' in zipfile.ZipFile(wheel).namelist()
+    assert fastdds_profiles() == SRC / 'biped_common' / 'biped_common' / 'fastdds_profiles.xml'

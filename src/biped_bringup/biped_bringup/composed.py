@@ -40,6 +40,7 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from biped_common import intra_ros as intra
+from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import freeze_heap, make_executor, wait_for_acks
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
@@ -115,6 +116,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
     ``record`` (``biped-record`` options): a recorder node in the same process, its bag closed
     whatever ends the run.
     """
+    use_fastdds_profiles()
     rclpy.init(args=list(args))
     nodes: list[Node] = []
     code = 0

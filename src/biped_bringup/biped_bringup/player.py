@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from biped_common.dds import use_fastdds_profiles
+
 from . import bagio
 from .cli import finite_float
 
@@ -151,6 +153,7 @@ def _run(argv: list[str], args: argparse.Namespace, info: bagio.BagInfo, selecte
          synth_clock: bool, classes: dict[str, type]) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
+    use_fastdds_profiles()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = _Stop()
 

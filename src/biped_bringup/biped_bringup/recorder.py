@@ -32,6 +32,8 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
+from biped_common.dds import use_fastdds_profiles
+
 from . import bagio
 from .cli import finite_float
 
@@ -261,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.duration < 0:
         return _error(f'--duration {args.duration}: must be >= 0 (0: until SIGINT/SIGTERM)')
 
+    use_fastdds_profiles()
     # Our own handlers: rclpy's would shut the context down before the queues are drained.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: Recorder | None = None

@@ -29,7 +29,7 @@ from typing import Any, NoReturn
 import yaml
 
 from biped_bringup.cli import finite_float
-from biped_bringup.paths import config_dir, with_fastdds_profiles
+from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
 from biped_common.dds import allocate_domain_id, isolated_env
@@ -152,7 +152,7 @@ class Walk:
         self.args = args
         self.scenario = get_scenario(args.scenario)
         self.domain = allocate_domain_id()
-        self.env = with_fastdds_profiles(isolated_env(self.domain))
+        self.env = isolated_env(self.domain)  # (each process loads the Fast DDS profile)
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.tmp = Path(tempfile.mkdtemp(prefix='biped_walk_'))

@@ -5,14 +5,15 @@
 
 Parameters: share/biped_bringup/config/<node>.yaml, then config/scenarios/<scenario>.yaml (the
 scenario's ground and gait, generated from biped_bringup.scenarios), then the arguments. With
-record:=true a `ros2 bag record` of every topic runs beside it (storage mcap). Unless
-FASTRTPS_DEFAULT_PROFILES_FILE is set, the processes use config/fastdds_profiles.xml.
+record:=true a `ros2 bag record` of every topic runs beside it (storage mcap). The nodes load
+the system's Fast DDS profile themselves (biped_common/fastdds_profiles.xml); the launch sets it
+for `ros2 bag record` too, unless FASTRTPS_DEFAULT_PROFILES_FILE is set.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from biped_bringup.paths import FASTDDS_PROFILES_ENV, fastdds_profiles
+from biped_common.dds import FASTDDS_PROFILES_ENV, fastdds_profiles
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
                             RegisterEventHandler, SetEnvironmentVariable)
@@ -43,7 +44,8 @@ def generate_launch_description():
         cmd=['ros2', 'bag', 'record', '--all', '--storage', 'mcap', '--use-sim-time',
              '--output', LaunchConfiguration('bag')],
         output='screen', condition=IfCondition(LaunchConfiguration('record')))
-    # the system's Fast DDS profile (reliable writers' heartbeat period), unless one is set
+    # the system's Fast DDS profile (reliable writers' heartbeat period) for every process,
+    # ros2 bag record included (our nodes would set it themselves), unless one is set
     profiles = ([] if os.environ.get(FASTDDS_PROFILES_ENV) else
                 [SetEnvironmentVariable(FASTDDS_PROFILES_ENV, str(fastdds_profiles()))])
     return LaunchDescription([

@@ -1,4 +1,5 @@
-"""DDS isolation: a free ROS_DOMAIN_ID per system run, localhost-only discovery (no ROS import)."""
+"""DDS set-up without a ROS import: a free ROS_DOMAIN_ID per system run, localhost-only
+discovery, and the system's Fast DDS profile."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import fcntl
 import os
 import random
 import tempfile
+from pathlib import Path
+from typing import MutableMapping
 
 #: Fast DDS maps a domain to UDP ports 7400 + 250 * id; ids above 232 overflow the port range.
 MAX_DOMAIN_ID = 232
@@ -52,3 +55,37 @@ def isolated_env(domain: int, base: dict[str, str] | None = None) -> dict[str, s
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+#: the environment variable Fast DDS 2.x reads its XML profiles from
+FASTDDS_PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+#: the file Fast DDS loads from the working directory when that variable is not set
+FASTDDS_CWD_PROFILES = 'DEFAULT_FASTRTPS_PROFILES.xml'
+
+
+def fastdds_profiles() -> Path:
+    """The system's Fast DDS profile, shipped inside this package (reliable writers' heartbeat
+    period; the file says why)."""
+    return Path(__file__).with_name('fastdds_profiles.xml')
+
+
+def with_fastdds_profiles(env: dict[str, str], cwd: str | None = None) -> dict[str, str]:
+    """``env`` with :func:`fastdds_profiles` as Fast DDS's profile file, unless the user chose
+    one: ``FASTRTPS_DEFAULT_PROFILES_FILE`` set, or a ``DEFAULT_FASTRTPS_PROFILES.xml`` in the
+    working directory ``cwd`` (default: this process'), which Fast DDS would load instead."""
+    if env.get(FASTDDS_PROFILES_ENV):
+        return env
+    if os.path.isfile(os.path.join(os.getcwd() if cwd is None else cwd, FASTDDS_CWD_PROFILES)):
+        return env
+    return {**env, FASTDDS_PROFILES_ENV: str(fastdds_profiles())}
+
+
+def use_fastdds_profiles(environ: MutableMapping[str, str] = os.environ) -> str | None:
+    """Make this process load the system's profile (:func:`with_fastdds_profiles`); call it
+    before ``rclpy.init``, when Fast DDS reads the variable. Returns the path if it was set
+    here, ``None`` if the user's choice stands."""
+    env = with_fastdds_profiles(dict(environ))
+    if env.get(FASTDDS_PROFILES_ENV) == environ.get(FASTDDS_PROFILES_ENV):
+        return None
+    environ[FASTDDS_PROFILES_ENV] = env[FASTDDS_PROFILES_ENV]
+    return env[FASTDDS_PROFILES_ENV]

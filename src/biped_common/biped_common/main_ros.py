@@ -20,9 +20,11 @@ import time
 from typing import Callable, Sequence
 
 import rclpy
+from rclpy.logging import get_logger
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from biped_common.dds import use_fastdds_profiles
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
 
@@ -101,8 +103,13 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
 
     Returns the exit code (0 unless the node's ``done`` future says otherwise); a
     :class:`ParameterError` raised by the factory exits with code 2 and one line on stderr.
+    The process loads the system's Fast DDS profile unless the user chose one
+    (:func:`biped_common.dds.use_fastdds_profiles`).
     """
+    profile = use_fastdds_profiles()
     rclpy.init(args=list(args) if args is not None else sys.argv)
+    if profile is not None:
+        get_logger('biped_common').info(f'Fast DDS profile: {profile}')
     node = None
     code = 0
     try:

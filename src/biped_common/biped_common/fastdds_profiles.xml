@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  Fast DDS profile of the biped system (rmw_fastrtps_cpp, Fast DDS 2.14; biped-walk and the tests
-  set FASTRTPS_DEFAULT_PROFILES_FILE to this file unless it is set already; see README).
+  Fast DDS profile of the biped system (rmw_fastrtps_cpp, Fast DDS 2.14). Every biped process
+  (the nodes, biped-walk, the recorder, the player, the tests) sets FASTRTPS_DEFAULT_PROFILES_FILE
+  to this file before rclpy.init, unless the user set that variable or has a
+  DEFAULT_FASTRTPS_PROFILES.xml in the working directory (biped_common.dds.use_fastdds_profiles).
 
   Reliable writers send a HEARTBEAT every 100 ms instead of Fast DDS's default 3 s. A sample
   lost on its way (a starved reader's shared-memory port full) is repaired only after a
