@@ -44,6 +44,8 @@ A command with non-finite efforts, unknown, missing or duplicate joint names, or
 count different from the name count -- or bytes that are no JointState at all -- is rejected and
 counted (throttled warning); the physics never sees it. Stale commands (a stamp other than
 the awaited one, e.g. a second answer to a re-published state 0) are counted and ignored.
+Which commands are taken and the loss episodes' counts are :mod:`biped_sim.commands`, the
+fallback torques :mod:`biped_sim.fallback`, realtime pacing :mod:`biped_sim.realtime`.
 
 Messages (``fast_cdr``, default true): the state is published as CDR bytes written by
 :mod:`biped_common.fastcdr` and ``/joint_commands`` is taken raw and decoded there, instead of
@@ -83,6 +85,7 @@ from biped_common.qos_ros import (
 )
 from biped_model.dynamics import BipedModel
 from biped_model.params import JOINT_NAMES, NJ
+from biped_sim.commands import CommandLoss, Verdict, judge_command
 from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS, fallback_damping, fallback_torque
 from biped_sim.ground import GroundProfile
@@ -216,14 +219,11 @@ class SimNode(Node):
         self.finished = False
         self.done = Future()
         self.last_tau = np.zeros(NJ)
-        self.counters = {'steps': 0, 'timeouts': 0, 'rejected_commands': 0,
-                         'stale_commands': 0, 'overruns': 0, 'fallback_steps': 0,
-                         'missed_deadlines': 0, 'held_steps': 0, 'recoveries': 0,
+        self.counters = {'steps': 0, 'rejected_commands': 0, 'stale_commands': 0,
+                         'overruns': 0, 'missed_deadlines': 0, 'held_steps': 0,
                          'topic_collisions': 0}
         self.on_command_loss: str = values['on_command_loss']
-        self._lost = False          # no command for command_timeout: fallback until one comes
-        self._lost_since_ns = 0
-        self._lost_steps = 0
+        self.loss = CommandLoss()   # no command for command_timeout: fallback until one comes
         self._rt_stale = False      # realtime: held command older than realtime_max_hold_steps
         self._cmd_ns: int | None = None  # stamp of the latest valid command
         self._publisher_counts = {'command': 0, 'state': 0}
@@ -367,30 +367,23 @@ class SimNode(Node):
             self._reject_command(why)
             return
         stamp = stamp_to_ns(msg.header.stamp)
-        if self.mode == 'realtime':
-            if self._cmd_ns is not None and stamp <= self._cmd_ns:
-                # late (delayed or re-sent) behind a newer command: never go back to it
-                self.counters['stale_commands'] += 1
-                return
-            self.last_tau = tau
-            self._cmd_ns = stamp
+        verdict = judge_command(self.mode, stamp, self.k * self.period_ns, self._cmd_ns)
+        if verdict is Verdict.STALE:
+            self.counters['stale_commands'] += 1
+            return
+        self.last_tau = tau
+        self._cmd_ns = stamp
+        if self.loss.lost:
+            self._end_command_loss()
+        if verdict is Verdict.TAKE:
             self._last_command_wall = time.monotonic()
-            if self._lost:
-                self._end_command_loss()
             if self._rt_stale and stamp == self.k * self.period_ns:
                 self._rt_stale = False
                 self.get_logger().info(f'fresh commands again at t = {self._t_now():.3f} s')
             if not self.started:
                 self._start_realtime()
             return
-        if stamp != self.k * self.period_ns:
-            self.counters['stale_commands'] += 1
-            return
         self.started = True
-        self.last_tau = tau
-        self._cmd_ns = stamp
-        if self._lost:
-            self._end_command_loss()
         self._step(tau)
 
     def _fallback_torque(self) -> np.ndarray:
@@ -409,38 +402,32 @@ class SimNode(Node):
     def _begin_command_loss(self, what: str, quiet_s: float) -> None:
         """No command for ``command_timeout`` (``quiet_s`` wall seconds, measured): say so once,
         then stop or simulate on."""
-        self._lost = True
-        self._lost_since_ns = self.k * self.period_ns
-        self._lost_steps = 0
-        self.counters['timeouts'] += 1
+        self.loss.begin(self.k * self.period_ns)
         then = ('stopping (on_command_loss=stop)' if self.on_command_loss == 'stop' else
                 'simulating on (on_command_loss=continue) until a command answers a state')
         self.get_logger().warning(
             f'{what} within {self.command_timeout} s (quiet for {quiet_s:.3f} s wall): '
             f'applying {self.fallback} '
-            f"(timeout {self.counters['timeouts']}); controller lost? {then}")
+            f'(timeout {self.loss.episodes}); controller lost? {then}')
         self._publish_status(force=True)
         if self.on_command_loss == 'stop':
             self._finish(EXIT_COMMAND_LOSS, 'stopped: commands lost')
 
     def _end_command_loss(self) -> None:
-        self._lost = False
+        lost_s = self.loss.end(self.k * self.period_ns)
         self._lost_timer.cancel()
-        self.counters['recoveries'] += 1
-        lost_s = (self.k * self.period_ns - self._lost_since_ns) / 1e9
         self.get_logger().info(
             f'commands are back at t = {self._t_now():.3f} s after {lost_s:.3f} s simulated on '
-            f'{self.fallback} ({self._lost_steps} fallback steps): '
+            f'{self.fallback} ({self.loss.episode_steps} fallback steps): '
             f"{'lockstep' if self.mode == 'lockstep' else 'realtime'} control resumed")
         self._publish_status(force=True)
 
     def _step_fallback(self) -> None:
-        self.counters['fallback_steps'] += 1
-        self._lost_steps += 1
+        self.loss.fallback_step()
         self._step(self._fallback_torque())
 
     def _on_lost_tick(self) -> None:
-        if self.finished or not self._lost:
+        if self.finished or not self.loss.lost:
             self._lost_timer.cancel()
             return
         self._step_fallback()
@@ -473,10 +460,10 @@ class SimNode(Node):
         self._exit_code = code
         self._finish_wall = time.monotonic()
         self._lost_timer.cancel()
-        c = self.counters
+        c, loss = self.counters, self.loss
         summary = (f"run summary: {c['steps']} steps to t = {self._t_now():.3f} s; command "
-                   f"losses {c['timeouts']} ({c['fallback_steps']} fallback steps, "
-                   f"{c['recoveries']} recoveries); rejected {c['rejected_commands']}, stale "
+                   f'losses {loss.episodes} ({loss.fallback_steps} fallback steps, '
+                   f"{loss.recoveries} recoveries); rejected {c['rejected_commands']}, stale "
                    f"{c['stale_commands']}, topic collisions {c['topic_collisions']}")
         if self.mode == 'realtime':
             share = 100.0 * c['missed_deadlines'] / max(c['steps'], 1)
@@ -497,9 +484,8 @@ class SimNode(Node):
     def _realtime_torque(self) -> np.ndarray:
         """Torque of the next realtime step: the answer to state k, else the held command while
         it is young enough, else the fallback (every non-answer is a missed deadline)."""
-        if self._lost:
-            self.counters['fallback_steps'] += 1
-            self._lost_steps += 1
+        if self.loss.lost:
+            self.loss.fallback_step()
             return self._fallback_torque()
         k_ns = self.k * self.period_ns
         source = realtime_step_source(k_ns, self._cmd_ns, self._max_hold_ns)
@@ -507,7 +493,7 @@ class SimNode(Node):
             return self.last_tau
         self.counters['missed_deadlines'] += 1
         if source is StepSource.FALLBACK:
-            self.counters['fallback_steps'] += 1
+            self.loss.held_too_long_step()
             if not self._rt_stale:
                 self._rt_stale = True
                 self.get_logger().warning(
@@ -523,7 +509,7 @@ class SimNode(Node):
         if not self.started or self.finished:
             return
         now = time.monotonic()
-        if now - self._last_command_wall > self.command_timeout and not self._lost:
+        if now - self._last_command_wall > self.command_timeout and not self.loss.lost:
             self._begin_command_loss('no /joint_commands', now - self._last_command_wall)
             if self.finished:
                 return
@@ -577,7 +563,7 @@ class SimNode(Node):
         if not self.started:
             if quiet >= self.values['startup_republish_period'] and self._subscribers_ready():
                 self._publish_state()
-        elif self.mode == 'lockstep' and not self._lost and quiet >= self.command_timeout:
+        elif self.mode == 'lockstep' and not self.loss.lost and quiet >= self.command_timeout:
             self._begin_command_loss(
                 f'no /joint_commands stamped {self.k * self.period_ns / 1e9:.6f} s', quiet)
             if not self.finished:
@@ -652,9 +638,9 @@ class SimNode(Node):
 
     def _publish_status(self, force: bool = False) -> None:
         now = time.monotonic()
-        c = self.counters
-        snapshot = (c['timeouts'], c['rejected_commands'], c['overruns'], self._lost,
-                    self._rt_stale, c['topic_collisions'], c['recoveries'])
+        c, loss = self.counters, self.loss
+        snapshot = (loss.episodes, c['rejected_commands'], c['overruns'], loss.lost,
+                    self._rt_stale, c['topic_collisions'], loss.recoveries)
         changed = snapshot != self._status_snapshot
         due = now - self._last_status_wall >= self.values['status_period']
         if not (force or due or (changed and now - self._last_status_wall >= 0.1)):
@@ -666,13 +652,13 @@ class SimNode(Node):
             text = self._finish_text
         elif not self.started:
             level, text = DiagnosticStatus.OK, 'waiting for the first command'
-        elif self._lost:
+        elif loss.lost:
             level, text = DiagnosticStatus.ERROR, f'commands lost: applying {self.fallback}'
         elif self._rt_stale:
             level, text = DiagnosticStatus.WARN, f'commands stale: applying {self.fallback}'
         elif self._collision_warned['command'] or self._collision_warned['state']:
             level, text = DiagnosticStatus.WARN, 'topic collision: more than one publisher'
-        elif c['timeouts'] or c['rejected_commands'] or c['overruns']:
+        elif loss.episodes or c['rejected_commands'] or c['overruns']:
             level, text = DiagnosticStatus.WARN, 'running with timeouts or rejected commands'
         else:
             level, text = DiagnosticStatus.OK, 'running'
@@ -680,12 +666,12 @@ class SimNode(Node):
                                   hardware_id='biped_sim')
         status.values = key_values(KeyValue, [
             ('mode', self.mode), ('sim_time_s', self.k * self.period_ns / 1e9),
-            ('steps', c['steps']), ('timeouts', c['timeouts']),
+            ('steps', c['steps']), ('timeouts', loss.episodes),
             ('rejected_commands', c['rejected_commands']),
             ('stale_commands', c['stale_commands']), ('overruns', c['overruns']),
             ('timeout_fallback', self.fallback), ('started', self.started),
-            ('command_lost', self._lost), ('fallback_steps', c['fallback_steps']),
-            ('recoveries', c['recoveries']), ('missed_deadlines', c['missed_deadlines']),
+            ('command_lost', loss.lost), ('fallback_steps', loss.fallback_steps),
+            ('recoveries', loss.recoveries), ('missed_deadlines', c['missed_deadlines']),
             ('held_steps', c['held_steps']), ('topic_collisions', c['topic_collisions']),
             ('command_publishers', self._publisher_counts['command']),
             ('state_publishers', self._publisher_counts['state']),
