@@ -82,7 +82,7 @@ def test_the_user_s_profile_wins(tmp_path):
 def test_a_node_started_by_hand_loads_the_profile_itself(ros_env, tmp_path):
     """`ros2 run` in a plain shell: no variable set, the node sets it before rclpy.init (and
     says so before the node's own first line)."""
-    args = ros_args({'state_timeout_s': 10.0})
+    args = [*ros_args({'state_timeout_s': 10.0}), '--log-level', 'biped_common:=debug']
     with NodeProcess('biped_gait_phase_node', args, env=_without_profile(ros_env),
                      log_dir=tmp_path / 'plain') as node:
         _wait_for_log(node, 'gait phase', 30.0)

@@ -52,3 +52,27 @@ def test_gait_phase_node_rejects_bad_parameter(ros_env, params, expected):
     proc = run_to_exit('biped_gait_phase_node',
                        ros_args(params, CONFIG / 'biped_gait_phase.yaml'), ros_env)
     check_one_line(proc, expected)
+
+
+@pytest.mark.parametrize('exe, params, expected', [
+    ('biped_gait_phase_node', {'make_threshlod_n': 10.0},
+     "error: parameter 'make_threshlod_n' = 10.0: unknown parameter of node 'biped_gait_phase'; "
+     "did you mean 'make_threshold_n'"),
+    ('biped_impedance_controller_node', {'ct_natural_frequncy': 30.0},
+     "error: parameter 'ct_natural_frequncy' = 30.0: unknown parameter of node "
+     "'biped_impedance_controller'; did you mean 'ct_natural_frequency'"),
+    ('biped_sim_node', {'pad.kv': 1.0e5},
+     "error: parameter 'pad.kv' = 100000.0: unknown parameter of node 'biped_sim'; "
+     "did you mean 'pad.k_v'"),
+])
+def test_a_misspelt_parameter_is_an_error_not_ignored(ros_env, exe, params, expected):
+    """rclpy ignores a parameter the node does not declare: the default would stand silently."""
+    proc = run_to_exit(exe, ros_args(params), ros_env)
+    check_one_line(proc, expected)
+
+
+def test_rclpy_s_own_parameters_are_not_unknown(ros_env):
+    proc = run_to_exit('biped_sim_node', ros_args({'use_sim_time': False,
+                                                   'qos_overrides./clock.publisher.depth': 5,
+                                                   'dt': 0.0}), ros_env)
+    check_one_line(proc, "error: parameter 'dt' = 0.0: out of range")   # reached the values

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 import yaml
 
@@ -39,6 +41,44 @@ def test_unknown_scenario_and_bad_set():
     params = {}
     apply_sets(params, ['sim:pad.k_v:=30000.0'])
     assert params['biped_sim']['ros__parameters']['pad']['k_v'] == 30000.0
+
+
+@pytest.mark.parametrize('item, message', [
+    ('controller:x:=[unclosed', "value '[unclosed' is not valid YAML"),
+    ('controller:x:={a: 1}', 'is a mapping; set each parameter on its own'),
+    ('controller:gait..swing_s:=1.0', "empty name in 'gait..swing_s'"),
+])
+def test_set_values_that_are_no_parameter_value(item, message):
+    with pytest.raises(WalkError, match=re.escape(message)):
+        apply_sets({}, [item])
+
+
+def test_set_cannot_turn_a_parameter_into_a_group_or_back():
+    params: dict = {}
+    apply_sets(params, ['controller:a:=1'])
+    with pytest.raises(WalkError, match="'a' is a parameter, not a group"):
+        apply_sets(params, ['controller:a.b:=2'])
+    apply_sets(params, ['controller:g.b:=2'])
+    with pytest.raises(WalkError, match="'g' is a group of parameters"):
+        apply_sets(params, ['controller:g:=3'])
+    assert params['biped_impedance_controller']['ros__parameters'] == {'a': 1, 'g': {'b': 2}}
+
+
+@pytest.mark.parametrize('argv, message', [
+    # the scenario's own parameters are what --set is checked against, before anything starts
+    (['--set', 'controller:gait.swing_s.x:=1'], "'gait.swing_s' is a parameter, not a group"),
+    (['--set', 'controller:x:=[unclosed'], 'is not valid YAML'),
+    (['--bag', '/proc/x/bag'], '--bag /proc/x/bag: cannot create /proc/x'),
+    (['--no-record', '--compress'], '--compress has no effect with --no-record'),
+    (['--no-record', '--bag', 'b'], '--bag has no effect with --no-record'),
+])
+def test_walk_usage_errors_are_one_line_before_anything_starts(capsys, tmp_path, argv,
+                                                               message):
+    from biped_bringup import walk
+    assert walk.main(['--duration', '0.5', *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('biped-walk: error: ') and message in err, err
+    assert err.count('\n') == 1, err
 
 
 def test_bad_set_is_a_usage_error_before_anything_starts(capsys):

@@ -110,13 +110,17 @@ def test_recorder_lost_nothing_of_the_whole_system(runs, name):
 
 def test_unrecorded_walk_reports_its_speed_as_json_and_writes_no_bag(tmp_path):
     from biped_common.dds import allocate_domain_id, isolated_env
+    work, temp = tmp_path / 'work', tmp_path / 'tmp'
+    work.mkdir()
+    temp.mkdir()
     proc = subprocess.run(
         [str(BIN / 'biped-walk'), '--duration', '0.3', '--no-record', '--json', '--quiet'],
-        env=isolated_env(allocate_domain_id()), cwd=tmp_path, capture_output=True, text=True,
-        timeout=120)
+        env={**isolated_env(allocate_domain_id()), 'TMPDIR': str(temp)}, cwd=work,
+        capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = json.loads(proc.stdout)
     assert out['bag'] is None and out['duration_s'] == 0.3
     assert out['wall_s'] > 0 and out['real_time_factor'] == pytest.approx(0.3 / out['wall_s'],
                                                                           rel=0.05)
-    assert list(tmp_path.iterdir()) == []     # no bags/ directory, nothing half-written
+    assert list(work.iterdir()) == []     # no bags/ directory, nothing half-written
+    assert list(temp.glob('biped_walk_*')) == []   # the node logs of a good run are removed

@@ -116,12 +116,22 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _yaml_scalar(text: str) -> Any:
-    return yaml.safe_load(text)
+def _yaml_scalar(item: str, text: str) -> Any:
+    """The value of ``--set ...:=text`` as a ROS params file would read it."""
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = str(getattr(exc, 'problem', None) or 'not YAML')
+        raise WalkError(f'--set {item!r}: value {text!r} is not valid YAML ({problem})') from None
+    if isinstance(value, dict):
+        raise WalkError(f'--set {item!r}: value {text!r} is a mapping; set each parameter '
+                        'on its own (NODE:GROUP.PARAM:=VALUE)')
+    return value
 
 
 def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
-    """Merge ``--set node:param:=value`` items into ``params`` (WalkError on bad syntax)."""
+    """Merge ``--set node:param:=value`` items into ``params`` (WalkError on bad syntax, or on
+    a name that is a group in ``params`` where a value is set, or the other way round)."""
     nodes = {'sim': 'biped_sim', 'controller': 'biped_impedance_controller',
              'gait_phase': 'biped_gait_phase'}
     for item in sets:
@@ -133,11 +143,42 @@ def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
         if node not in nodes:
             raise WalkError(f"--set {item!r}: unknown node '{node}' (expected "
                             f"{', '.join(nodes)})")
-        block = params.setdefault(nodes[node], {'ros__parameters': {}})['ros__parameters']
         *groups, leaf = name.split('.')
-        for g in groups:
+        if not all((*groups, leaf)):
+            raise WalkError(f'--set {item!r}: empty name in {name!r}')
+        block = params.setdefault(nodes[node], {'ros__parameters': {}})['ros__parameters']
+        for depth, g in enumerate(groups):
             block = block.setdefault(g, {})
-        block[leaf] = _yaml_scalar(value)
+            if not isinstance(block, dict):
+                prefix = '.'.join(groups[:depth + 1])
+                raise WalkError(f"--set {item!r}: '{prefix}' is a parameter, not a group")
+        if isinstance(block.get(leaf), dict):
+            raise WalkError(f"--set {item!r}: '{name}' is a group of parameters; set its "
+                            f"members ({name}.<name>:=...)")
+        block[leaf] = _yaml_scalar(item, value)
+
+
+def walk_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The scenario's parameter overrides with the ``--set`` items merged in (WalkError)."""
+    params = scenario_params(get_scenario(args.scenario), args.controller, args.duration,
+                             args.sim_mode)
+    apply_sets(params, args.set)
+    return params
+
+
+def check_bag_location(bag: Path) -> None:
+    """The bag directory can be created: it does not exist, its parent is (or can be made) a
+    writable directory. WalkError (a usage error) otherwise, before any process starts."""
+    if bag.exists():
+        raise WalkError(f'{bag} exists already; choose another --bag', exit_code=2)
+    parent = bag.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WalkError(f'--bag {bag}: cannot create {parent}: {exc.strerror}',
+                        exit_code=2) from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise WalkError(f'--bag {bag}: {parent} is not writable', exit_code=2)
 
 
 def default_bag(scenario: str, controller: str) -> Path:
@@ -180,11 +221,9 @@ class Walk:
                 str(config_dir() / node_yaml), '--params-file', str(overrides)]
 
     def start(self) -> None:
-        if self.bag is not None and self.bag.exists():
-            raise WalkError(f'{self.bag} exists already; choose another --bag')
-        params = scenario_params(self.scenario, self.args.controller, self.args.duration,
-                                 self.args.sim_mode)
-        apply_sets(params, self.args.set)
+        if self.bag is not None:
+            check_bag_location(self.bag)
+        params = walk_params(self.args)
         overrides = self.tmp / 'scenario.yaml'
         overrides.write_text(yaml.safe_dump(params, sort_keys=False))
         self.params = params
@@ -305,6 +344,10 @@ class Walk:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
 
+    def remove_logs(self) -> None:
+        """Delete the run's temporary directory (node logs, overrides, recorder stats)."""
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
     def recorder_stats(self) -> dict[str, Any] | None:
         path = self.tmp / 'recorder_stats.json'
         try:
@@ -338,8 +381,14 @@ def main(argv: list[str] | None = None) -> int:
     if not args.intra_process and not args.composed:
         print('biped-walk: error: --no-intra-process needs --composed', file=sys.stderr)
         return 2
-    try:
-        apply_sets({}, args.set)   # a usage error, before anything starts
+    if args.no_record and (args.bag is not None or args.compress):
+        given = '--bag' if args.bag is not None else '--compress'
+        print(f'biped-walk: error: {given} has no effect with --no-record', file=sys.stderr)
+        return 2
+    try:   # usage errors, before anything starts
+        walk_params(args)
+        if args.bag is not None:
+            check_bag_location(args.bag)
     except WalkError as exc:
         print(f'biped-walk: error: {exc}', file=sys.stderr)
         return 2
@@ -349,17 +398,23 @@ def main(argv: list[str] | None = None) -> int:
         walk.start()
         walk.wait()
     except WalkError as exc:
-        print(f'biped-walk: error: {exc}', file=sys.stderr)
+        # a failed run keeps its node logs for the user; a usage error has nothing to show
+        logs = f' (node logs: {walk.tmp})' if walk is not None and exc.exit_code == 1 else ''
+        print(f'biped-walk: error: {exc}{logs}', file=sys.stderr)
         if walk is not None:
             walk.stop()
+            if not logs:
+                walk.remove_logs()
         return exc.exit_code
     except KeyboardInterrupt:
         print('biped-walk: interrupted, stopping the nodes', file=sys.stderr)
         walk.stop()
         walk.write_run_yaml()
+        walk.remove_logs()
         return 130
     walk.stop()
     walk.write_run_yaml()
+    walk.remove_logs()
     if walk.bag is None:
         # without a bag there are no gait metrics, only the run's own figures
         if args.json:

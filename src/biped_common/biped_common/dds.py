@@ -12,7 +12,10 @@ from typing import MutableMapping
 
 #: Fast DDS maps a domain to UDP ports 7400 + 250 * id; ids above 232 overflow the port range.
 MAX_DOMAIN_ID = 232
-_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'biped_dds_domains')
+# Machine-wide like the domain ids themselves: not under $TMPDIR, which differs between
+# processes that would then reserve the same id.
+_LOCK_DIR = os.path.join('/tmp' if os.path.isdir('/tmp') else tempfile.gettempdir(),
+                         'biped_dds_domains')
 _held: dict[int, int] = {}
 
 

@@ -109,7 +109,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     profile = use_fastdds_profiles()
     rclpy.init(args=list(args) if args is not None else sys.argv)
     if profile is not None:
-        get_logger('biped_common').info(f'Fast DDS profile: {profile}')
+        get_logger('biped_common').debug(f'Fast DDS profile: {profile}')
     node = None
     code = 0
     try:

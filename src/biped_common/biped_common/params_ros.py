@@ -8,7 +8,8 @@ FloatingPointRange / IntegerRange on scalars, read-only since values are read on
 and builds the dataclass with :func:`build_dataclass`.
 
 Any invalid value -- wrong type, out of range (arrays element by element, which rclpy does not
-check), wrong array length, unknown enum string, or a rule of the dataclass itself -- raises
+check), wrong array length, unknown enum string, or a rule of the dataclass itself -- and any
+parameter the node does not declare (a misspelt name, which rclpy would ignore) raises
 :class:`ParameterError`; :func:`exit_on_parameter_error` prints the single line::
 
     error: parameter '<name>' = <value>: <reason>
@@ -19,6 +20,7 @@ to stderr and exits with code 2 (no traceback).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import re
 import sys
@@ -241,7 +243,32 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
             value = tuple(value)
         validate_value(spec, value)
         values[spec.name] = value
+    reject_unknown_parameters(node)
     return values
+
+
+#: parameters rclpy itself declares or declares later (QoS overrides, at publisher creation)
+_RCLPY_PARAMETER_PREFIXES = ('qos_overrides.',)
+
+
+def reject_unknown_parameters(node: Node) -> None:
+    """A parameter given to the node (``-p``, a params file) that it does not declare is a
+    misspelling: rclpy would ignore it silently and the default would stand.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first unknown parameter, with the closest declared names.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})
+    for name in sorted(overrides):
+        if node.has_parameter(name) or name.startswith(_RCLPY_PARAMETER_PREFIXES):
+            continue
+        known = sorted(node._parameters)   # (rclpy has no public list of the declared names)
+        close = difflib.get_close_matches(name, known, n=3, cutoff=0.6)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ''
+        raise ParameterError(name, overrides[name].value,
+                             f'unknown parameter of node {node.get_name()!r}{hint}')
 
 
 def build_dataclass(cls: type, specs: Sequence[ParamSpec], values: dict[str, Any],
