@@ -219,3 +219,23 @@ def test_serialized_publish_is_byte_identical(tmp_path, listener, ros_env):
     from rclpy.serialization import deserialize_message
     assert deserialize_message(serialize_message(msg), JointState) == \
         deserialize_message(joint_state(2), JointState)
+
+
+def test_out_of_range_options_and_bad_ros_args_are_one_line_exit_2(tmp_path, ros_env):
+    """Checked before ROS starts: these were tracebacks from time.sleep, rclpy's QoS and
+    rcl's argument parser."""
+    bag = tmp_path / 'b'
+    write_bag(bag, 10)
+    for args, text in ((['--delay', '1e20'], '--delay 1e+20: must be in [0, 86400]'),
+                       (['--depth', '4294967296'], '--depth 4294967296: must be in [1, '),
+                       (['--ros-args', '--bogus'], 'unknown ROS argument(s) after --ros-args: '
+                                                   '--bogus'),
+                       (['--ros-args', '-p'], "invalid ROS arguments: Couldn't parse trailing "
+                                              '-p flag')):
+        res = _play([str(bag), *args], ros_env)
+        assert res.returncode == 2, (args, res.stderr)
+        assert 'Traceback' not in res.stderr, args
+        lines = res.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith('biped-play: error: '), (args, lines)
+        assert text in lines[0], (args, lines[0])
+        assert ', at /' not in lines[0]   # no rcl source locations

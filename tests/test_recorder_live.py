@@ -205,3 +205,82 @@ def test_sigkill_then_recover_keeps_all_but_the_tail(ros, tmp_path):
     # An exact prefix of what was published; at most ~0.3 s (chunk interval + drain) lost.
     assert stamps == [(k + 1) * DT_NS for k in range(len(stamps))]
     assert len(stamps) >= 1500 - 400
+
+
+BAD_OPTIONS = {
+    # beyond what rclpy's timers / QoS take: died after the bag was created (43-byte stub)
+    'chunk interval': (['--chunk-interval', '1e12'], '--chunk-interval 1000000000000.0'),
+    'discovery interval': (['--discovery-interval', '1e12'],
+                           '--discovery-interval 1000000000000.0'),
+    'depth': (['--depth', '99999999999'], '--depth 99999999999: must be in [1, 2147483647]'),
+    'ready file': (['--ready-file', '{tmp}/gone/ready'], '--ready-file {tmp}/gone/ready'),
+    'ready file in /proc': (['--ready-file', '/proc/x/ready'], '--ready-file /proc/x/ready'),
+    'ready file is a dir': (['--ready-file', '{tmp}'], 'is a directory'),
+    'stats': (['--stats', '/proc/x/stats.json'], '--stats /proc/x/stats.json'),
+    'exclude': (['--exclude', '['], "--exclude: '[' is not a valid regular expression"),
+    'empty topic': (['--topics', '/nope', ''], "--topics: '' is not a topic name"),
+    'bad topic': (['--topics', '/a b'], "--topics: '/a b' is not a valid topic name"),
+    'unknown ros arg': (['--ros-args', '--bogus'], 'unknown ROS argument(s) after --ros-args'),
+    'invalid ros arg': (['--ros-args', '-p'], "Couldn't parse trailing -p flag"),
+}
+
+
+@pytest.mark.parametrize('case', sorted(BAD_OPTIONS))
+def test_bad_option_is_one_line_exit_2_before_the_bag_exists(case, ros, tmp_path):
+    """With publishers about (the depth and the ready file only failed once a topic was
+    subscribed): one line, exit 2, and no bag directory left to block the name."""
+    env, ctx = ros
+    args, text = BAD_OPTIONS[case]
+    args = [a.replace('{tmp}', str(tmp_path)) for a in args]
+    bag = tmp_path / 'bag'
+    node = TrafficNode(context=ctx, name='traffic_bad_options')
+    try:
+        res = subprocess.run(RECORD + ['--output', str(bag), '--duration', '2', *args], env=env,
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        node.destroy_node()
+    assert res.returncode == 2, res.stderr[-2000:]
+    assert 'Traceback' not in res.stderr
+    last = res.stderr.strip().splitlines()[-1]
+    assert last.startswith('biped-record: error: '), res.stderr[-2000:]
+    assert text.replace('{tmp}', str(tmp_path)) in last, last
+    assert not bag.exists()
+
+
+def test_output_that_cannot_be_created_is_one_line_exit_2(ros, tmp_path):
+    env, _ = ros
+    (tmp_path / 'file').write_text('')
+    for out, text in (('/proc/x', 'cannot create a directory in /proc'),
+                      (str(tmp_path / 'file' / 'bag'), 'is not a directory')):
+        res = subprocess.run(RECORD + ['--output', out, '--duration', '1'], env=env,
+                             capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2, res.stderr[-2000:]
+        assert res.stderr.count('\n') == 1 and text in res.stderr, res.stderr[-2000:]
+        assert res.stderr.startswith(f'biped-record: error: --output {out}: ')
+
+
+def test_topic_without_messages_is_a_warning_and_a_relative_name_is_absolute(ros, tmp_path):
+    env, ctx = ros
+    bag = tmp_path / 'bag'
+    node = TrafficNode(context=ctx, name='traffic_relative')
+    try:
+        # (no --ready-file: it waits for every requested topic, /nope never comes)
+        proc = subprocess.Popen(RECORD + ['--output', str(bag), '--topics', 'clock', '/nope'],
+                                env=env, stderr=subprocess.PIPE, text=True)
+        try:
+            t_end = time.monotonic() + 20.0
+            while node.pubs['/clock'].get_subscription_count() == 0:
+                assert proc.poll() is None, 'recorder exited early'
+                assert time.monotonic() < t_end, 'recorder never subscribed to /clock'
+                time.sleep(0.05)
+            node.run(10, 1000.0)
+            time.sleep(0.5)
+        finally:
+            _stop(proc)
+        err = proc.stderr.read()
+    finally:
+        _stop(proc, signal.SIGKILL)
+        node.destroy_node()
+    assert proc.returncode == 0, err[-2000:]
+    assert 'no messages on /nope' in err and 'no messages on /clock' not in err
+    assert bagio.open_bag(bag).topics['/clock'].count == 10

@@ -3,7 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import ast
 import math
+import os
+import re
+import sys
+import tempfile
+from pathlib import Path
 
 
 def finite_float(text: str) -> float:
@@ -21,3 +27,128 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f'{text!r} is not a finite number')
     return value
+
+
+#: Largest queue depth rclpy's ``QoSProfile`` accepts (its pybind binding takes a C ``int``;
+#: 2**31 raised "incompatible constructor arguments" only once ROS had started).
+QOS_DEPTH_MAX = 2**31 - 1
+#: Longest timer period / wait a tool accepts [s]: one day. rclpy timers take int64 ns and
+#: ``time.sleep`` a time_t, so 1e12 s raised deep inside (after the bag was created); nothing
+#: sensible waits longer than this.
+MAX_WAIT_S = 86400.0
+#: Shortest timer period accepted [s]: below a millisecond a timer would busy the executor.
+MIN_PERIOD_S = 1e-3
+
+
+def range_error(option: str, value: float, low: float, high: float) -> str | None:
+    """One-line reason ``value`` of ``option`` is outside ``[low, high]``, else None."""
+    if low <= value <= high:
+        return None
+
+    def text(bound: float) -> str:   # an int bound in full (2147483647, not 2.14748e+09)
+        return str(bound) if isinstance(bound, int) else f'{bound:g}'
+    return f'{option} {value}: must be in [{text(low)}, {text(high)}]'
+
+
+def regex(text: str) -> str:
+    """argparse ``type`` for a regular expression: ``text`` unchanged if it compiles.
+
+    Compiled here so that a bad pattern is a usage error naming it, not an ``re.error``
+    traceback once the node runs. The text (not the pattern) is returned: ``''`` keeps its
+    meaning "no pattern" for the caller.
+    """
+    try:
+        re.compile(text)
+    except re.error as err:
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a valid regular expression ({err})') from None
+    return text
+
+
+def topic_name(text: str) -> str:
+    """argparse ``type`` for a topic name: fully qualified (a relative name is taken in the
+    root namespace, as the graph reports it), else a usage error naming it.
+
+    An empty or malformed name was accepted and then silently matched no topic.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f'{text!r} is not a topic name (empty)')
+    name = text if text.startswith('/') else '/' + text
+    # imported here: this module stays free of ROS imports for the tools' --help
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    try:
+        validate_full_topic_name(name)
+    except InvalidTopicNameException as err:
+        reason = str(err).splitlines()[0].removeprefix('Invalid topic name: ').rstrip(':')
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not a valid topic name ({reason})') from None
+    return name
+
+
+def argv_without_ros_args(prog: str, argv: list[str]) -> list[str]:
+    """``argv`` minus its ROS arguments; bad ROS arguments exit 2 with one line.
+
+    rcl parses them here already (``remove_ros_args``), so checking now also keeps
+    ``rclpy.init`` from failing later with ``UnknownROSArgsError`` /
+    ``RCLInvalidROSArgsError`` tracebacks.
+    """
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.utilities import remove_ros_args
+    try:
+        return remove_ros_args(argv)
+    except _rclpy.UnknownROSArgsError as err:
+        # str(err) is the list's repr, e.g. "['--bogus']"
+        try:
+            unknown = ' '.join(ast.literal_eval(str(err)))
+        except (ValueError, SyntaxError, TypeError):
+            unknown = str(err)
+        msg = f'unknown ROS argument(s) after --ros-args: {unknown}'
+    except _rclpy.RCLInvalidROSArgsError as err:
+        # drop rcl's ", at /path/file.c:123" source locations and its own prefix
+        text = re.sub(r', at \S+:\d+', '', str(err).splitlines()[0])
+        msg = 'invalid ROS arguments: ' + text.removeprefix('Failed to parse ROS arguments: ')
+    print(f'{prog}: error: {msg}', file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _oserror_text(err: OSError) -> str:
+    return err.strerror or str(err)
+
+
+def file_location_error(option: str, path: Path) -> str | None:
+    """Why a file cannot be written at ``path`` (one line naming ``option``), else None.
+
+    Probed by creating (and removing) a temporary file beside it, since ``os.access`` says
+    yes to root everywhere (``/proc``). The probe has another name than ``path``: a watcher of
+    ``path`` (a ready file) must not see it appear early.
+    """
+    if path.is_dir():
+        return f'{option} {path}: is a directory'
+    parent = path.parent
+    if not parent.is_dir():
+        return f'{option} {path}: no directory {parent}'
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=f'.{path.name}.')
+    except OSError as err:
+        return f'{option} {path}: cannot write in {parent} ({_oserror_text(err)})'
+    os.close(fd)
+    os.unlink(probe)
+    if path.exists() and not os.access(path, os.W_OK):
+        return f'{option} {path}: not writable'
+    return None
+
+
+def dir_location_error(option: str, path: Path) -> str | None:
+    """Why directory ``path`` (and missing parents) cannot be created, else None; probed
+    with a temporary directory in its nearest existing ancestor (see above)."""
+    ancestor = path.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        return f'{option} {path}: {ancestor} is not a directory'
+    try:
+        os.rmdir(tempfile.mkdtemp(dir=ancestor, prefix='.probe.'))
+    except OSError as err:
+        return f'{option} {path}: cannot create a directory in {ancestor} ({_oserror_text(err)})'
+    return None

@@ -39,6 +39,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from biped_bringup.cli import topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import freeze_heap, make_executor, wait_for_acks
@@ -69,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--record', type=Path, metavar='DIR',
                    help='also record a bag in this process (biped-record\'s recorder; the '
                         'loop topics are taken as they are published, the others over DDS)')
-    p.add_argument('--record-topics', nargs='+', metavar='TOPIC',
+    p.add_argument('--record-topics', nargs='+', metavar='TOPIC', type=topic_name,
                    help='with --record: only these topics (default: every topic)')
     p.add_argument('--record-stats', type=Path, metavar='FILE',
                    help='with --record: per-topic counts as JSON when the bag is closed')
@@ -79,18 +80,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def recorder_args(ns: argparse.Namespace) -> argparse.Namespace | None:
-    """``biped-record`` options for ``--record`` (None without it); ValueError if the bag
-    exists already."""
+    """``biped-record`` options for ``--record`` (None without it); ValueError (one line) if
+    the bag exists already, cannot be created or its stats file cannot be written, or if a
+    ``--record-*`` option comes without ``--record``.
+
+    Checked before any node starts: a bad location used to fail with a traceback when the
+    recorder was created or, for the stats, at shutdown after the whole run.
+    """
     if ns.record is None:
+        given = [flag for flag, value in (('--record-topics', ns.record_topics),
+                                          ('--record-stats', ns.record_stats),
+                                          ('--record-compress', ns.record_compress)) if value]
+        if given:   # silently ignored before: the user expected a recording
+            raise ValueError(f'{", ".join(given)}: only with --record DIR')
         return None
     if ns.record.exists():
         raise ValueError(f'--record {ns.record}: exists already, refusing to overwrite it')
-    from biped_bringup.recorder import build_parser as recorder_parser
+    from biped_bringup.recorder import build_parser as recorder_parser, check_args
     argv = ['--output', str(ns.record)]
     argv += ['--topics', *ns.record_topics] if ns.record_topics else []
     argv += ['--stats', str(ns.record_stats)] if ns.record_stats else []
     argv += ['--compress'] if ns.record_compress else []
-    return recorder_parser().parse_args(argv)
+    record = recorder_parser().parse_args(argv)
+    problem = check_args(record, ns.record, {'output': '--record', 'stats': '--record-stats'})
+    if problem:
+        raise ValueError(problem)
+    return record
 
 
 def parse_nodes(text: str) -> list[str]:
@@ -178,6 +193,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
             try:
                 print(recorder.finish(record.output, time.monotonic() - t0, record.stats),
                       file=sys.stderr)
+                if recorder.error:   # e.g. the stats file: the bag itself is complete
+                    print(f'biped-system: error: --record: {recorder.error}', file=sys.stderr)
+                    code = code or 1
             finally:
                 recorder.destroy_node()
         for node in reversed(nodes):

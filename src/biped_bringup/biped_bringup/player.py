@@ -22,7 +22,7 @@ from typing import Any
 from biped_common.dds import use_fastdds_profiles
 
 from . import bagio
-from .cli import finite_float
+from .cli import MAX_WAIT_S, QOS_DEPTH_MAX, argv_without_ros_args, finite_float, range_error
 
 CLOCK = '/clock'
 
@@ -71,7 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--wait-subscribers', type=finite_float, default=0.0, metavar='S',
                    help='additionally wait up to S seconds until every publisher has a '
                         'subscriber')
-    p.add_argument('--depth', type=int, default=100, help='publisher queue depth (default 100)')
+    p.add_argument('--depth', type=int, default=100,
+                   help=f'publisher queue depth, 1..{QOS_DEPTH_MAX} (default 100)')
     return p
 
 
@@ -122,20 +123,24 @@ def _play_once(info: bagio.BagInfo, selected: list[str], pubs: dict[str, Any],
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
-    from rclpy.utilities import remove_ros_args
     argv = sys.argv if argv is None else argv
     parser = build_parser()
-    args = parser.parse_args(remove_ros_args(argv)[1:])
-    for name, low in (('rate', 0.0), ('depth', 0)):
-        if getattr(args, name) <= low:
-            print(f'biped-play: error: --{name} {getattr(args, name)}: must be > {low}',
-                  file=sys.stderr)
-            return 2
+    args = parser.parse_args(argv_without_ros_args('biped-play', argv)[1:])
+    if args.rate <= 0.0:
+        print(f'biped-play: error: --rate {args.rate}: must be > 0.0', file=sys.stderr)
+        return 2
     for name in ('start', 'delay', 'wait_subscribers'):
         if getattr(args, name) < 0:
             print(f'biped-play: error: --{name.replace("_", "-")} {getattr(args, name)}: '
                   'must be >= 0', file=sys.stderr)
             return 2
+    # Upper bounds too, checked before ROS starts: rclpy's QoS takes a C int and
+    # time.sleep a time_t, and both failed with a traceback once the publishers existed.
+    problem = (range_error('--depth', args.depth, 1, QOS_DEPTH_MAX)
+               or range_error('--delay', args.delay, 0.0, MAX_WAIT_S))
+    if problem:
+        print(f'biped-play: error: {problem}', file=sys.stderr)
+        return 2
     try:
         info = bagio.open_bag(args.bag)
         selected, synth_clock = plan(info, args.topics)

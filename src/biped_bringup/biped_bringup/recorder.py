@@ -30,12 +30,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
-from rclpy.utilities import remove_ros_args
 
 from biped_common.dds import use_fastdds_profiles
 
 from . import bagio
-from .cli import finite_float
+from .cli import (
+    MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, argv_without_ros_args, dir_location_error,
+    file_location_error, finite_float, range_error, regex, topic_name,
+)
 
 #: ROS infrastructure topics left out unless asked for (not the system's data).
 DEFAULT_EXCLUDE = r'^/(rosout|parameter_events)$'
@@ -74,7 +76,11 @@ class Recorder(Node):
         self._intra = intra
         self._requested = set(args.topics or ())
         self._exclude = re.compile(args.exclude) if args.exclude else None
-        self.writer = bagio.BagWriter(out, chunk_bytes=args.chunk_size, compress=args.compress)
+        try:
+            self.writer = bagio.BagWriter(out, chunk_bytes=args.chunk_size,
+                                          compress=args.compress)
+        except OSError as err:   # e.g. mkdir under /proc: no bag was created
+            raise bagio.BagError(f'{out}: {err.strerror or err}') from None
         self._stamper = bagio.SimTimeStamper()
         self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
@@ -82,12 +88,20 @@ class Recorder(Node):
         self.received = 0
         self.lost: dict[str, int] = {}  # messages DDS knows it lost (rmw message_lost event)
         self.done = Future()
+        #: one-line reason the recording failed at run time (the bag is still closed properly)
+        self.error: str | None = None
         self._ready_written = False
         self._t_start = time.monotonic()
-        self._discover()
-        self.create_timer(args.discovery_interval, self._discover)
-        self.create_timer(args.chunk_interval, self.writer.close_chunk)
-        self.create_timer(0.05, self._check_stop)
+        try:
+            self._discover()
+            self.create_timer(args.discovery_interval, self._discover)
+            self.create_timer(args.chunk_interval, self.writer.close_chunk)
+            self.create_timer(0.05, self._check_stop)
+        except BaseException:
+            # The bag exists already: close it (summary + metadata.yaml) rather than leave a
+            # 43-byte file that nothing can read and that blocks reusing its name.
+            self.writer.close()
+            raise
         self.get_logger().info(f'recording to {out}')
 
     def _wanted(self, topic: str) -> bool:
@@ -156,25 +170,41 @@ class Recorder(Node):
         return getattr(module, name)
 
     def _maybe_ready(self) -> None:
-        if self._ready_written or not self._args.ready_file:
+        if self._ready_written or self.error or not self._args.ready_file:
             return
         if self._requested and not self._requested <= set(self._subs):
             return
         if not self._subs or any(s.get_publisher_count() == 0 for s in self._subs.values()):
             return
-        Path(self._args.ready_file).write_text(json.dumps(sorted(self._subs)) + '\n')
+        path = Path(self._args.ready_file)
+        try:
+            path.write_text(json.dumps(sorted(self._subs)) + '\n')
+        except OSError as err:
+            # checked before the bag was created, so the location changed under us: whoever
+            # waits for the file would wait for ever, so stop (and close the bag) instead
+            self.error = f'cannot write the ready file {path}: {err.strerror or err}'
+            self.stopping = True
+            return
         self._ready_written = True
 
     def finish(self, out: Path, wall_s: float, stats: Path | None) -> str:
-        """Close the bag (summary + metadata.yaml), write ``stats``; the one-line summary."""
+        """Close the bag (summary + metadata.yaml), write ``stats``; the one-line summary.
+
+        A ``stats`` file that cannot be written sets :attr:`error` (the bag is complete).
+        """
         counts = self.writer.close()
         total = sum(counts.values())
+        for topic in sorted(t for t in self._requested if not counts.get(t)):
+            self.get_logger().warning(f'no messages on {topic}')
         if stats:
-            stats.write_text(json.dumps({
-                'bag': str(out), 'wall_s': round(wall_s, 3), 'total': total,
-                'lost_reported_by_dds': dict(sorted(self.lost.items())),
-                'topics': {t: {'type': self.writer.topics[t], 'count': n}
-                           for t, n in sorted(counts.items())}}, indent=1) + '\n')
+            try:
+                stats.write_text(json.dumps({
+                    'bag': str(out), 'wall_s': round(wall_s, 3), 'total': total,
+                    'lost_reported_by_dds': dict(sorted(self.lost.items())),
+                    'topics': {t: {'type': self.writer.topics[t], 'count': n}
+                               for t, n in sorted(counts.items())}}, indent=1) + '\n')
+            except OSError as err:
+                self.error = self.error or f'cannot write the stats {stats}: {err.strerror or err}'
         summary = ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
         return (f'biped-record: wrote {total} messages on {len(counts)} topics to {out} '
                 f'in {wall_s:.1f} s ({summary})'
@@ -209,9 +239,9 @@ def default_output(name: str | None) -> Path:
 def build_parser() -> argparse.ArgumentParser:
     """Command-line options of ``biped-record``."""
     p = argparse.ArgumentParser(prog='biped-record', description=__doc__.split('\n')[0])
-    p.add_argument('--topics', nargs='+', metavar='TOPIC',
+    p.add_argument('--topics', nargs='+', metavar='TOPIC', type=topic_name,
                    help='record only these topics (default: every topic that has a publisher)')
-    p.add_argument('--exclude', default=DEFAULT_EXCLUDE, metavar='REGEX',
+    p.add_argument('--exclude', default=DEFAULT_EXCLUDE, metavar='REGEX', type=regex,
                    help=f'topics not to record when --topics is not given '
                         f'(default {DEFAULT_EXCLUDE!r}; "" records everything)')
     where = p.add_mutually_exclusive_group()
@@ -228,7 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help='zstd-compress the MCAP chunks (about 5x smaller; every MCAP reader '
                         'decompresses them)')
     p.add_argument('--depth', type=int, default=1000,
-                   help='subscription queue depth per topic (default 1000: 1 s at 1 kHz)')
+                   help=f'subscription queue depth per topic, 1..{QOS_DEPTH_MAX} '
+                        '(default 1000: 1 s at 1 kHz)')
     p.add_argument('--chunk-size', type=int, default=bagio.ROSBAGS_MAX_CHUNK_BYTES,
                    help='close an MCAP chunk at this many bytes (1024..1048576)')
     p.add_argument('--chunk-interval', type=finite_float, default=1.0,
@@ -241,27 +272,47 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _error(msg: str) -> int:
+def check_args(args: argparse.Namespace, out: Path,
+               flags: dict[str, str] | None = None) -> str | None:
+    """One-line reason the options cannot make a recording, else None.
+
+    Everything that can be checked is checked here, before the bag directory exists: a failure
+    after it was created left a bag nobody could read. ``flags``: option names to report
+    instead of ``--output`` / ``--stats`` / ... (``biped-system --record-stats``).
+    """
+    def flag(dest: str) -> str:
+        return (flags or {}).get(dest, '--' + dest.replace('_', '-'))
+
+    if out.exists():
+        return (f'{out} exists already, refusing to overwrite it '
+                '(choose another --name or --output)')
+    if not 1024 <= args.chunk_size <= bagio.ROSBAGS_MAX_CHUNK_BYTES:
+        return (f'--chunk-size {args.chunk_size}: must be in [1024, '
+                f'{bagio.ROSBAGS_MAX_CHUNK_BYTES}]')
+    checks = [range_error('--depth', args.depth, 1, QOS_DEPTH_MAX)]
+    checks += [range_error(flag(name), getattr(args, name), MIN_PERIOD_S, MAX_WAIT_S)
+               for name in ('chunk_interval', 'discovery_interval')]
+    if args.duration < 0:
+        checks.append(f'--duration {args.duration}: must be >= 0 (0: until SIGINT/SIGTERM)')
+    checks.append(dir_location_error(flag('output'), out))
+    checks += [file_location_error(flag(name), getattr(args, name))
+               for name in ('stats', 'ready_file') if getattr(args, name) is not None]
+    return next((c for c in checks if c), None)
+
+
+def _error(msg: str, code: int = 2) -> int:
     print(f'biped-record: error: {msg}', file=sys.stderr)
-    return 2
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
     argv = sys.argv if argv is None else argv
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    args = build_parser().parse_args(argv_without_ros_args('biped-record', argv)[1:])
     out = args.output if args.output is not None else default_output(args.name)
-    if out.exists():
-        return _error(f'{out} exists already, refusing to overwrite it '
-                      '(choose another --name or --output)')
-    if not 1024 <= args.chunk_size <= bagio.ROSBAGS_MAX_CHUNK_BYTES:
-        return _error(f'--chunk-size {args.chunk_size}: must be in [1024, '
-                      f'{bagio.ROSBAGS_MAX_CHUNK_BYTES}]')
-    for name in ('depth', 'chunk_interval', 'discovery_interval'):
-        if getattr(args, name) <= 0:
-            return _error(f'--{name.replace("_", "-")} {getattr(args, name)}: must be > 0')
-    if args.duration < 0:
-        return _error(f'--duration {args.duration}: must be >= 0 (0: until SIGINT/SIGTERM)')
+    problem = check_args(args, out)
+    if problem:
+        return _error(problem)
 
     use_fastdds_profiles()
     # Our own handlers: rclpy's would shut the context down before the queues are drained.
@@ -300,6 +351,8 @@ def main(argv: list[str] | None = None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    if node.error:
+        return _error(node.error, code=1)   # a run-time failure; the bag itself is complete
     return 0
 
 
