@@ -12,10 +12,12 @@ a bag surfaces as :class:`BagError` with a one-line message naming the bag and t
 
 from __future__ import annotations
 
+import mmap
 import struct
+import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any
 
 import yaml
@@ -179,12 +181,17 @@ def playback_qos(offered: Iterable[Qos]) -> tuple[str, str]:
 # ---------------------------------------------------------------- writing
 
 
+#: offset of the uncompressed-data CRC in an MCAP chunk record (opcode, length, start, end, size)
+_CHUNK_CRC_OFFSET = 1 + 8 + 3 * 8
+
+
 class _FlushingMcapWriter(McapWriter):
     """rosbags' MCAP storage with a smaller chunk threshold and a flush after every chunk.
 
     rosbags writes a chunk to the file when it exceeds 1 MiB but leaves it in Python's file
     buffer; flushing hands it to the kernel, so a SIGKILL of the recorder keeps every closed
     chunk (the page cache survives the process). ``chunk_bytes`` can only lower the threshold.
+    Each chunk also gets the CRC of its uncompressed records, which rosbags leaves out.
     """
 
     chunk_bytes = ROSBAGS_MAX_CHUNK_BYTES
@@ -195,7 +202,16 @@ class _FlushingMcapWriter(McapWriter):
             self.close_chunk()
 
     def close_chunk(self) -> None:
+        # rosbags writes CRC 0 ("none") into the chunk header; without a CRC a damaged zstd
+        # chunk can decompress to garbage unnoticed, so patch in the CRC of its records.
+        # rosbags, the mcap reader and biped-bag-recover all check it.
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        start = self.bio.tell()
         super().close_chunk()
+        end = self.bio.tell()
+        self.bio.seek(start + _CHUNK_CRC_OFFSET)
+        self.bio.write(struct.pack('<I', crc))
+        self.bio.seek(end)
         self.bio.flush()
 
     def has_pending_messages(self) -> bool:
@@ -333,7 +349,8 @@ def resolve_bag_dir(path: Path | str) -> Path:
     if not path.exists():
         raise BagError(f'{path}: no such bag directory')
     if path.is_file():
-        if path.suffix == '.mcap' and (path.parent / 'metadata.yaml').is_file():
+        # exists(), not is_file(): a metadata.yaml that is a directory is reported by open_bag
+        if path.suffix == '.mcap' and (path.parent / 'metadata.yaml').exists():
             return path.parent
         raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml '
                        'and an .mcap file)')
@@ -344,13 +361,21 @@ def open_bag(path: Path | str, *, require_messages: bool = True) -> BagInfo:
     """Validate a bag directory and summarise it, without reading the messages.
 
     Checks, each failure a :class:`BagError`: the directory exists and holds ``metadata.yaml``
-    (else, if an ``.mcap`` is there, the recording was interrupted: use the recovery tool),
-    the metadata parses, storage is mcap, every storage file exists and ends with the MCAP
-    magic (a truncated file does not), and (``require_messages``) there is a message.
+    as a file (else, if an ``.mcap`` is there, the recording was interrupted: use the recovery
+    tool), the metadata parses and its fields have the right types, storage is mcap, every
+    storage file is a plain file name in the bag directory, exists and ends with the MCAP
+    magic (a truncated file does not, nor one with bytes appended after its footer), and
+    (``require_messages``) there is a message. Chunks are not decoded here: a corrupt one
+    fails the reading, and ``biped-bag-recover`` checks them all.
     """
     bag = resolve_bag_dir(path)
     mcaps = sorted(bag.glob('*.mcap'))
-    if not (bag / 'metadata.yaml').is_file():
+    meta_path = bag / 'metadata.yaml'
+    if meta_path.exists() and not meta_path.is_file():
+        # not "no metadata.yaml": recovering in place would fail to replace it
+        kind = 'a directory' if meta_path.is_dir() else 'not a regular file'
+        raise BagError(f'{meta_path}: is {kind}, not a metadata file')
+    if not meta_path.is_file():
         if mcaps:
             raise BagError(f'{bag}: no metadata.yaml, the recording was interrupted; '
                            + _hint(bag))
@@ -387,21 +412,70 @@ def open_bag(path: Path | str, *, require_messages: bool = True) -> BagInfo:
 
 
 def _load_metadata(bag: Path) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of ``bag``, its fields type-checked.
+
+    YAML gives any type for any field (``version: .inf``, ``relative_file_paths: [null]``);
+    each field used here is checked so that a bad one is a :class:`BagError` naming it, not a
+    ``TypeError`` deep inside rosbags.
+    """
     try:
         doc = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
-        meta = doc['rosbag2_bagfile_information']
-        version, storage = int(meta['version']), meta['storage_identifier']
-        if not isinstance(meta['relative_file_paths'], list):
-            raise TypeError('relative_file_paths is not a list')
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError) as err:
+    except OSError as err:
+        raise BagError(f'{bag}: cannot read metadata.yaml ({_one_line(err)})') from None
+    except (UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
         raise BagError(f'{bag}: corrupt metadata.yaml ({_one_line(err)})') from None
+
+    def bad(what: str) -> BagError:
+        return BagError(f'{bag}: corrupt metadata.yaml ({what})')
+
+    meta = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(meta, dict):
+        raise bad('no rosbag2_bagfile_information mapping')
+    for key in ('version', 'storage_identifier', 'relative_file_paths'):
+        if key not in meta:
+            raise bad(f'no {key} field')
+    version, storage, names = (
+        meta['version'], meta['storage_identifier'], meta['relative_file_paths'])
+    # bool is an int subclass: `version: true` must not pass as version 1
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise bad(f'version = {_short_repr(version)}, expected an integer')
+    if not isinstance(storage, str):
+        raise bad(f'storage_identifier = {_short_repr(storage)}, expected a string')
+    if not isinstance(names, list):
+        raise bad(f'relative_file_paths = {_short_repr(names)}, expected a list')
+    for name in names:
+        _check_storage_name(bag, name)
     if version < 4:
         raise BagError(f'{bag}: metadata version {version} is too old (need >= 4)')
     if storage != 'mcap':
         raise BagError(f'{bag}: storage {storage!r}, expected mcap')
-    if not meta['relative_file_paths']:
+    if not names:
         raise BagError(f'{bag}: metadata.yaml lists no storage file')
     return meta
+
+
+def _check_storage_name(bag: Path, name: object) -> None:
+    """Reject a ``relative_file_paths`` entry that is not a plain file name inside ``bag``.
+
+    rosbags opens ``bag / PurePath(name).name`` whatever directories ``name`` holds, so a
+    path into another directory (``../other/x.mcap``) would be checked here but another file
+    read there; a bag's storage files always lie directly in its directory.
+    """
+    where = f'{bag}: corrupt metadata.yaml (relative_file_paths entry {_short_repr(name)}'
+    if not isinstance(name, str):
+        raise BagError(f'{where} is not a string)')
+    if not name.strip():
+        raise BagError(f'{where} is empty)')
+    parts = PurePath(name).parts
+    if PurePath(name).is_absolute() or '..' in parts:
+        raise BagError(f'{where} points outside the bag directory)')
+    if len(parts) != 1:
+        raise BagError(f'{where} is not a file directly in the bag directory)')
+
+
+def _short_repr(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + '...'
 
 
 def _check_mcap_file(bag: Path, file: Path) -> None:
@@ -416,7 +490,37 @@ def _check_mcap_file(bag: Path, file: Path) -> None:
     if head != MCAP_MAGIC:
         raise BagError(f'{bag}: {file.name} is not an MCAP file (bad magic)')
     if tail != MCAP_MAGIC or size < 2 * len(MCAP_MAGIC):
+        end = mcap_footer_end(file)
+        if end is not None:
+            # a complete file with bytes appended (a copy gone wrong), not a cut-off one
+            raise BagError(f'{bag}: {file.name} has {size - end} bytes of trailing data after '
+                           'the end of the MCAP file (footer); ' + _hint(bag))
         raise BagError(f'{bag}: {file.name} is truncated (no MCAP footer); ' + _hint(bag))
+
+
+#: an MCAP footer record: opcode 0x02, body length 20 (summary start, offset start, crc)
+MCAP_FOOTER_HEAD = b'\x02' + struct.pack('<Q', 20)
+MCAP_FOOTER_SIZE = len(MCAP_FOOTER_HEAD) + 20
+
+
+def mcap_footer_end(file: Path, start: int = 0) -> int | None:
+    """Offset just past the last footer record + closing magic at or after ``start``, or None.
+
+    For a file that does not end with the MCAP magic: tells a complete file followed by
+    appended bytes (returns where the MCAP file ends) from a cut-off one (None).
+    """
+    with file.open('rb') as f:
+        if f.seek(0, 2) < start + MCAP_FOOTER_SIZE + len(MCAP_MAGIC):
+            return None
+        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            pos = len(data)
+            while True:
+                pos = data.rfind(MCAP_MAGIC, start + MCAP_FOOTER_SIZE, pos)
+                if pos < 0:
+                    return None
+                head = pos - MCAP_FOOTER_SIZE
+                if data[head:head + len(MCAP_FOOTER_HEAD)] == MCAP_FOOTER_HEAD:
+                    return pos + len(MCAP_MAGIC)
 
 
 def _one_line(err: BaseException) -> str:
