@@ -53,3 +53,37 @@ def test_console_script_prints_urdf():
     out = subprocess.run([sys.executable, '-m', 'biped_model.urdf'], check=True,
                          capture_output=True, text=True, timeout=60).stdout
     assert ET.fromstring(out.split('\n', 1)[1]).get('name') == 'biped'
+
+
+def _urdf_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'biped_model.urdf', *args],
+                          capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize('pad', ['nan', '-1', 'inf', '0', '0.5', 'abc'])
+def test_bad_pad_is_a_usage_error(pad):
+    res = _urdf_cli('--pad', pad)
+    assert res.returncode == 2 and res.stdout == ''
+    assert f"biped_urdf: error: argument --pad: '{pad}'" in res.stderr
+    assert 'Traceback' not in res.stderr
+    with pytest.raises(ValueError, match='pad thickness'):
+        robot_urdf(pad_thickness=float(pad) if pad != 'abc' else -1.0)
+
+
+def test_pad_is_documented_and_output_written(tmp_path):
+    path = tmp_path / 'u.urdf'
+    res = _urdf_cli('--pad', '0.01', '-o', str(path))
+    assert res.returncode == 0, res.stderr
+    assert 'pads of 0.01 m' in path.read_text()
+    assert [p.name for p in tmp_path.iterdir()] == ['u.urdf']   # no temporary left
+
+
+def test_unwritable_output_is_one_line(tmp_path):
+    res = _urdf_cli('-o', str(tmp_path))
+    assert res.returncode == 2 and 'Traceback' not in res.stderr
+    assert 'biped_urdf: error: -o' in res.stderr and 'directory' in res.stderr
+    res = _urdf_cli('-o', str(tmp_path / 'missing' / 'u.urdf'))
+    assert res.returncode == 1 and 'Traceback' not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('biped_urdf: error: cannot write ')
+    assert list(tmp_path.iterdir()) == []

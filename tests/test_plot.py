@@ -359,3 +359,31 @@ def test_offline_markers_bag_reads_back_with_rosbags_and_mcap(flat_bag, flat_run
     heights = [m for topic, m in decoded if topic == '/foot_heights']
     assert len(heights) == count
     assert min(min(h.position) for h in heights) == pytest.approx(REST_Z, abs=1e-9)
+
+
+@pytest.mark.parametrize('option', [['--fps', '1e300'], ['--speed', '1e-300'], ['--fps', '0'],
+                                    ['--speed', '1e300']])
+def test_gif_rates_out_of_range_are_usage_errors_before_any_png(flat_bag, tmp_path, option):
+    out = tmp_path / 'o'
+    res = _run_cli(str(flat_bag), '--animate', *option, '--out', str(out))
+    assert res.returncode == 2
+    line = _one_clean_line(res)
+    assert option[0] in line and 'must be in' in line
+    assert not out.exists()
+
+
+def test_frame_count_is_bounded_whatever_the_rates():
+    from biped_bringup.animate import frame_indices
+    t = np.linspace(0.0, 10.0, 5001)
+    for fps, speed in ((1e300, 1.0), (20.0, 1e-300), (1e-300, 1e-300)):
+        idx = frame_indices(t, fps, speed)   # used to raise "Maximum allowed size exceeded"
+        assert 1 <= len(idx) <= 600 and idx[0] == 0
+
+
+def test_existing_markers_dir_is_refused_before_any_png(flat_bag, tmp_path):
+    out = tmp_path / 'o'
+    (out / 'markers').mkdir(parents=True)
+    res = _run_cli(str(flat_bag), '--markers', '--out', str(out))
+    assert res.returncode == 2
+    assert 'markers exists already' in _one_clean_line(res)
+    assert [p.name for p in out.iterdir()] == ['markers']

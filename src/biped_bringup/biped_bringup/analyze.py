@@ -20,7 +20,9 @@ bag; the planned trajectory is rebuilt from the scenario recorded in ``run.yaml`
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -28,10 +30,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from biped_bringup.bagio import BagError, open_bag, read_messages
+from biped_bringup.bagio import BagError, BagInfo, open_bag, read_messages
 from biped_common import topics
 from biped_common.conversions import (
-    foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, odom_planar, stamp_to_ns,
+    foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
+    stamp_to_ns,
 )
 
 FALL_HEIGHT_M = 0.35
@@ -42,32 +45,80 @@ IMPACT_WINDOW_S = 0.03   #: the impact: the first 30 ms after the strike, before
 #: foot tapping down right after lift-off, or bouncing on after its weight acceptance)
 MIN_AIRBORNE_S = 0.1
 LEGS = ('left', 'right')
+#: message type of each topic the offline tools read (as biped-walk records them)
+TOPIC_TYPES = {
+    topics.JOINT_STATES: 'sensor_msgs/msg/JointState',
+    topics.FOOT_CONTACTS: 'sensor_msgs/msg/JointState',
+    topics.GROUND_TRUTH_ODOM: 'nav_msgs/msg/Odometry',
+    topics.GAIT_PHASE: 'diagnostic_msgs/msg/DiagnosticArray',
+    topics.HEEL_STRIKE: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+#: what reading a message of unexpected content raises (MessageError is a ValueError)
+CONTENT_ERRORS = (KeyError, IndexError, ValueError, AttributeError, TypeError)
+
+
+def check_topic_types(info: BagInfo, wanted: tuple[str, ...] | list[str]) -> None:
+    """BagError naming the first topic of ``wanted`` whose type in the bag is not the one of
+    :data:`TOPIC_TYPES` (its messages would fail field by field, far from the cause)."""
+    for topic in wanted:
+        have = info.topics.get(topic)
+        want = TOPIC_TYPES.get(topic)
+        if have is not None and want is not None and have.msgtype != want:
+            raise BagError(f'{info.path}: {topic} holds {have.msgtype} messages, expected '
+                           f'{want}')
+
+
+def content_error(bag: Path, topic: str, err: BaseException) -> BagError:
+    """The one-line BagError of a message on ``topic`` that could not be read."""
+    text = ' '.join(str(err).split()) or type(err).__name__
+    return BagError(f'{bag}: {topic}: unexpected message content ({text[:200]})')
+
+
+def checked_strikes(msg: Any) -> list[tuple[str, float, float]]:
+    """The ``(leg, t_strike_s, load_n)`` of a /heel_strike message, each a known leg with
+    finite numbers (MessageError otherwise: a NaN time would pass every window test unseen and
+    an unknown leg has no column in the contact arrays)."""
+    events = heel_strikes_from_msg(msg)
+    for leg, t_s, load in events:
+        if leg not in LEGS:
+            raise MessageError(f'status {leg!r} is not a leg (expected '
+                               f"{', '.join(topics.LEG_STATUS_NAME.values())})")
+        if not (math.isfinite(t_s) and math.isfinite(load)):
+            raise MessageError(f'{leg} strike: t_strike_s = {t_s!r}, load_n = {load!r} '
+                               'must be finite')
+    return events
+
+
+SERIES_TOPICS = (topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM, topics.GAIT_PHASE,
+                 topics.HEEL_STRIKE)
 
 
 def _load_series(bag: Path) -> dict[str, Any]:
-    wanted = [topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM, topics.GAIT_PHASE,
-              topics.HEEL_STRIKE]
+    wanted = list(SERIES_TOPICS)
     contacts_t, comp, force = [], [], []
     odom_t, pose = [], []
     phase_t, phase = [], []
     strikes: list[tuple[str, float, float]] = []
     for topic, _t_ns, msg in read_messages(bag, wanted):
-        stamp = stamp_to_ns(msg.header.stamp) * 1e-9
-        if topic == topics.FOOT_CONTACTS:
-            c, _rate, f = foot_contact_arrays(msg)
-            contacts_t.append(stamp)
-            comp.append(c)
-            force.append(f)
-        elif topic == topics.GROUND_TRUTH_ODOM:
-            p, _v = odom_planar(msg)
-            odom_t.append(stamp)
-            pose.append(p)
-        elif topic == topics.GAIT_PHASE:
-            legs = gait_phase_from_msg(msg)
-            phase_t.append(stamp)
-            phase.append(tuple(legs.get(leg, {}).get('phase', '') for leg in LEGS))
-        elif topic == topics.HEEL_STRIKE:
-            strikes.extend(heel_strikes_from_msg(msg))
+        try:
+            stamp = stamp_to_ns(msg.header.stamp) * 1e-9
+            if topic == topics.FOOT_CONTACTS:
+                c, _rate, f = foot_contact_arrays(msg)
+                contacts_t.append(stamp)
+                comp.append(c)
+                force.append(f)
+            elif topic == topics.GROUND_TRUTH_ODOM:
+                p, _v = odom_planar(msg)
+                odom_t.append(stamp)
+                pose.append(p)
+            elif topic == topics.GAIT_PHASE:
+                legs = gait_phase_from_msg(msg)
+                phase_t.append(stamp)
+                phase.append(tuple(str(legs.get(leg, {}).get('phase', '')) for leg in LEGS))
+            elif topic == topics.HEEL_STRIKE:
+                strikes.extend(checked_strikes(msg))
+        except CONTENT_ERRORS as err:
+            raise content_error(bag, topic, err) from None
     if not contacts_t:
         raise BagError(f'{bag}: no {topics.FOOT_CONTACTS} messages to analyse')
     return {'contacts_t': np.array(contacts_t), 'compression': np.array(comp),
@@ -76,14 +127,105 @@ def _load_series(bag: Path) -> dict[str, Any]:
             'phase': phase, 'strikes': strikes}
 
 
-def _run_info(bag: Path) -> dict[str, Any]:
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + '...'
+
+
+def _mapping(path: Path, value: Any, where: str) -> dict[str, Any]:
+    """``value`` if it is a mapping, {} if absent (null); BagError naming ``where`` else."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise BagError(f'{path}: {where} is {_show(value)}, not a mapping')
+    return value
+
+
+def _number(value: Any) -> bool:
+    # YAML gives ints for "1", bools for "true"; a bool is no number here
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def run_params(info: dict[str, Any], node: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node`` in a run.yaml checked by :func:`load_run_info`."""
+    block = (info.get('parameters') or {}).get(node) or {}
+    return block.get('ros__parameters') or {}
+
+
+def _check_gait(path: Path, gait: dict[str, Any], where: str) -> None:
+    from biped_impedance_controller.gait import GaitParams
+    defaults = {f.name: f.default for f in dataclasses.fields(GaitParams)}
+    for key, value in gait.items():
+        if key not in defaults:
+            raise BagError(f'{path}: {where}.{key}: unknown gait parameter')
+        want = type(defaults[key])
+        if want is str:
+            ok, kind = isinstance(value, str), 'a string'
+        elif want is int:
+            ok, kind = _number(value) and isinstance(value, int), 'an integer'
+        else:
+            ok, kind = _number(value), 'a number'
+        if not ok:   # GaitParams compares without checking types: TypeError deep inside
+            raise BagError(f'{path}: {where}.{key} = {_show(value)} is not {kind}')
+    try:
+        GaitParams(**gait)
+    except ValueError as err:   # a value out of range: GaitParams names it
+        raise BagError(f'{path}: {where}: {err}') from None
+
+
+def load_run_info(bag: Path) -> dict[str, Any]:
+    """The ``run.yaml`` biped-walk wrote beside the bag ({} if there is none), checked.
+
+    Everything the offline tools read from it is checked here, so a damaged file is one line
+    naming the file and the bad key, not a traceback deep inside the analysis: the top level
+    is a mapping, ``scenario``/``controller`` are strings, the parameter blocks are mappings,
+    the controller's ``gait`` makes a valid GaitParams, the simulator's ``ground_step_x`` /
+    ``ground_step_height`` are lists of finite numbers. Other keys are left alone.
+
+    Raises
+    ------
+    BagError
+        Unreadable, not UTF-8, not YAML, or a bad value (named).
+    """
     path = bag / 'run.yaml'
     if not path.is_file():
         return {}
     try:
-        return yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError:
-        return {}
+        info = yaml.safe_load(path.read_bytes().decode('utf-8'))
+    except OSError as err:
+        raise BagError(f'{path}: cannot read it: {err.strerror}') from None
+    except UnicodeDecodeError as err:
+        raise BagError(f'{path}: not UTF-8 text (bad byte at offset {err.start})') from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f'line {mark.line + 1}: ' if mark is not None else ''
+        problem = getattr(err, 'problem', None) or 'not YAML'
+        raise BagError(f'{path}: not valid YAML ({where}{problem})') from None
+    info = _mapping(path, info, 'the top level')
+    for key in ('scenario', 'controller'):
+        if info.get(key) is not None and not isinstance(info[key], str):
+            raise BagError(f'{path}: {key} = {_show(info[key])} is not a name')
+    parameters = _mapping(path, info.get('parameters'), 'parameters')
+    for node in ('biped_impedance_controller', 'biped_sim'):
+        block = _mapping(path, parameters.get(node), f'parameters.{node}')
+        _mapping(path, block.get('ros__parameters'), f'parameters.{node}.ros__parameters')
+    where = 'parameters.biped_impedance_controller.ros__parameters'
+    gait = _mapping(path, run_params(info, 'biped_impedance_controller').get('gait'),
+                    f'{where}.gait')
+    _check_gait(path, gait, f'{where}.gait')
+    sim = run_params(info, 'biped_sim')
+    for key in ('ground_step_x', 'ground_step_height'):
+        values = sim.get(key)
+        if values is None:
+            continue
+        name = f'parameters.biped_sim.ros__parameters.{key}'
+        if not isinstance(values, list):
+            raise BagError(f'{path}: {name} = {_show(values)} is not a list')
+        for v in values:
+            if not (_number(v) and math.isfinite(v)):
+                raise BagError(f'{path}: {name} holds {_show(v)}, not a finite number')
+    _mapping(path, sim.get('pad'), 'parameters.biped_sim.ros__parameters.pad')
+    return info
 
 
 def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
@@ -154,11 +296,10 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
     from biped_model.dynamics import BipedModel
     try:
         scenario = get_scenario(info['scenario'])
-    except ValueError:
+    except ValueError:  # a scenario of another version: no plan to compare with
         return None
-    gait_values = (info.get('parameters', {}).get('biped_impedance_controller', {})
-                   .get('ros__parameters', {}).get('gait'))
-    gait = GaitParams(**gait_values) if gait_values else scenario.gait
+    gait_values = run_params(info, 'biped_impedance_controller').get('gait')
+    gait = GaitParams(**gait_values) if gait_values else scenario.gait  # checked on loading
     plan = GaitPlan(gait, BipedModel())
     keep = series['odom_t'] <= (until if until is not None else np.inf)
     t = series['odom_t'][keep]
@@ -178,12 +319,14 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     Raises
     ------
     BagError
-        Missing, empty, truncated or corrupt bag, or one without the contact topic.
+        Missing, empty, truncated or corrupt bag, one without the contact topic, a topic of
+        the wrong type or a message that cannot be read (named), or a bad ``run.yaml``.
     """
     info_bag = open_bag(bag_dir)
     bag = Path(info_bag.path) if hasattr(info_bag, 'path') else Path(bag_dir)
+    check_topic_types(info_bag, SERIES_TOPICS)
+    info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
     series = _load_series(bag)
-    info = _run_info(bag)
     pose = series['pose']
     fall_t = None
     if len(pose):

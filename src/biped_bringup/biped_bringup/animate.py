@@ -9,6 +9,8 @@ is about 1-2 MB.
 
 from __future__ import annotations
 
+import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +27,19 @@ def frame_indices(t: np.ndarray, fps: float, speed: float = 1.0,
                   max_frames: int = 600) -> np.ndarray:
     """Indices into the state stamps ``t`` [s] of the frames: one every ``speed / fps`` s of
     simulation time (nearest state), at most ``max_frames`` (then spread evenly)."""
-    if fps <= 0 or speed <= 0:
-        raise ValueError(f'fps = {fps}, speed = {speed}: both must be positive')
+    if not (math.isfinite(fps) and math.isfinite(speed) and fps > 0 and speed > 0):
+        raise ValueError(f'fps = {fps}, speed = {speed}: both must be positive and finite')
     t = np.asarray(t, dtype=float)
     if t.size == 0:
         return np.zeros(0, dtype=int)
-    times = np.arange(t[0], t[-1] + 1e-12, speed / fps)
-    if len(times) > max_frames:
+    # count the frames before making them: a tiny step (huge fps, tiny speed) would ask
+    # np.arange for more samples than memory holds ("Maximum allowed size exceeded")
+    step = speed / fps
+    span = float(t[-1] - t[0])
+    times = None
+    if step > 0.0 and span / step < max_frames:
+        times = np.arange(t[0], t[-1] + 1e-12, step)
+    if times is None or len(times) > max_frames:
         times = np.linspace(t[0], t[-1], max_frames)
     idx = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
     return np.unique(idx)
@@ -96,5 +104,12 @@ def write_gif(run: RunSeries, path: Path | str, fps: float = 20.0, speed: float 
         return torso, quiver, text, *legs.values()
 
     anim = FuncAnimation(fig, draw, frames=[int(i) for i in idx], blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
+    # render beside the target and rename: a failure leaves no truncated GIF behind
+    path = Path(path)
+    tmp = path.with_name(f'.{path.stem}.partial{path.suffix or ".gif"}')
+    try:
+        anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=dpi)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return len(idx)

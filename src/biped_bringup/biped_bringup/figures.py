@@ -19,7 +19,9 @@ Figures and what they show (SI units on every axis; times in s, heights in mm, f
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
@@ -607,5 +609,15 @@ def figure_compare(run_a: RunSeries, run_b: RunSeries, strike_index: int = 2,
 
 
 def save_figure(fig: Figure, path: Any, dpi: int = 110) -> None:
-    """Render ``fig`` with the Agg canvas into a PNG file."""
-    fig.savefig(path, dpi=dpi)
+    """Render ``fig`` with the Agg canvas into a PNG file.
+
+    The PNG is rendered beside ``path`` and renamed into place, so a failure (a full disk, an
+    error while drawing) leaves no truncated file under the figure's name.
+    """
+    target = Path(path)
+    tmp = target.with_name(f'.{target.name}.partial')
+    try:
+        fig.savefig(tmp, dpi=dpi, format='png')
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)

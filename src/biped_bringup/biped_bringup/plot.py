@@ -22,7 +22,9 @@ Writes PNGs into ``DIR`` (default ``BAG/figures``):
 The feet come from the kinematics of the recorded ``/joint_states`` and ``/ground_truth/odom``
 (paired by stamp), forces from ``/foot_contacts``, phases from ``/gait_phase``, strikes from
 ``/heel_strike``, scenario and ground from the ``run.yaml`` that biped-walk writes beside the bag.
-A missing or corrupt bag, or one without the needed topics, gives one line on stderr and exit 1.
+A missing or corrupt bag, one without the needed topics, a message or a ``run.yaml`` that cannot
+be read gives one line on stderr and exit 1; a bad option value one line and exit 2, before
+anything is written.
 """
 
 from __future__ import annotations
@@ -34,8 +36,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-import yaml
 
+from biped_bringup.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
+                                   content_error, load_run_info)
 from biped_bringup.bagio import BagError, open_bag, read_messages
 from biped_bringup.cli import finite_float
 from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
@@ -43,8 +46,7 @@ from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foo
                                    phase_code, save_figure)
 from biped_common import topics
 from biped_common.conversions import (foot_contact_arrays, gait_phase_from_msg,
-                                      heel_strikes_from_msg, joint_state_arrays, odom_planar,
-                                      stamp_to_ns)
+                                      joint_state_arrays, odom_planar, stamp_to_ns)
 
 #: topics without which no figure can be drawn
 REQUIRED_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_CONTACTS)
@@ -52,17 +54,10 @@ REQUIRED_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_CO
 OPTIONAL_TOPICS = (topics.GAIT_PHASE, topics.HEEL_STRIKE)
 DEFAULT_PAD_THICKNESS_M = 0.01
 CT_CONTROLLER = 'computed_torque'
-
-
-def _run_info(bag: Path) -> dict[str, Any]:
-    path = bag / 'run.yaml'
-    if not path.is_file():
-        return {}
-    try:
-        info = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError):
-        return {}
-    return info if isinstance(info, dict) else {}
+#: --fps and --speed of the GIF: GIF frame delays are whole centiseconds (100 fps at most), and
+#: beyond these ranges the frame times of a run are either one frame or billions of them
+FPS_RANGE = (0.1, 100.0)
+SPEED_RANGE = (0.01, 100.0)
 
 
 def _ros_params(info: dict[str, Any], node: str) -> dict[str, Any]:
@@ -123,8 +118,9 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
     Raises
     ------
     BagError
-        Missing, empty, truncated or corrupt bag, or one lacking a topic of
-        :data:`REQUIRED_TOPICS` (or any message on it).
+        Missing, empty, truncated or corrupt bag, one lacking a topic of
+        :data:`REQUIRED_TOPICS` (or any message on it), a topic of the wrong type, a message
+        that cannot be read, or a bad ``run.yaml`` (each named).
     """
     from biped_model.dynamics import BipedModel
     from biped_model.params import JOINT_NAMES
@@ -134,6 +130,8 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
     missing = [t for t in REQUIRED_TOPICS if t not in info_bag.topics]
     if missing:
         raise BagError(f'{bag}: the bag lacks {", ".join(missing)} (needed for the figures)')
+    check_topic_types(info_bag, REQUIRED_TOPICS + OPTIONAL_TOPICS)
+    info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
     for t in OPTIONAL_TOPICS:
         if t not in info_bag.topics and warn is not None:
             warn(f'{bag}: no {t} in the bag; figures are drawn without it')
@@ -142,8 +140,8 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
     contacts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     phases: dict[int, tuple[int, int]] = {}
     strikes: dict[tuple[str, float], Strike] = {}
-    try:
-        for topic, _t_ns, msg in read_messages(bag, REQUIRED_TOPICS + OPTIONAL_TOPICS):
+    for topic, _t_ns, msg in read_messages(bag, REQUIRED_TOPICS + OPTIONAL_TOPICS):
+        try:
             ns = stamp_to_ns(msg.header.stamp)
             if topic == topics.JOINT_STATES:
                 joints[ns] = joint_state_arrays(msg, JOINT_NAMES)[0]
@@ -157,10 +155,10 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
                 phases[ns] = tuple(phase_code(legs.get(leg, {}).get('phase', ''))
                                    for leg in ('left', 'right'))
             elif topic == topics.HEEL_STRIKE:
-                for leg, t_s, load in heel_strikes_from_msg(msg):
+                for leg, t_s, load in checked_strikes(msg):
                     strikes[(leg, round(t_s, 6))] = Strike(leg, t_s, load)
-    except (KeyError, IndexError, ValueError, AttributeError) as err:
-        raise BagError(f'{bag}: unexpected message content ({err})') from None
+        except CONTENT_ERRORS as err:
+            raise content_error(bag, topic, err) from None
     stamps = sorted(set(joints) & set(odom))
     if not stamps or not contacts:
         raise BagError(f'{bag}: no joint states with matching odometry, or no foot contacts')
@@ -171,7 +169,6 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
     points = {name: np.array([p[name] for p in per_state]) for name in per_state[0]}
     tc, cvals = _sorted_unique(contacts)
     tp, pvals = _sorted_unique(phases)
-    info = _run_info(bag)
     return RunSeries(
         t=t, q=q, points=points,
         t_contact=tc * 1e-9,
@@ -348,12 +345,18 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.strike < 1:
         return usage(f'--strike {args.strike}: strike numbers start at 1')
-    if args.fps <= 0 or args.speed <= 0:
-        return usage(f'--fps {args.fps} and --speed {args.speed} must be positive')
+    for name, value, (low, high) in (('--fps', args.fps, FPS_RANGE),
+                                     ('--speed', args.speed, SPEED_RANGE)):
+        if not low <= value <= high:
+            return usage(f'{name} {value:g}: must be in [{low:g}, {high:g}]')
     if args.markers_every < 1:
         return usage(f'--markers-every {args.markers_every}: must be >= 1')
     if (args.compare is None) == (args.bag is None):
         return usage('give one BAG, or --compare BAG_A BAG_B')
+    if args.bag is not None and args.markers:
+        markers = (args.out or args.bag / 'figures') / 'markers'
+        if markers.exists():   # the bag writer never overwrites: found only after the PNGs
+            return usage(f'{markers} exists already; remove it or choose another --out')
     try:
         if args.compare is not None:
             run_a, run_b = (load_run(b, warn) for b in args.compare)
