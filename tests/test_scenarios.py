@@ -68,7 +68,7 @@ def test_set_cannot_turn_a_parameter_into_a_group_or_back():
     # the scenario's own parameters are what --set is checked against, before anything starts
     (['--set', 'controller:gait.swing_s.x:=1'], "'gait.swing_s' is a parameter, not a group"),
     (['--set', 'controller:x:=[unclosed'], 'is not valid YAML'),
-    (['--bag', '/proc/x/bag'], '--bag /proc/x/bag: cannot create /proc/x'),
+    (['--bag', '/proc/x/bag'], '--bag /proc/x/bag: cannot create a directory in /proc'),
     (['--no-record', '--compress'], '--compress has no effect with --no-record'),
     (['--no-record', '--bag', 'b'], '--bag has no effect with --no-record'),
 ])

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from biped_bringup import sweep
 from biped_bringup.bagio import read_messages
 from biped_bringup.sweep import Cell, default_step_x, grid, walk_argv
 from biped_common import topics
@@ -78,3 +79,45 @@ def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
     soft, stiff = (_standing_compression(out / 'cells' / c['cell'] / 'bag')
                    for c in summary['cells'])
     assert stiff / soft == pytest.approx(0.5, rel=0.05)
+
+
+@pytest.fixture
+def no_walks(monkeypatch):
+    """biped-sweep.main with the sweep itself replaced: a check that fails to stop the run
+    fails the test at once instead of starting walks."""
+    def refuse(*_args, **_kwargs):
+        pytest.fail('the sweep started although an option was bad')
+    monkeypatch.setattr(sweep, 'run_sweep', refuse)
+    return sweep.main
+
+
+@pytest.mark.parametrize('options, words', [
+    (['--set', 'bogus'], ["--set 'bogus'", 'NODE:PARAM:=VALUE']),
+    (['--set', 'nobody:x:=1'], ["unknown node 'nobody'"]),
+    (['--set', 'sim:pad:=3'], ["'pad' is a group"]),
+    (['--controllers', 'impedance', 'impedance'], ['--controllers', "'impedance' given twice"]),
+    (['--ground-offsets', '0.0', '-0.0'], ['--ground-offsets', 'given twice']),
+    (['--pad-k-v', '20000', '20000.0000001'], ['--pad-k-v', 'cells/impedance_off+0.000']),
+], ids=['set-syntax', 'set-node', 'set-group', 'dup-controller', 'dup-offset', 'same-name'])
+def test_bad_options_fail_before_anything_is_created(no_walks, tmp_path, capsys, options,
+                                                     words):
+    out = tmp_path / 'sweep'
+    argv = ['--controllers', 'impedance', '--duration', '0.5', *options, '--out', str(out)]
+    assert no_walks(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith('biped-sweep: error: ') and '\n' not in err
+    for word in words:
+        assert word in err
+    assert not out.exists()
+
+
+def test_unusable_out_is_a_usage_error(no_walks, tmp_path, capsys):
+    a_file = tmp_path / 'file'
+    a_file.write_text('x')
+    for out, word in ((a_file, 'not a directory'), (Path('/proc/x'), 'cannot create'),
+                      (a_file / 'sub', 'cannot create')):
+        assert no_walks(['--controllers', 'impedance', '--out', str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(f'biped-sweep: error: --out {out}: ') and word in err, err
+        assert '\n' not in err
+    assert a_file.read_text() == 'x'

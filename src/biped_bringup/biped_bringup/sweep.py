@@ -29,8 +29,10 @@ import csv
 import itertools
 import json
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
@@ -81,6 +83,66 @@ def grid(controllers: Sequence[str], offsets: Sequence[float], k_vs: Sequence[fl
             for c, o, k, a in itertools.product(controllers, offsets, k_vs, alphas)]
 
 
+def check_grid(cells: Sequence[Cell], axes: dict[str, Sequence[Any]]) -> None:
+    """ValueError naming a value given twice on one axis (``axes``: option -> values, in the
+    order of the Cell fields), or two
+    cells whose directory names coincide (values closer than the name's rounding): both cells
+    would write one ``cells/<name>`` directory and one walk would find the other's bag."""
+    for option, values in axes.items():
+        seen: list[Any] = []
+        for v in values:
+            if v in seen:   # == also equates 0.0 and -0.0, which name different directories
+                raise ValueError(f'{option}: {v!r} given twice')
+            seen.append(v)
+    options = dict(zip(('controller', 'ground_offset_m', 'pad_k_v', 'pad_alpha'), axes))
+    names: dict[str, Cell] = {}
+    for cell in cells:
+        other = names.setdefault(cell.name, cell)
+        if other is not cell:
+            a, b = asdict(other), asdict(cell)
+            clash = ', '.join(f'{options.get(k, k)} {a[k]!r} and {b[k]!r}' for k in a
+                              if a[k] != b[k])
+            raise ValueError(f'{clash} both name the cell directory cells/{cell.name}; '
+                             'make them differ more')
+
+
+def check_sets(cells: Sequence[Cell], scenario: str, duration: float, step_x: float,
+               extra_sets: Sequence[str]) -> None:
+    """ValueError naming a ``--set`` that biped-walk would reject as a usage error (syntax,
+    unknown node, a group set as a value); checked with biped-walk's own rules on every cell's
+    full set list (the sweep's pad and ground settings included) before any cell starts."""
+    from biped_bringup.scenarios import scenario_params
+    from biped_bringup.walk import WalkError, apply_sets
+    for cell in cells:
+        argv = walk_argv(cell, scenario, duration, Path('bag'), step_x, extra_sets)
+        sets = [argv[i + 1] for i, a in enumerate(argv) if a == '--set']
+        params = scenario_params(get_scenario(scenario), cell.controller, duration, 'lockstep')
+        try:
+            apply_sets(params, sets)
+        except WalkError as err:
+            raise ValueError(str(err)) from None
+
+
+def check_out(out: Path, cells: Sequence[Cell]) -> None:
+    """ValueError unless ``out`` can hold a new sweep: not a file, no sweep or cell of an
+    earlier one in it (a cell's biped-walk would refuse its existing bag), and creatable and
+    writable. Creates ``out`` (the one thing made before the walks)."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f'--out {out}: exists and is not a directory')
+    if (out / 'sweep.json').exists():
+        raise ValueError(f'--out {out}: holds a sweep already; choose another --out')
+    for cell in cells:
+        if (out / 'cells' / cell.name).exists():
+            raise ValueError(f'--out {out}: holds cells/{cell.name} of an earlier sweep; '
+                             'choose another --out')
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f'--out {out}: cannot create it: {exc.strerror}') from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ValueError(f'--out {out}: not writable')
+
+
 def default_step_x(scenario: str) -> float:
     """Ground edge [m] in the middle of the gap between the first and second footholds."""
     gait = get_scenario(scenario).gait
@@ -126,9 +188,32 @@ def summarize_metrics(cell: Cell, metrics: dict[str, Any] | None, error: str = '
     return row
 
 
+class _Walks:
+    """The cells' running ``biped-walk`` processes, so that a stopped sweep stops them too."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.running: set[subprocess.Popen] = set()
+        self.stopped: int | None = None   # the signal that stopped the sweep
+
+    def stop(self, signum: int, _frame: Any = None) -> None:
+        """Signal handler: start no more cells, SIGTERM the running walks (each then stops
+        its nodes and closes its bag)."""
+        with self.lock:
+            self.stopped = signum
+            for proc in self.running:
+                if proc.poll() is None:
+                    proc.send_signal(signal.SIGTERM)
+
+
+_WALKS = _Walks()
+
+
 def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: float,
              extra_sets: Sequence[str] = (), env: dict[str, str] | None = None) -> dict:
     """Run one cell with ``biped-walk`` and return its summary row (never raises)."""
+    if _WALKS.stopped is not None:
+        return summarize_metrics(cell, None, 'not run: the sweep was stopped')
     cell_dir = out / 'cells' / cell.name
     cell_dir.mkdir(parents=True, exist_ok=True)
     argv = walk_argv(cell, scenario, duration, cell_dir / 'bag', step_x, extra_sets)
@@ -136,13 +221,22 @@ def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: floa
     with open(log, 'w') as fh:
         fh.write(' '.join(argv) + '\n')
         fh.flush()
-        proc = subprocess.run(argv, stdout=subprocess.PIPE, stderr=fh, text=True, env=env,
-                              stdin=subprocess.DEVNULL)
+        with _WALKS.lock:
+            if _WALKS.stopped is not None:
+                return summarize_metrics(cell, None, 'not run: the sweep was stopped')
+            proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=fh, text=True,
+                                    env=env, stdin=subprocess.DEVNULL)
+            _WALKS.running.add(proc)
+        try:
+            stdout, _ = proc.communicate()
+        finally:
+            with _WALKS.lock:
+                _WALKS.running.discard(proc)
     if proc.returncode != 0:
         tail = log.read_text(errors='replace').strip().splitlines()[-1:]
         return summarize_metrics(cell, None, f'exit {proc.returncode}: {" ".join(tail)}')
     try:
-        metrics = json.loads(proc.stdout)
+        metrics = json.loads(stdout)
     except ValueError:
         return summarize_metrics(cell, None, 'biped-walk printed no JSON metrics')
     (cell_dir / 'metrics.json').write_text(json.dumps(metrics, indent=1) + '\n')
@@ -273,19 +367,34 @@ def main(argv: list[str] | None = None) -> int:
         print(f'biped-sweep: error: --duration {args.duration}: must be in (0, 3600] s',
               file=sys.stderr)
         return 2
+    out = args.out or Path('sweeps') / time.strftime('%Y%m%d_%H%M%S')
+    # everything checkable is checked before anything is created: a bad option found by the
+    # first walk would leave a sweep directory of failed cells behind
     try:
         cells = grid(args.controllers, args.ground_offsets, args.pad_k_v, args.pad_alpha)
+        check_grid(cells, {'--controllers': args.controllers,
+                           '--ground-offsets': args.ground_offsets,
+                           '--pad-k-v': args.pad_k_v, '--pad-alpha': args.pad_alpha})
+        step_x = default_step_x(args.scenario) if args.step_x is None else args.step_x
+        check_sets(cells, args.scenario, args.duration, step_x, args.set)
+        check_out(out, cells)
     except ValueError as exc:
         print(f'biped-sweep: error: {exc}', file=sys.stderr)
         return 2
-    out = args.out or Path('sweeps') / time.strftime('%Y%m%d_%H%M%S')
-    if (out / 'sweep.json').exists():
-        print(f'biped-sweep: error: {out} holds a sweep already; choose another --out',
-              file=sys.stderr)
-        return 2
-    summary = run_sweep(cells, args.scenario, args.duration, out, args.workers, args.step_x,
-                        args.set, progress=not args.quiet)
+    # Ctrl-C reaches the walks through the terminal's process group; kill/timeout send
+    # SIGTERM to the sweep alone, which passes it on (the summary still covers every cell)
+    previous = {sig: signal.signal(sig, _WALKS.stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        summary = run_sweep(cells, args.scenario, args.duration, out, args.workers, step_x,
+                            args.set, progress=not args.quiet)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     ok = sum(bool(r['success']) for r in summary['cells'])
+    if _WALKS.stopped is not None:
+        print(f'biped-sweep: stopped ({signal.Signals(_WALKS.stopped).name}): {ok}/'
+              f"{len(cells)} cells succeeded; {out / 'summary.md'}", file=sys.stderr)
+        return 128 + _WALKS.stopped
     print(f"biped-sweep: {ok}/{len(cells)} cells succeeded in {summary['wall_s']} s wall "
           f"with {args.workers} worker(s); {out / 'summary.md'}, {out / 'sweep.png'}")
     return 0 if all(not r['error'] for r in summary['cells']) else 1

@@ -28,7 +28,7 @@ from typing import Any, NoReturn
 
 import yaml
 
-from biped_bringup.cli import finite_float
+from biped_bringup.cli import dir_location_error, finite_float
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
@@ -167,18 +167,13 @@ def walk_params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def check_bag_location(bag: Path) -> None:
-    """The bag directory can be created: it does not exist, its parent is (or can be made) a
-    writable directory. WalkError (a usage error) otherwise, before any process starts."""
+    """The bag directory can be created: it does not exist and its nearest existing ancestor
+    takes a new directory. WalkError (a usage error) otherwise, before any process starts."""
     if bag.exists():
         raise WalkError(f'{bag} exists already; choose another --bag', exit_code=2)
-    parent = bag.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise WalkError(f'--bag {bag}: cannot create {parent}: {exc.strerror}',
-                        exit_code=2) from None
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise WalkError(f'--bag {bag}: {parent} is not writable', exit_code=2)
+    problem = dir_location_error('--bag', bag)
+    if problem:
+        raise WalkError(problem, exit_code=2)
 
 
 def default_bag(scenario: str, controller: str) -> Path:
@@ -367,8 +362,17 @@ class Walk:
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
 
 
+def _interrupt(signum: int, _frame: Any) -> NoReturn:
+    # the first SIGINT or SIGTERM stops the run; a second one (Ctrl-C plus a sweep's SIGTERM)
+    # must not cut the nodes' shutdown short
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+    raise KeyboardInterrupt(signum)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point of ``biped-walk``."""
+    """Console entry point of ``biped-walk``; SIGINT and SIGTERM stop the nodes, write
+    run.yaml and exit 130 / 143."""
     args = build_parser().parse_args(argv)
     if not (0.0 < args.duration <= 3600.0):
         print(f'biped-walk: error: --duration {args.duration}: must be in (0, 3600] s',
@@ -392,6 +396,19 @@ def main(argv: list[str] | None = None) -> int:
     except WalkError as exc:
         print(f'biped-walk: error: {exc}', file=sys.stderr)
         return 2
+    # SIGTERM (kill, timeout, a sweep being stopped) stops the nodes as Ctrl-C does: they run in
+    # sessions of their own and would otherwise outlive biped-walk.
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args)
+    except KeyboardInterrupt as exc:   # once the nodes are stopped (the analysis): just exit
+        return 128 + (exc.args[0] if exc.args else signal.SIGINT)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _run(args: argparse.Namespace) -> int:
     walk = None
     try:
         walk = Walk(args)
@@ -406,12 +423,15 @@ def main(argv: list[str] | None = None) -> int:
             if not logs:
                 walk.remove_logs()
         return exc.exit_code
-    except KeyboardInterrupt:
-        print('biped-walk: interrupted, stopping the nodes', file=sys.stderr)
-        walk.stop()
-        walk.write_run_yaml()
-        walk.remove_logs()
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = exc.args[0] if exc.args else signal.SIGINT
+        print(f'biped-walk: interrupted ({signal.Signals(signum).name}), stopping the nodes',
+              file=sys.stderr)
+        if walk is not None:
+            walk.stop()
+            walk.write_run_yaml()
+            walk.remove_logs()
+        return 128 + signum
     walk.stop()
     walk.write_run_yaml()
     walk.remove_logs()
