@@ -76,3 +76,14 @@ def test_rclpy_s_own_parameters_are_not_unknown(ros_env):
                                                    'qos_overrides./clock.publisher.depth': 5,
                                                    'dt': 0.0}), ros_env)
     check_one_line(proc, "error: parameter 'dt' = 0.0: out of range")   # reached the values
+
+
+@pytest.mark.parametrize('exe', ['biped_sim_node', 'biped_gait_phase_node',
+                                 'biped_impedance_controller_node', 'biped-system'])
+@pytest.mark.parametrize('bad, expected', [
+    (['--bogus'], 'error: unknown ROS argument(s) after --ros-args: --bogus'),
+    (['-p'], "error: invalid ROS arguments: Couldn't parse trailing -p flag"),
+])
+def test_bad_ros_arguments_are_one_line_not_a_traceback(ros_env, exe, bad, expected):
+    proc = run_to_exit(exe, ['--ros-args', *bad], ros_env)
+    check_one_line(proc, f'{exe}: {expected}')

@@ -16,6 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
 from biped_bringup import bagio, cli, recorder
+from biped_common import main_ros
 
 SYSTEM = [sys.executable, '-m', 'biped_bringup.composed']
 
@@ -42,14 +43,14 @@ def test_regex_and_topic_name_types():
 
 
 def test_bad_ros_args_exit_2_with_one_line(capsys):
-    assert cli.argv_without_ros_args('t', ['t', '--x', '--ros-args', '-p', 'a:=1']) == \
+    assert main_ros.argv_without_ros_args('t', ['t', '--x', '--ros-args', '-p', 'a:=1']) == \
         ['t', '--x']
     for argv, text in ((['t', '--ros-args', '--bogus'], 'unknown ROS argument(s) after '
                                                         '--ros-args: --bogus'),
                        (['t', '--ros-args', '-p'], "invalid ROS arguments: Couldn't parse "
                                                    'trailing -p flag.')):
         with pytest.raises(SystemExit) as exc:
-            cli.argv_without_ros_args('t', argv)
+            main_ros.argv_without_ros_args('t', argv)
         assert exc.value.code == 2
         err = capsys.readouterr().err
         assert err.count('\n') == 1 and err.startswith('t: error: ') and text in err, err

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import ast
 import math
 import os
 import re
-import sys
 import tempfile
 from pathlib import Path
 
@@ -84,32 +82,6 @@ def topic_name(text: str) -> str:
         raise argparse.ArgumentTypeError(
             f'{text!r} is not a valid topic name ({reason})') from None
     return name
-
-
-def argv_without_ros_args(prog: str, argv: list[str]) -> list[str]:
-    """``argv`` minus its ROS arguments; bad ROS arguments exit 2 with one line.
-
-    rcl parses them here already (``remove_ros_args``), so checking now also keeps
-    ``rclpy.init`` from failing later with ``UnknownROSArgsError`` /
-    ``RCLInvalidROSArgsError`` tracebacks.
-    """
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    from rclpy.utilities import remove_ros_args
-    try:
-        return remove_ros_args(argv)
-    except _rclpy.UnknownROSArgsError as err:
-        # str(err) is the list's repr, e.g. "['--bogus']"
-        try:
-            unknown = ' '.join(ast.literal_eval(str(err)))
-        except (ValueError, SyntaxError, TypeError):
-            unknown = str(err)
-        msg = f'unknown ROS argument(s) after --ros-args: {unknown}'
-    except _rclpy.RCLInvalidROSArgsError as err:
-        # drop rcl's ", at /path/file.c:123" source locations and its own prefix
-        text = re.sub(r', at \S+:\d+', '', str(err).splitlines()[0])
-        msg = 'invalid ROS arguments: ' + text.removeprefix('Failed to parse ROS arguments: ')
-    print(f'{prog}: error: {msg}', file=sys.stderr)
-    raise SystemExit(2)
 
 
 def _oserror_text(err: OSError) -> str:

@@ -37,12 +37,12 @@ from typing import Callable, Sequence
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
 from biped_bringup.cli import topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
-from biped_common.main_ros import freeze_heap, make_executor, wait_for_acks
+from biped_common.main_ros import (argv_without_ros_args, freeze_heap, make_executor,
+                                   wait_for_acks)
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
@@ -225,7 +225,7 @@ def _spin(ex, bus: intra.IntraProcess | None) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Console entry point of ``biped-system``."""
     argv = list(sys.argv if argv is None else argv)
-    ns = build_parser().parse_args(remove_ros_args(argv)[1:])
+    ns = build_parser().parse_args(argv_without_ros_args('biped-system', argv)[1:])
     try:
         keys = parse_nodes(ns.nodes)
         record = recorder_args(ns)

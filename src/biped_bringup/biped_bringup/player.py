@@ -20,9 +20,10 @@ from pathlib import Path
 from typing import Any
 
 from biped_common.dds import use_fastdds_profiles
+from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
-from .cli import MAX_WAIT_S, QOS_DEPTH_MAX, argv_without_ros_args, finite_float, range_error
+from .cli import MAX_WAIT_S, QOS_DEPTH_MAX, finite_float, range_error
 
 CLOCK = '/clock'
 

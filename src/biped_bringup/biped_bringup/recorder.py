@@ -32,10 +32,11 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from biped_common.dds import use_fastdds_profiles
+from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
 from .cli import (
-    MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, argv_without_ros_args, dir_location_error,
+    MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, dir_location_error,
     file_location_error, finite_float, range_error, regex, topic_name,
 )
 

@@ -13,16 +13,21 @@ ignores SIGTERM, so the loop below calls ``spin_once(timeout_sec=0.1)`` instead.
 
 from __future__ import annotations
 
+import ast
 import gc
+import re
 import signal
 import sys
 import time
+from pathlib import Path
 from typing import Callable, Sequence
 
 import rclpy
 from rclpy.logging import get_logger
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
 
 from biped_common.dds import use_fastdds_profiles
 from biped_common.params_ros import ParameterError, exit_on_parameter_error
@@ -97,6 +102,30 @@ def make_executor(kind: str = 'events'):
     raise ValueError(f"unknown executor kind '{kind}' (expected 'events' or 'single')")
 
 
+def argv_without_ros_args(prog: str, argv: list[str]) -> list[str]:
+    """``argv`` minus its ROS arguments; bad ROS arguments exit 2 with one line
+    (``<prog>: error: unknown ROS argument(s) after --ros-args: --bogus``).
+
+    rcl parses them here already (``remove_ros_args``), so checking before ``rclpy.init``
+    keeps it from failing with ``UnknownROSArgsError`` / ``RCLError`` tracebacks.
+    """
+    try:
+        return remove_ros_args(argv)
+    except _rclpy.UnknownROSArgsError as err:
+        # str(err) is the list's repr, e.g. "['--bogus']"
+        try:
+            unknown = ' '.join(ast.literal_eval(str(err)))
+        except (ValueError, SyntaxError, TypeError):
+            unknown = str(err)
+        msg = f'unknown ROS argument(s) after --ros-args: {unknown}'
+    except _rclpy.RCLInvalidROSArgsError as err:
+        # drop rcl's ", at /path/file.c:123" source locations and its own prefix
+        text = re.sub(r', at \S+:\d+', '', str(err).splitlines()[0])
+        msg = 'invalid ROS arguments: ' + text.removeprefix('Failed to parse ROS arguments: ')
+    print(f'{prog}: error: {msg}', file=sys.stderr)
+    raise SystemExit(2)
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
              executor: str = 'events') -> int:
     """Create the node with ``factory`` and spin it until shutdown or its ``done`` future.
@@ -106,8 +135,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     The process loads the system's Fast DDS profile unless the user chose one
     (:func:`biped_common.dds.use_fastdds_profiles`).
     """
+    argv = list(args) if args is not None else sys.argv
+    argv_without_ros_args(Path(argv[0]).name if argv else 'node', argv)
     profile = use_fastdds_profiles()
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    rclpy.init(args=argv)
     if profile is not None:
         get_logger('biped_common').debug(f'Fast DDS profile: {profile}')
     node = None
