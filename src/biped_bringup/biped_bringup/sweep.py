@@ -85,9 +85,9 @@ def grid(controllers: Sequence[str], offsets: Sequence[float], k_vs: Sequence[fl
 
 def check_grid(cells: Sequence[Cell], axes: dict[str, Sequence[Any]]) -> None:
     """ValueError naming a value given twice on one axis (``axes``: option -> values, in the
-    order of the Cell fields), or two
-    cells whose directory names coincide (values closer than the name's rounding): both cells
-    would write one ``cells/<name>`` directory and one walk would find the other's bag."""
+    order of the Cell fields), or two cells whose directory names coincide (values closer than
+    the name's rounding): both would write one ``cells/<name>`` directory and one walk would
+    find the other's bag."""
     for option, values in axes.items():
         seen: list[Any] = []
         for v in values:

@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import rclpy
-from rclpy.logging import get_logger
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
