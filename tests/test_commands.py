@@ -24,6 +24,9 @@ def test_realtime_takes_every_newer_command_and_never_goes_back():
     assert judge_command('realtime', 3 * MS, 5 * MS, 2 * MS) is Verdict.TAKE
     assert judge_command('realtime', 2 * MS, 5 * MS, 2 * MS) is Verdict.STALE   # re-sent
     assert judge_command('realtime', 1 * MS, 5 * MS, 2 * MS) is Verdict.STALE   # delayed
+    # a stamp of a state not published yet: taken, it would make every real command stale
+    assert judge_command('realtime', 6 * MS, 5 * MS, 2 * MS) is Verdict.STALE
+    assert judge_command('realtime', 2**31 * 10**9, 5 * MS, None) is Verdict.STALE
 
 
 def test_an_unknown_mode_is_an_error_naming_it():

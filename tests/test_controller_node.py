@@ -111,13 +111,21 @@ def test_undecodable_inputs_are_invalid_inputs_not_crashes(ros_env, tmp_path):
         # step 2: garbage without a stamp on a wrench topic (counted, dropped), then the step
         rig.pubs['left_wrench'].publish(b'\x00\x01\x00\x00\x07')
         rig.pubs['gait_phase'].publish(b'\x00\x01')
+        # stamps that are no simulation time (rclpy's Time refused them: the node died)
+        before_zero = JointState(name=list(JOINT_NAMES), position=[0.0] * 6,
+                                 velocity=[0.0] * 6, effort=[0.0] * 6)
+        before_zero.header.stamp.sec = -5
+        rig.pubs['joint_states'].publish(before_zero)
+        bad_nanosec = DiagnosticArray()
+        bad_nanosec.header.stamp.nanosec = 4_000_000_000
+        rig.pubs['gait_phase'].publish(bad_nanosec)
         p.spin_for(0.5)   # other topics than the step's: let them arrive first
         rig.send(standing_inputs(2 * MS))
         second = rig.command(2 * MS)
         assert all(math.isfinite(e) for e in second.effort) and any(second.effort)
         # (the status after the third command: others, e.g. one of a state-silence episode
         # while this test waits, carry the counts of their own moment)
-        p.spin_until(lambda: rig.counts().get('invalid_inputs') == '3'
+        p.spin_until(lambda: rig.counts().get('invalid_inputs') == '5'
                      and rig.counts().get('commands') == '3', 5.0, 'counted', [node])
         assert node.poll() is None
         log = node.stderr()

@@ -53,6 +53,10 @@ def test_replayed_force_trace(ros_env, tmp_path):
             if k == 130:  # bytes that are no JointState: ignored, nothing answered
                 pub.publish(b'\x00\x01\x00\x00' + bytes(20))
                 pub.publish(contacts_raw[:-4])   # DDS pads to 4 bytes: cut a word
+                for sec, nanosec in ((-5, 0), (0, 4_000_000_000)):   # no simulation time
+                    bad = contacts_msg(k * MS, 80.0, 80.0)
+                    bad.header.stamp.sec, bad.header.stamp.nanosec = sec, nanosec
+                    pub.publish(bad)
             if k == 120:
                 pub.publish(contacts_msg(k * MS, 80.0, 80.0))       # repeated stamp
                 p.spin_until(lambda: len(phases) == k + 2, 5.0, 'answer to repeat', [node])

@@ -87,3 +87,26 @@ def test_rclpy_s_own_parameters_are_not_unknown(ros_env):
 def test_bad_ros_arguments_are_one_line_not_a_traceback(ros_env, exe, bad, expected):
     proc = run_to_exit(exe, ['--ros-args', *bad], ros_env)
     check_one_line(proc, f'{exe}: {expected}')
+
+
+@pytest.mark.parametrize('exe, args, expected', [
+    # rclpy's Node checks use_sim_time itself (it raised out of the node's constructor)
+    ('biped_sim_node', ['--ros-args', '-p', 'use_sim_time:=1'],
+     "error: parameter 'use_sim_time': Trying to set parameter 'use_sim_time' to '1'"),
+    ('biped-system', ['--ros-args', '-p', 'use_sim_time:=abc'],
+     "error: parameter 'use_sim_time': Trying to set parameter 'use_sim_time' to 'abc'"),
+    # each gait value in range, together out of the legs' reach (was an UnreachableError)
+    ('biped_impedance_controller_node', ['--ros-args', '-p', 'gait.hip_height_m:=0.66'],
+     "error: parameter 'gait.hip_height_m' = 0.66: the planned gait is out of the legs' reach"),
+    # a node takes ROS arguments only (a simulator given --duration 1 ran for ever)
+    ('biped_sim_node', ['--duration', '1'],
+     'biped_sim_node: error: unexpected argument(s) --duration 1: a node takes ROS arguments'),
+])
+def test_what_rclpy_or_the_plan_rejects_is_one_line_too(ros_env, exe, args, expected):
+    check_one_line(run_to_exit(exe, args, ros_env), expected)
+
+
+def test_a_node_s_help_says_how_to_set_its_parameters(ros_env):
+    proc = run_to_exit('biped_gait_phase_node', ['--help'], ros_env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith('usage: biped_gait_phase_node [--ros-args')

@@ -233,8 +233,9 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
         # state 0 on both topics (republished until a command comes) before the command
         p.spin_until(lambda: states and contacts and pub.get_subscription_count() > 0,
                      10.0, 'sim up', [sim])
-        # one command, any stamp: realtime starts on it and holds it
-        pub.publish(fill_joint_state(JointState(), 12345, JOINT_NAMES, effort=[2.0] * 6))
+        # one command, the answer to state 0: realtime starts on it and holds it (a command
+        # stamped after the latest state answers no state and is stale: test_commands.py)
+        pub.publish(fill_joint_state(JointState(), 0, JOINT_NAMES, effort=[2.0] * 6))
         t0 = time.monotonic()
         rc = None
         while rc is None and time.monotonic() - t0 < 15.0:

@@ -41,9 +41,9 @@ from rclpy.node import Node
 from biped_bringup.cli import topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
-from biped_common.main_ros import (argv_without_ros_args, freeze_heap, make_executor,
+from biped_common.main_ros import (BAD_PARAMETER_ERRORS, argv_without_ros_args,
+                                   exit_on_bad_parameter, freeze_heap, make_executor,
                                    wait_for_acks)
-from biped_common.params_ros import ParameterError, exit_on_parameter_error
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
 NODE_ORDER = ('gait_phase', 'controller', 'sim')
@@ -143,11 +143,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
         try:
             for factory in factories:
                 nodes.append(factory())
-        except ParameterError as exc:
+        except BAD_PARAMETER_ERRORS as exc:
             for node in nodes:
                 node.destroy_node()
             rclpy.try_shutdown()
-            exit_on_parameter_error(exc)
+            exit_on_bad_parameter(exc)
         if record is not None:
             from biped_bringup.bagio import BagError
             from biped_bringup.recorder import Recorder, drain as drain_recorder

@@ -42,6 +42,18 @@ def stamp_to_ns(stamp: Any) -> int:
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
 
 
+def checked_stamp_ns(stamp: Any) -> int:
+    """:func:`stamp_to_ns` of an input's ``header.stamp``, MessageError unless it is a valid
+    simulation time: ``nanosec`` in [0, 1e9) and not before t = 0 (rclpy's Time refuses a
+    negative one, which took the node down)."""
+    sec, nanosec = int(stamp.sec), int(stamp.nanosec)
+    if not 0 <= nanosec < NS_PER_S:
+        raise MessageError(f'header.stamp.nanosec = {nanosec} is not in [0, 1e9)')
+    if sec < 0:
+        raise MessageError(f'header.stamp.sec = {sec} is before t = 0')
+    return sec * NS_PER_S + nanosec
+
+
 def stamp_to_sec(stamp: Any) -> float:
     """builtin_interfaces/Time -> seconds (one correctly rounded division: 150 ms -> 0.15)."""
     return stamp_to_ns(stamp) / NS_PER_S

@@ -20,9 +20,10 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, NoReturn, Sequence
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.logging import get_logger
@@ -30,7 +31,8 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from biped_common.dds import use_fastdds_profiles
-from biped_common.params_ros import ParameterError, exit_on_parameter_error
+from biped_common.params_ros import (EXIT_BAD_PARAMETER, ParameterError,
+                                     exit_on_parameter_error)
 
 
 #: longest total wait for subscribers' acknowledgements when a node finishes by itself [s]
@@ -126,17 +128,59 @@ def argv_without_ros_args(prog: str, argv: list[str]) -> list[str]:
     raise SystemExit(2)
 
 
+#: what creating a node raises for a bad parameter: ours, and rclpy's own ``Node`` checks
+#: (``use_sim_time:=1`` is an ``InvalidParameterTypeException``)
+BAD_PARAMETER_ERRORS = (ParameterError, ParameterException)
+
+
+def exit_on_bad_parameter(exc: ParameterError | ParameterException) -> NoReturn:
+    """One line on stderr, exit code 2 (no traceback), for either kind of
+    :data:`BAD_PARAMETER_ERRORS`."""
+    if isinstance(exc, ParameterError):
+        exit_on_parameter_error(exc)
+    # rclpy's text is "<what>: <name>"; name first, as in ParameterError's line
+    what, _, name = str(exc).rpartition(': ')
+    print(f"error: parameter '{name}': {what}", file=sys.stderr, flush=True)
+    raise SystemExit(EXIT_BAD_PARAMETER)
+
+
+def create_node(factory: Callable[[], Node]) -> Node:
+    """``factory()``; a bad parameter exits 2 with one line (:func:`exit_on_bad_parameter`)."""
+    try:
+        return factory()
+    except BAD_PARAMETER_ERRORS as exc:
+        exit_on_bad_parameter(exc)
+
+
+def _reject_plain_arguments(argv: list[str]) -> None:
+    """A node takes only ROS arguments: ``--help`` prints how to pass them, anything else
+    exits 2 (a simulator started by ``biped_sim_node --duration 1`` ran for ever)."""
+    prog = Path(argv[0]).name if argv else 'node'
+    rest = argv_without_ros_args(prog, argv)[1:]
+    if not rest:
+        return
+    if rest in (['-h'], ['--help']):
+        print(f'usage: {prog} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE ...]]\n'
+              'A ROS 2 node: its parameters are set with ROS arguments (the shipped defaults are '
+              "in config/<node>.yaml; 'ros2 param describe' documents each one).")
+        raise SystemExit(0)
+    print(f'{prog}: error: unexpected argument(s) {" ".join(rest)}: a node takes ROS '
+          'arguments only (--ros-args -p NAME:=VALUE, --params-file FILE)', file=sys.stderr)
+    raise SystemExit(2)
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
              executor: str = 'events') -> int:
     """Create the node with ``factory`` and spin it until shutdown or its ``done`` future.
 
-    Returns the exit code (0 unless the node's ``done`` future says otherwise); a
-    :class:`ParameterError` raised by the factory exits with code 2 and one line on stderr.
+    Returns the exit code (0 unless the node's ``done`` future says otherwise); a bad
+    parameter exits with code 2 and one line on stderr (:func:`create_node`), and so do
+    arguments that are not ROS arguments (``--help`` prints how to pass them).
     The process loads the system's Fast DDS profile unless the user chose one
     (:func:`biped_common.dds.use_fastdds_profiles`).
     """
     argv = list(args) if args is not None else sys.argv
-    argv_without_ros_args(Path(argv[0]).name if argv else 'node', argv)
+    _reject_plain_arguments(argv)
     profile = use_fastdds_profiles()
     rclpy.init(args=argv)
     if profile is not None:
@@ -144,10 +188,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     node = None
     code = 0
     try:
-        try:
-            node = factory()
-        except ParameterError as exc:
-            exit_on_parameter_error(exc)
+        node = create_node(factory)
         ex = make_executor(executor)
         ex.add_node(node)
         freeze_heap()

@@ -29,7 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
-from biped_common.conversions import MessageError, foot_loads, set_stamp, stamp_to_ns
+from biped_common.conversions import MessageError, checked_stamp_ns, foot_loads, set_stamp
 from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
@@ -135,7 +135,12 @@ class GaitPhaseNode(Node):
         self._on_contacts(msg)
 
     def _on_contacts(self, msg: JointState) -> None:
-        ns = stamp_to_ns(msg.header.stamp)
+        try:
+            ns = checked_stamp_ns(msg.header.stamp)
+        except MessageError as exc:
+            self.get_logger().warning(f'/foot_contacts sample ignored: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
         now = time.monotonic()
         silent = math.inf if self._last_wall is None else now - self._last_wall
         self._last_wall = now

@@ -50,17 +50,19 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
-from biped_common.conversions import (MessageError, controller_measurements, fill_joint_state,
-                                      stamp_to_ns)
+from biped_common.conversions import (MessageError, checked_stamp_ns, controller_measurements,
+                                      fill_joint_state)
 from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
-    ParamSpec, build_dataclass, declare_parameters, default_use_sim_time, specs_for_dataclass,
+    ParameterError, ParamSpec, build_dataclass, declare_parameters, default_use_sim_time,
+    specs_for_dataclass,
 )
 from biped_common.qos_ros import (
     LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
 )
 from biped_common.stamp_clock_ros import StampClock
+from biped_model.kinematics import UnreachableError
 from biped_model.params import JOINT_NAMES
 
 from biped_impedance_controller.controller import (
@@ -227,7 +229,13 @@ class ControllerNode(Node):
         self.values = values
         self.status_period = int(values['status_period_steps'])
         self.fast_cdr: bool = values['fast_cdr']
-        self.controller = WalkingController(self.params, self.gait)
+        try:
+            self.controller = WalkingController(self.params, self.gait)
+        except UnreachableError as exc:
+            # each gait value is in range, but together they plan feet out of the legs' reach
+            raise ParameterError('gait.hip_height_m', self.gait.hip_height_m,
+                                 f'the planned gait is out of the legs\' reach with these gait '
+                                 f'parameters ({exc})') from None
         self.steps = StepAssembler(_INPUTS, 'gait_phase', int(values['max_pending_steps']))
         self.counts = {'commands': 0, 'incomplete_dropped': 0, 'late_inputs': 0,
                        'invalid_inputs': 0, 'compute_errors': 0, 'state_timeouts': 0,
@@ -301,7 +309,12 @@ class ControllerNode(Node):
         self._on_input(kind, msg)
 
     def _on_input(self, kind: str, msg: Any) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            stamp = checked_stamp_ns(msg.header.stamp)
+        except MessageError as exc:   # no step to match it to: count it, nothing else
+            self.counts['invalid_inputs'] += 1
+            self._warn(f'{kind}: message dropped, {exc}')
+            return
         now = time.monotonic()
         silent = now - self._last_input_wall
         self._last_input_wall = now

@@ -41,13 +41,16 @@ def judge_command(mode: str, stamp_ns: int, state_ns: int, latest_ns: int | None
     Verdict
         Lockstep: STEP if ``stamp_ns == state_ns``, else STALE (a second answer to a
         re-published state 0, a late answer to an earlier state). Realtime: TAKE if the command
-        is newer than ``latest_ns``, else STALE (delayed or re-sent behind a newer one: the
-        simulator never goes back to it).
+        is newer than ``latest_ns`` and answers a state already published (``<= state_ns``),
+        else STALE: delayed or re-sent behind a newer one (the simulator never goes back to
+        it), or stamped in the future, which no controller can answer (taken, one such
+        command would make every real one stale).
     """
     if mode == 'lockstep':
         return Verdict.STEP if stamp_ns == state_ns else Verdict.STALE
     if mode == 'realtime':
-        return Verdict.TAKE if latest_ns is None or stamp_ns > latest_ns else Verdict.STALE
+        newer = latest_ns is None or stamp_ns > latest_ns
+        return Verdict.TAKE if newer and stamp_ns <= state_ns else Verdict.STALE
     raise ValueError(f"mode '{mode}': expected 'lockstep' or 'realtime'")
 
 

@@ -25,7 +25,8 @@ Modes
     answering the state before it is a *missed deadline* (counted); the latest valid command is
     then held, for at most ``realtime_max_hold_steps`` control periods of stamp age (0 = no
     bound), after which the fallback applies until a fresh command arrives. A command older than
-    the latest one (delayed on the way) is counted stale and never applied. No command at all
+    the latest one (delayed on the way), or stamped after the latest state (it answers no
+    state), is counted stale and never applied. No command at all
     for ``command_timeout`` wall seconds is a loss as in lockstep. Like lockstep it starts when
     the first command arrives, unless ``realtime_wait_for_command`` is false.
 
@@ -72,8 +73,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
-from biped_common.conversions import (MessageError, fill_odom, fill_wrench, key_values,
-                                      pitch_to_quaternion, set_stamp, stamp_to_ns,
+from biped_common.conversions import (MessageError, checked_stamp_ns, fill_odom, fill_wrench,
+                                      key_values, pitch_to_quaternion, set_stamp,
                                       validate_joint_command, world_to_base_velocity)
 from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription, send,
                                     subscriber_count)
@@ -366,7 +367,11 @@ class SimNode(Node):
         if tau is None:
             self._reject_command(why)
             return
-        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            stamp = checked_stamp_ns(msg.header.stamp)
+        except MessageError as exc:
+            self._reject_command(str(exc))
+            return
         verdict = judge_command(self.mode, stamp, self.k * self.period_ns, self._cmd_ns)
         if verdict is Verdict.STALE:
             self.counters['stale_commands'] += 1
