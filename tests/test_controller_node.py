@@ -85,9 +85,11 @@ class Rig:
         return diagnostic_values(self.status[-1].status[0]) if self.status else {}
 
 
-def controller(ros_env, tmp_path, fast_cdr: bool = True) -> NodeProcess:
+def controller(ros_env, tmp_path, fast_cdr: bool = True,
+               state_timeout_s: float = 30.0) -> NodeProcess:
     # (the probe feeds steps seconds apart: no state-silence episode in between)
-    args = ros_args({'status_period_steps': 1, 'fast_cdr': fast_cdr, 'state_timeout_s': 30.0},
+    args = ros_args({'status_period_steps': 1, 'fast_cdr': fast_cdr,
+                     'state_timeout_s': state_timeout_s},
                     CONFIG / 'biped_impedance_controller.yaml')
     return NodeProcess('biped_impedance_controller_node', args, ros_env, tmp_path)
 
@@ -143,3 +145,25 @@ def test_rclpy_message_path_answers_the_same(ros_env, tmp_path):
             answers.append(np.array(rig.command(0).effort))
             assert rig.counts().get('invalid_inputs', '0') == '0'
     assert answers[0].tobytes() == answers[1].tobytes()
+
+
+def test_one_step_stamped_in_the_future_does_not_wedge_the_controller(ros_env, tmp_path):
+    """Behind a step stamped 10^6 s every real input is late; after state_timeout_s of only
+    late inputs the controller starts a new run on the real stamps, as after a restart."""
+    import time
+    with controller(ros_env, tmp_path, state_timeout_s=0.3) as node, RosProbe(ros_env) as p:
+        rig = Rig(p, node)
+        rig.send(standing_inputs(0))
+        rig.command(0)
+        rig.send(standing_inputs(10**15))
+        rig.command(10**15)
+        deadline = time.monotonic() + 10.0
+        k = 1
+        while not any(0 < stamp_ns(m) < 10**15 for m in rig.commands):
+            assert time.monotonic() < deadline and node.poll() is None, node.stderr()
+            rig.send(standing_inputs(k * MS))
+            k += 1
+            p.spin_for(0.02)
+        log = node.stderr()
+    assert 'arrived after that step was answered' in log and 'simulator restarted' in log
+    assert 'Traceback' not in log

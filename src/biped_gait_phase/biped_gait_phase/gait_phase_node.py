@@ -142,11 +142,9 @@ class GaitPhaseNode(Node):
                                       throttle_duration_sec=1.0)
             return
         now = time.monotonic()
+        # since the last *accepted* sample: a stream of rejected ones (all behind one sample
+        # stamped in the future, say) is no sign of life and ends in a restart
         silent = math.inf if self._last_wall is None else now - self._last_wall
-        self._last_wall = now
-        if self._lost:
-            self._lost = False
-            self.get_logger().info(f'/foot_contacts are back (t = {ns / 1e9:.3f} s)')
         if self._last_ns is not None and ns < self._last_ns and (
                 ns == 0 or silent >= self._state_timeout):
             self.restarts += 1
@@ -174,6 +172,10 @@ class GaitPhaseNode(Node):
                 throttle_duration_sec=1.0)
             return
         self._last_ns = ns
+        self._last_wall = now
+        if self._lost:
+            self._lost = False
+            self.get_logger().info(f'/foot_contacts are back (t = {ns / 1e9:.3f} s)')
         if not (math.isfinite(left) and math.isfinite(right)):
             self.get_logger().warning(
                 f'non-finite foot load ignored ({self.detector.stats.nan_loads} so far)',

@@ -316,8 +316,9 @@ class ControllerNode(Node):
             self._warn(f'{kind}: message dropped, {exc}')
             return
         now = time.monotonic()
+        # since the last input that was not late: a stream of late ones (all behind one step
+        # stamped in the future, say) is no sign of life and ends in a restart
         silent = now - self._last_input_wall
-        self._last_input_wall = now
         if kind == 'joint_states':
             self._last_state_wall = now
             self.sim_clock.advance(stamp)
@@ -336,9 +337,12 @@ class ControllerNode(Node):
                                           else ''))
         offered = self.steps.offer(kind, stamp, msg, now, self._phase_lost)
         if offered.late:
+            if stamp == self.steps.last_done_ns:   # the answered state again (state 0 is
+                self._last_input_wall = now        # re-published at start-up): alive
             self.counts['late_inputs'] += 1
             self._warn(f'{kind} stamped {stamp} ns arrived after that step was answered')
             return
+        self._last_input_wall = now
         self._count_dropped(offered.dropped)
         if offered.step is not None:
             self._step(*offered.step)
