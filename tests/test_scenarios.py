@@ -89,7 +89,13 @@ def test_bad_set_is_a_usage_error_before_anything_starts(capsys):
                   "(expected sim, controller, gait_phase)\n"
 
 
-def test_a_value_a_node_rejects_is_a_usage_error_too(tmp_path):
+@pytest.mark.parametrize('item, line', [
+    ('controller:mode:=bogus', "controller: parameter 'mode' = 'bogus': "),
+    # a value of another type than the shipped YAML's: rcl silently kept the shipped value
+    # when it came in a second params file, so each node gets one merged file
+    ('sim:torque_limit:=abc', "sim: parameter 'torque_limit' = 'abc': expected a double"),
+])
+def test_a_value_a_node_rejects_is_a_usage_error_too(tmp_path, item, line):
     """The node finds the bad value (it owns the parameter's range); biped-walk passes its
     one line on and exits 2, like a bad option."""
     import subprocess
@@ -99,10 +105,10 @@ def test_a_value_a_node_rejects_is_a_usage_error_too(tmp_path):
     from biped_common.dds import allocate_domain_id, isolated_env
     walk = Path(sys.executable).parent / 'biped-walk'
     res = subprocess.run([str(walk), '--no-record', '--quiet', '--duration', '0.2', '--set',
-                          'controller:mode:=bogus'], env=isolated_env(allocate_domain_id()),
+                          item], env=isolated_env(allocate_domain_id()),
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
-        "biped-walk: error: controller: parameter 'mode' = 'bogus': "), res.stderr
+        "biped-walk: error: " + line), res.stderr
     assert 'Traceback' not in res.stderr and list(tmp_path.iterdir()) == []

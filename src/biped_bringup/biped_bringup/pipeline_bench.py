@@ -229,7 +229,7 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
                 if self.records_in_process(layout == 'composed'):
                     return None   # recorded inside the composed process, as biped-walk does
                 return super()._start(key, node_argv)
-            # walk.py's node argv: exe --ros-args --params-file <node yaml> --params-file <scen>
+            # walk.py's node argv: exe --ros-args --params-file <node yaml with the run's values>
             files = node_argv[node_argv.index('--ros-args') + 1:][1::2]
             key_run = key
             if layout == 'composed':

@@ -158,6 +158,18 @@ def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
         block[leaf] = _yaml_scalar(item, value)
 
 
+def _merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` laid on top, mappings merged key by key (as rcl merges params
+    files), anything else replaced."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
 def walk_params(args: argparse.Namespace) -> dict[str, Any]:
     """The scenario's parameter overrides with the ``--set`` items merged in (WalkError)."""
     params = scenario_params(get_scenario(args.scenario), args.controller, args.duration,
@@ -211,16 +223,29 @@ class Walk:
             return ''
         return ' | '.join(text[-lines:])
 
-    def _node_argv(self, key: str, node_yaml: str, overrides: Path) -> list[str]:
+    def _params_file(self, node_yaml: str) -> Path:
+        """``config/<node_yaml>`` with this run's overrides merged in, as one file.
+
+        One file, not the shipped one plus an overrides file: rcl silently keeps the first
+        file's value when a later file gives the same parameter another type
+        (``--set sim:torque_limit:=abc`` ran on 150.0), where a single file's wrong type is
+        the node's one-line error.
+        """
+        shipped = yaml.safe_load((config_dir() / node_yaml).read_text()) or {}
+        merged = {node: _merged(block, self.params.get(node) or {})
+                  for node, block in shipped.items()}
+        path = self.tmp / node_yaml
+        path.write_text(yaml.safe_dump(merged, sort_keys=False))
+        return path
+
+    def _node_argv(self, key: str, node_yaml: str) -> list[str]:
         return [find_executable(key), '--ros-args', '--params-file',
-                str(config_dir() / node_yaml), '--params-file', str(overrides)]
+                str(self._params_file(node_yaml))]
 
     def start(self) -> None:
         if self.bag is not None:
             check_bag_location(self.bag)
         params = walk_params(self.args)
-        overrides = self.tmp / 'scenario.yaml'
-        overrides.write_text(yaml.safe_dump(params, sort_keys=False))
         self.params = params
         if self.bag is not None:
             # The simulator holds its first state until the recorder (2nd subscriber) listens.
@@ -230,7 +255,6 @@ class Walk:
                 'ros__parameters']['min_command_readers'] = 2
             params.setdefault('biped_gait_phase', {'ros__parameters': {}})[
                 'ros__parameters']['min_phase_readers'] = 2
-            overrides.write_text(yaml.safe_dump(params, sort_keys=False))
         record_in_process = self.records_in_process(self.args.composed)
         if self.bag is not None and not record_in_process:
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
@@ -242,23 +266,20 @@ class Walk:
             # One process, one executor; the key 'sim' keeps progress and exit handling. With
             # the loop handed over in the process, the recorder runs there too: it takes the
             # loop topics as they are published instead of being a remote DDS reader of each.
-            cfg = config_dir()
+            files = [self._params_file(f'{name}.yaml') for name in
+                     ('biped_sim', 'biped_gait_phase', 'biped_impedance_controller')]
             self._start('sim', [find_executable('composed'),
                                 *([] if self.args.intra_process else ['--no-intra-process']),
                                 *(self.record_options() if record_in_process else []),
                                 '--ros-args',
-                                '--params-file', str(cfg / 'biped_sim.yaml'),
-                                '--params-file', str(cfg / 'biped_gait_phase.yaml'),
-                                '--params-file', str(cfg / 'biped_impedance_controller.yaml'),
-                                '--params-file', str(overrides)])
+                                *(arg for f in files for arg in ('--params-file', str(f)))])
             return
-        self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml',
-                                                  overrides))
+        self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml'))
         self._start('controller', self._node_argv('controller',
-                                                  'biped_impedance_controller.yaml', overrides))
+                                                  'biped_impedance_controller.yaml'))
         # The recorder subscribes to topics as they appear; give it the subscribers' head start.
         time.sleep(0.5)
-        self._start('sim', self._node_argv('sim', 'biped_sim.yaml', overrides))
+        self._start('sim', self._node_argv('sim', 'biped_sim.yaml'))
 
     def records_in_process(self, composed: bool) -> bool:
         """Whether this walk's bag is recorded inside a composed process (``--composed``
