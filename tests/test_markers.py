@@ -221,3 +221,51 @@ def test_node_rejects_a_bad_parameter_with_one_line(ros_env):
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert lines[-1].startswith("error: parameter 'publish_every' = 0"), res.stderr
     assert 'Traceback' not in res.stderr
+
+
+def test_node_skips_absurd_states_and_stays_up(ros_env, tmp_path):
+    """1e308 joint angles took the node down (math domain error in the kinematics) and NaN
+    ones were drawn as NaN points: both are skipped with a warning."""
+    from nav_msgs.msg import Odometry
+    from ros_helpers import NodeProcess, RosProbe, reliable, ros_args, stamp_ns
+    from sensor_msgs.msg import JointState
+    from visualization_msgs.msg import MarkerArray
+
+    from biped_common import topics
+    from biped_common.conversions import fill_joint_state, fill_odom
+    from biped_model.params import JOINT_NAMES
+
+    def send(pubs, ns: int, angle: float) -> None:
+        pubs[0].publish(fill_joint_state(JointState(), ns, JOINT_NAMES, position=[angle] * 6,
+                                         velocity=[0.0] * 6, effort=[0.0] * 6))
+        pubs[1].publish(fill_odom(Odometry(), ns, 'odom', 'base_link', (0.0, 0.58, 0.0),
+                                  (0.0, 0.0, 0.0)))
+        pubs[2].publish(fill_joint_state(JointState(), ns, topics.CONTACT_POINT_NAMES,
+                                         position=[0.0] * 4, velocity=[0.0] * 4,
+                                         effort=[0.0] * 4))
+
+    with NodeProcess('biped_markers_node', ros_args({'publish_every': 1}), ros_env,
+                     tmp_path) as node, RosProbe(ros_env) as p:
+        markers = p.collect('/robot_markers', MarkerArray, reliable())
+        pubs = [p.node.create_publisher(t, topic, reliable()) for topic, t in (
+            (topics.JOINT_STATES, JointState), (topics.GROUND_TRUTH_ODOM, Odometry),
+            (topics.FOOT_CONTACTS, JointState))]
+        p.spin_until(lambda: all(pub.get_subscription_count() for pub in pubs), 20.0,
+                     'the node to subscribe', [node])
+        p.spin_for(0.5)   # matched here; the (best-effort) reader's side of discovery too
+        # (best-effort input: a sample may be lost, so each kind is sent until it showed)
+        good: set[int] = set()
+        k = 0
+        deadline = time.monotonic() + 20.0
+        while not ('non-finite or absurd values' in node.stderr() and markers):
+            assert time.monotonic() < deadline and node.poll() is None, node.stderr()
+            k += 3
+            send(pubs, k * 1_000_000, 1.0e308)
+            send(pubs, (k + 1) * 1_000_000, math.nan)
+            send(pubs, (k + 2) * 1_000_000, 0.1)
+            good.add((k + 2) * 1_000_000)
+            p.spin_for(0.05)
+        assert node.poll() is None, node.stderr()
+        log = node.stderr()
+    assert {stamp_ns(m.markers[0]) for m in markers} <= good   # only the sane states drawn
+    assert 'Traceback' not in log
