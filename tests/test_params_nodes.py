@@ -17,6 +17,10 @@ SIM_CASES = [
      "error: parameter 'ground_step_height' = [0.01]: expected 2 elements"),
     ({'torque_limit': 100}, "error: parameter 'torque_limit' = 100: expected a double"),
     ({'timeout_fallback': 'panic'}, "error: parameter 'timeout_fallback' = 'panic': unknown"),
+    # out of reach: named with the other values that decide it (was blamed on the height alone)
+    ({'initial.foot_x': [-0.3, 0.3]},
+     "error: parameter 'initial.hip_height' = 0.58: no standing pose with initial.foot_x = "
+     '[-0.3, 0.3] and initial.center_com = true: '),
 ]
 
 

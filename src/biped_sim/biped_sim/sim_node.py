@@ -334,8 +334,16 @@ class SimNode(Node):
                                     foot_x=tuple(values['initial.foot_x']), base_x=base_x,
                                     gravity=self.sim_params.gravity)
         except ValueError as exc:
-            name = 'initial.foot_x' if 'straddle' in str(exc) else 'initial.hip_height'
-            raise ParameterError(name, values[name], str(exc)) from None
+            if 'straddle' in str(exc):
+                raise ParameterError('initial.foot_x', values['initial.foot_x'],
+                                     str(exc)) from None
+            # out of reach: the hip height, the feet and the hip's x decide it together
+            where = ('initial.center_com = true' if base_x is None
+                     else f"initial.base_x = {values['initial.base_x']!r}")
+            raise ParameterError(
+                'initial.hip_height', values['initial.hip_height'],
+                f"no standing pose with initial.foot_x = {list(values['initial.foot_x'])} and "
+                f'{where}: {exc}') from None
         q0 = np.array(q0, dtype=float)
         q0[1] += values['initial.drop_height']
         return q0, v0
