@@ -87,3 +87,16 @@ def test_unwritable_output_is_one_line(tmp_path):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('biped_urdf: error: cannot write ')
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_standard_output_is_one_line_not_a_traceback():
+    import subprocess
+    import sys
+    from pathlib import Path
+    exe = Path(sys.executable).parent / 'biped_urdf'
+    with open('/dev/full', 'w') as full:
+        res = subprocess.run([str(exe)], stdout=full, stderr=subprocess.PIPE, text=True,
+                             timeout=60)
+    assert res.returncode == 1
+    assert res.stderr.strip() == ('biped_urdf: error: cannot write to standard output: '
+                                  'No space left on device')

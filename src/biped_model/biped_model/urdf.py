@@ -194,7 +194,15 @@ def main(argv: list[str] | None = None) -> int:
                   f'{exc.strerror or exc}', file=sys.stderr)
             return 1
     else:
-        print(text, end='')
+        try:
+            sys.stdout.write(text)
+            sys.stdout.flush()
+        except OSError as exc:   # a full disk, a closed pipe
+            print(f'biped_urdf: error: cannot write to standard output: '
+                  f'{exc.strerror or exc}', file=sys.stderr)
+            # nothing more can reach stdout: keep the interpreter's final flush from failing too
+            sys.stdout = open(os.devnull, 'w')
+            return 1
     return 0
 
 
