@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,32 @@ def test_swing_touches_down_with_vertical_speed_and_keeps_descending():
 def test_gait_params_reject_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
         GaitParams(**{field: value})
+
+
+def _nominal_feet_by_scan(plan, t):
+    """The original linear scan over the steps, kept as the reference of nominal_feet."""
+    feet = {'left': 0.0, 'right': 0.0}
+    for step in plan.steps:
+        if t < step.lift_time:
+            break
+        if t < step.land_time:
+            frac = (t - step.lift_time) / (step.land_time - step.lift_time)
+            h0, h1 = plan.params.horizontal_start_fraction, plan.params.horizontal_fraction
+            frac = min(1.0, max(0.0, (frac - h0) / (h1 - h0)))
+            s = frac * frac * frac * (10 - 15 * frac + 6 * frac * frac)
+            feet[step.leg] = step.x_from + s * (step.x_to - step.x_from)
+            return feet, step.leg
+        feet[step.leg] = step.x_to
+    return feet, None
+
+
+@pytest.mark.parametrize('kwargs', [{}, {'n_steps': 0}, {'n_steps': 1}, {'first_leg': 'right'},
+                                    {'n_steps': 5, 'weight_acceptance_s': 1e-3}])
+def test_nominal_feet_by_bisection_equals_the_scan(kwargs):
+    from biped_impedance_controller.gait import GaitParams, GaitPlan
+    plan = GaitPlan(GaitParams(**kwargs), BipedModel())
+    edges = [t for s in plan.steps for t in (s.lift_time, s.land_time)]
+    times = [*np.linspace(-1.0, plan.end_time + 1.0, 4001), *edges,
+             *(np.nextafter(e, -np.inf) for e in edges), math.nan]
+    for t in times:
+        assert plan.nominal_feet(float(t)) == _nominal_feet_by_scan(plan, float(t)), t

@@ -13,6 +13,7 @@ so the stance foot (0.1 m long) is never asked to tip. The centre of mass is map
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 from math import exp
 
@@ -206,25 +207,36 @@ class GaitPlan:
             leg = other_leg(leg)
         self.final_foot_x = dict(foot_x)
         self.end_time = t + 1.0
+        # for nominal_feet: the steps' lift-off times, and both feet after the first i steps
+        self._lift_times = [s.lift_time for s in self.steps]
+        self._feet_after: list[tuple[float, float]] = [(0.0, 0.0)]
+        for s in self.steps:
+            left, right = self._feet_after[-1]
+            self._feet_after.append((s.x_to, right) if s.leg == 'left' else (left, s.x_to))
         self._zmp_knots = self.zmp_knots()
         self._build_base_trajectory()
 
     # -------------------------------------------------------------- nominal foot placement
     def nominal_feet(self, t: float) -> tuple[dict[str, float], str | None]:
-        """Nominal sole-centre x of each foot at ``t`` and the swinging leg (or None)."""
-        feet = {'left': 0.0, 'right': 0.0}
-        for step in self.steps:
-            if t < step.lift_time:
-                break
-            if t < step.land_time:
-                frac = (t - step.lift_time) / (step.land_time - step.lift_time)
-                h0, h1 = self.params.horizontal_start_fraction, self.params.horizontal_fraction
-                frac = min(1.0, max(0.0, (frac - h0) / (h1 - h0)))
-                s = frac * frac * frac * (10 - 15 * frac + 6 * frac * frac)
-                feet[step.leg] = step.x_from + s * (step.x_to - step.x_from)
-                return feet, step.leg
-            feet[step.leg] = step.x_to
-        return feet, None
+        """Nominal sole-centre x of each foot at ``t`` and the swinging leg (or None).
+
+        The step under way is found by bisection on the lift-off times (steps follow one
+        another: each lands before the next lifts), so planning a walk of N steps, which asks
+        this at every plan sample, costs O(N log N), not O(N^2).
+        """
+        j = bisect_right(self._lift_times, t)      # steps lifted by t
+        if j and t < self.steps[j - 1].land_time:  # the last of them still swinging
+            step = self.steps[j - 1]
+            left, right = self._feet_after[j - 1]
+            feet = {'left': left, 'right': right}
+            frac = (t - step.lift_time) / (step.land_time - step.lift_time)
+            h0, h1 = self.params.horizontal_start_fraction, self.params.horizontal_fraction
+            frac = min(1.0, max(0.0, (frac - h0) / (h1 - h0)))
+            s = frac * frac * frac * (10 - 15 * frac + 6 * frac * frac)
+            feet[step.leg] = step.x_from + s * (step.x_to - step.x_from)
+            return feet, step.leg
+        left, right = self._feet_after[j]
+        return {'left': left, 'right': right}, None
 
     def zmp_knots(self) -> tuple[np.ndarray, np.ndarray]:
         """Piecewise-linear ZMP reference: (times [s], x [m]).
