@@ -257,7 +257,7 @@ def test_node_skips_absurd_states_and_stays_up(ros_env, tmp_path):
         good: set[int] = set()
         k = 0
         deadline = time.monotonic() + 20.0
-        while not ('non-finite or absurd values' in node.stderr() and markers):
+        while not ('is not finite or beyond' in node.stderr() and markers):
             assert time.monotonic() < deadline and node.poll() is None, node.stderr()
             k += 3
             send(pubs, k * 1_000_000, 1.0e308)

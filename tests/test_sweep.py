@@ -115,7 +115,7 @@ def test_unusable_out_is_a_usage_error(no_walks, tmp_path, capsys):
     a_file = tmp_path / 'file'
     a_file.write_text('x')
     for out, word in ((a_file, 'not a directory'), (Path('/proc/x'), 'cannot create'),
-                      (a_file / 'sub', 'cannot create')):
+                      (a_file / 'sub', 'is not a directory')):
         assert no_walks(['--controllers', 'impedance', '--out', str(out)]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith(f'biped-sweep: error: --out {out}: ') and word in err, err

@@ -29,17 +29,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 from biped_bringup.markers import (MarkerParams, MarkerSpec, StatePairer, foot_point_heights,
                                    robot_markers)
 from biped_common import topics
-from biped_common.conversions import (MessageError, checked_stamp_ns, fill_joint_state,
-                                      foot_contact_arrays, joint_state_arrays, odom_planar,
-                                      stamp_to_ns)
+from biped_common.conversions import (STATE_LIMITS, MessageError, checked_stamp_ns,
+                                      checked_values, fill_joint_state, foot_contact_arrays,
+                                      joint_state_arrays, odom_planar, stamp_to_ns)
 from biped_common.main_ros import run_node
 from biped_common.params_ros import (build_dataclass, declare_parameters, default_use_sim_time,
                                      specs_for_dataclass)
 
 NODE_NAME = 'biped_markers'
-#: largest |value| of a state drawn (positions, angles, compressions, forces): far beyond any
-#: real state, small enough for the kinematics
-_MAX_STATE_VALUE = 1.0e6
 ROBOT_MARKERS = '/robot_markers'
 FOOT_HEIGHTS = '/foot_heights'
 
@@ -130,19 +127,16 @@ class MarkersNode(Node):
             joints = joint_state_arrays(joints_msg, self._joint_names)[0]
             pose, _vel = odom_planar(state[topics.GROUND_TRUTH_ODOM])
             comp, _rate, force = foot_contact_arrays(state[topics.FOOT_CONTACTS])
+            # the controller's bounds: a marker at NaN or 1e308 draws nothing useful, and the
+            # kinematics' trigonometry fails on it (math domain error took the node down)
+            q = checked_values('pose and joints', np.concatenate([pose, joints]),
+                               len(pose) + len(joints), STATE_LIMITS['position'])
+            checked_values('pad compressions', comp, len(comp), STATE_LIMITS['position'])
+            checked_values('pad forces', force, len(force), STATE_LIMITS['wrench'])
         except (KeyError, IndexError, ValueError) as exc:
             self.get_logger().warning(f'state ignored: {exc}', throttle_duration_sec=1.0)
             return
-        values = np.concatenate([pose, joints, comp, force])
-        # a marker at NaN or 1e308 draws nothing useful, and the kinematics' trigonometry
-        # fails on it (math domain error took the node down)
-        if not (np.all(np.isfinite(values)) and np.all(np.abs(values) < _MAX_STATE_VALUE)):
-            self.get_logger().warning(
-                f'state at t = {stamp_to_ns(joints_msg.header.stamp) / 1e9:.3f} s ignored: '
-                f'non-finite or absurd values (|x| >= {_MAX_STATE_VALUE:g})',
-                throttle_duration_sec=1.0)
-            return
-        points = self._model.joint_positions(np.concatenate([pose, joints]))
+        points = self._model.joint_positions(q)
         # the ground goes with every array (a few points): a viewer seeking in a bag has it
         specs = robot_markers(points, force, comp, self.params)
         header = joints_msg.header

@@ -39,7 +39,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from biped_bringup.cli import finite_float
+from biped_bringup.cli import dir_location_error, finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
 from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams
@@ -135,12 +135,12 @@ def check_out(out: Path, cells: Sequence[Cell]) -> None:
         if (out / 'cells' / cell.name).exists():
             raise ValueError(f'--out {out}: holds cells/{cell.name} of an earlier sweep; '
                              'choose another --out')
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f'--out {out}: cannot create it: {exc.strerror}') from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise ValueError(f'--out {out}: not writable')
+    # probed by writing, not os.access (which says yes to root everywhere, /proc included)
+    problem = (dir_location_error('--out', out / '.probe') if out.is_dir()
+               else dir_location_error('--out', out))
+    if problem:
+        raise ValueError(problem)
+    out.mkdir(parents=True, exist_ok=True)
 
 
 def default_step_x(scenario: str) -> float:
@@ -383,6 +383,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     # Ctrl-C reaches the walks through the terminal's process group; kill/timeout send
     # SIGTERM to the sweep alone, which passes it on (the summary still covers every cell)
+    _WALKS.stopped = None   # (a new sweep in this process: main may be called again)
     previous = {sig: signal.signal(sig, _WALKS.stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         summary = run_sweep(cells, args.scenario, args.duration, out, args.workers, step_x,
