@@ -15,8 +15,10 @@ composed >= 2.0. ``--variants cdr,rclpy`` also runs every configuration with the
 message objects (``fast_cdr: false``; ``cdr``, the nodes' default, is raw subscriptions and CDR
 bytes, ``biped_common.fastcdr``). ``--composed-dds`` adds the composed layout with its loop over
 DDS (``--no-intra-process``) beside the default direct delivery (``biped_common.intra_ros``).
-``--repeats N`` runs every configuration N times, round after round, and the table gives
-medians (the machine is noisy: single runs vary by +-15 %).
+``--cpu-latency off,on`` runs every configuration without and with ``biped-walk
+--low-latency`` (the simulator holds a CPU wake-up latency bound of 0 us: idle cores poll;
+needs root). ``--repeats N`` runs every configuration N times, round after round, and the
+table gives medians (the machine is noisy: single runs vary by +-15 %).
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ def main() -> int:
                    help='rounds of every configuration, interleaved; the table gives medians')
     p.add_argument('--composed-dds', action='store_true',
                    help='also run the composed layout with --no-intra-process (loop over DDS)')
+    p.add_argument('--cpu-latency', default='off',
+                   help='comma list of off,on: on = biped-walk --low-latency (needs root)')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
     args = p.parse_args()
@@ -64,53 +68,63 @@ def main() -> int:
     records = [r == 'on' for r in args.recorder.split(',') if r]
     if args.repeats < 1:
         p.error(f'--repeats {args.repeats}: must be >= 1')
-    configs = []   # (layout, variant, intra_process, record)
+    latencies = [c == 'on' for c in args.cpu_latency.split(',') if c]
+    if set(args.cpu_latency.split(',')) - {'off', 'on'}:
+        p.error(f'--cpu-latency {args.cpu_latency!r}: expected a comma list of off,on')
+    configs = []   # (layout, variant, intra_process, record, low_latency)
     for layout in layouts:
         intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
         for variant in variants:
             for intra in intras:
-                configs += [(layout, variant, intra, record) for record in records]
+                configs += [(layout, variant, intra, record, low) for low in latencies
+                            for record in records]
     runs = []
     for rnd in range(args.repeats):
-        for layout, variant, intra, record in configs:
+        for layout, variant, intra, record, low in configs:
             tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
-                   f"{'' if intra else '_dds'}")
+                   f"{'' if intra else '_dds'}{'_lowlat' if low else ''}")
             rec = ['--bag', str(tmp / f'{tag}_{rnd}_bag')] if record else ['--no-record']
-            extra = [] if intra else ['--no-intra-process']
+            extra = ([] if intra else ['--no-intra-process']) + (['--low-latency'] if low
+                                                                 else [])
             r = run_walk([*base, *sets[variant], *extra, '--duration', str(args.duration),
                           *rec], layout)
-            r.update(messages=variant, intra_process=intra, round=rnd)
+            r.update(messages=variant, intra_process=intra, round=rnd, low_latency=low)
             runs.append(r)
-            print(f"{tag:14s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
+            print(f"{tag:21s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
                   f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s", file=sys.stderr,
                   flush=True)
     breakdowns = {}
     if args.breakdown_duration > 0:
         for layout in layouts:
             for variant in variants:
-                tag = f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
-                probe = tmp / f'probe_{tag}'
-                probe.mkdir()
-                r = run_walk([*base, *sets[variant], '--duration', str(args.breakdown_duration),
-                              '--no-record'], layout, probe)
-                breakdowns[tag] = r
-                print(f"{tag:14s} instrumented: steady {r['steady_rtf']}", file=sys.stderr)
+                for low in latencies:
+                    tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
+                           f"{'_lowlat' if low else ''}")
+                    probe = tmp / f'probe_{tag}'
+                    probe.mkdir()
+                    r = run_walk([*base, *sets[variant], *(['--low-latency'] if low else []),
+                                  '--duration', str(args.breakdown_duration), '--no-record'],
+                                 layout, probe)
+                    breakdowns[tag] = r
+                    print(f"{tag:21s} instrumented: steady {r['steady_rtf']}",
+                          file=sys.stderr)
     load = os.getloadavg()
     result = {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
                          f'python {platform.python_version()}',
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
-    lines = ['| layout | loop in process | messages | recorder | runs | rtf (wall) | steady rtf '
-             '| steady rtf, each run | child CPU [s] |',
-             '|---|---|---|---|---|---|---|---|---|']
-    for layout, variant, intra, record in configs:
-        rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'],
-                                  r['recorded']) == (layout, variant, intra, record)]
+    lines = ['| layout | loop in process | messages | recorder | CPU latency bound | runs '
+             '| rtf (wall) | steady rtf | steady rtf, each run | child CPU [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|']
+    for layout, variant, intra, record, low in configs:
+        rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'], r['recorded'],
+                                  r['low_latency']) == (layout, variant, intra, record, low)]
         steady = [r['steady_rtf'] for r in rs if r['steady_rtf'] is not None]
         med = f'{statistics.median(steady):.3f}' if steady else '-'
         loop = '-' if layout == 'processes' else ('direct' if intra else 'DDS')
         lines.append(f"| {layout} | {loop} | {variant} | {'on' if record else 'off'} "
-                     f"| {len(rs)} | {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
+                     f"| {'0 us' if low else 'none'} | {len(rs)} "
+                     f"| {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
                      f"| {', '.join(f'{x:.2f}' for x in steady)} "
                      f"| {statistics.median(r['cpu_s'] for r in rs):.1f} |")
     if breakdowns:

@@ -44,4 +44,6 @@ biped_sim:
     progress_period: 1.0        # log "t_sim=..." every this many simulated seconds
     fast_cdr: true              # messages as CDR bytes (biped_common.fastcdr); false: rclpy
     qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links
+    cpu_latency_us: -1          # PM QoS wake-up bound held while running [us]; 0 = idle cores
+                                # poll (faster 3-process lockstep, needs root); -1 = none
     

@@ -131,6 +131,7 @@ def instrument(nodes: set[str]) -> None:
             now = _perf()
             first.setdefault(k, now)
             last[k] = now
+            MARKS['ctl_in_' + kind].setdefault(k, now)
             orig_input(self, kind, msg)
 
         def step(self, stamp, entry) -> None:

@@ -32,6 +32,7 @@ from biped_bringup.cli import dir_location_error, finite_float
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
+from biped_common.cpu_latency import CpuLatencyError, CpuLatencyRequest
 from biped_common.dds import allocate_domain_id, isolated_env
 from biped_common.params_ros import EXIT_BAD_PARAMETER
 from biped_impedance_controller.controller import MODES
@@ -105,6 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
                         'too, not directly (biped-system --no-intra-process)')
     p.add_argument('--sim-mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
+    p.add_argument('--low-latency', action='store_true',
+                   help='keep idle cores polling while the walk runs (a CPU wake-up latency '
+                        'bound of 0 us, Linux PM QoS; needs root): ~35 %% faster in 3 '
+                        'processes on a VM; sets sim:cpu_latency_us:=0')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -174,6 +179,8 @@ def walk_params(args: argparse.Namespace) -> dict[str, Any]:
     """The scenario's parameter overrides with the ``--set`` items merged in (WalkError)."""
     params = scenario_params(get_scenario(args.scenario), args.controller, args.duration,
                              args.sim_mode)
+    if args.low_latency:   # before the --set items: an explicit sim:cpu_latency_us wins
+        params['biped_sim']['ros__parameters']['cpu_latency_us'] = 0
     apply_sets(params, args.set)
     return params
 
@@ -186,6 +193,15 @@ def check_bag_location(bag: Path) -> None:
     problem = dir_location_error('--bag', bag)
     if problem:
         raise WalkError(problem, exit_code=2)
+
+
+def check_cpu_latency() -> None:
+    """``--low-latency`` can be honoured: a bound can be requested (and is released at
+    once; the simulator holds its own). WalkError (exit 2) naming the cause otherwise."""
+    try:
+        CpuLatencyRequest(0).release()
+    except CpuLatencyError as exc:
+        raise WalkError(f'--low-latency: {exc}', exit_code=2) from None
 
 
 def default_bag(scenario: str, controller: str) -> Path:
@@ -414,6 +430,8 @@ def main(argv: list[str] | None = None) -> int:
         walk_params(args)
         if args.bag is not None:
             check_bag_location(args.bag)
+        if args.low_latency:
+            check_cpu_latency()
     except WalkError as exc:
         print(f'biped-walk: error: {exc}', file=sys.stderr)
         return 2

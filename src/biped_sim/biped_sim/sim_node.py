@@ -76,6 +76,7 @@ from biped_common import fastcdr, topics
 from biped_common.conversions import (MessageError, checked_stamp_ns, fill_odom, fill_wrench,
                                       key_values, pitch_to_quaternion, set_stamp,
                                       validate_joint_command, world_to_base_velocity)
+from biped_common.cpu_latency import MAX_LATENCY_US, CpuLatencyError, CpuLatencyRequest
 from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription, send,
                                     subscriber_count)
 from biped_common.main_ros import run_node
@@ -172,6 +173,10 @@ NODE_SPECS = [
     ParamSpec('qos_reliability', 'reliable', 'subscription to /joint_commands: reliable, or '
               'best_effort (realtime over a lossy link: lost commands are not retransmitted; '
               'the state publishers stay reliable)', choices=RELIABILITY_CHOICES),
+    ParamSpec('cpu_latency_us', -1, 'hold this CPU wake-up latency bound (Linux PM QoS, '
+              '/dev/cpu_dma_latency, needs root) while the node runs [us]: 0 keeps idle cores '
+              'polling, ~35 % faster lockstep in 3 processes on a VM; -1 = no request',
+              low=-1, high=MAX_LATENCY_US),
 ]
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
@@ -215,6 +220,8 @@ class SimNode(Node):
                                  'a whole number of nanoseconds')
         duration = values['duration']
         self.final_k = int(math.floor(duration / period + 1e-9)) if duration > 0.0 else None
+        # last of the checks: a rejected parameter leaves no request behind
+        self._cpu_latency = self._request_cpu_latency(values['cpu_latency_us'])
         self.k = 0
         self.started = False
         self.finished = False
@@ -326,6 +333,25 @@ class SimNode(Node):
         return ready
 
     # ------------------------------------------------------------------ set-up
+    def _request_cpu_latency(self, latency_us: int) -> CpuLatencyRequest | None:
+        """Hold the ``cpu_latency_us`` bound until the node is destroyed (None: -1, no
+        request); a bound the kernel refuses is a ParameterError naming the cause."""
+        if latency_us < 0:
+            return None
+        try:
+            request = CpuLatencyRequest(latency_us)
+        except CpuLatencyError as exc:
+            raise ParameterError('cpu_latency_us', latency_us, str(exc)) from None
+        self.get_logger().info(f'holding a CPU wake-up latency bound of {latency_us} us '
+                               f'({request.device}) while running')
+        return request
+
+    def destroy_node(self) -> None:
+        request = getattr(self, '_cpu_latency', None)
+        if request is not None:
+            request.release()
+        super().destroy_node()
+
     def _initial_state(self, values: dict) -> tuple[np.ndarray, np.ndarray]:
         base_x = None if values['initial.center_com'] else values['initial.base_x']
         try:
