@@ -25,7 +25,7 @@ walk: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
-# every benchmark of BENCHMARKS.md with the options quoted there (~25 min on 2 cores)
+# every benchmark of BENCHMARKS.md with the options quoted there (~30 min on 2 cores)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_physics.py --repeats 5
 	$(BIN)/python benchmarks/bench_gait_phase.py
@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_recorder.py
 	$(BIN)/python benchmarks/bench_core_loop.py --duration 8
 	$(BIN)/python benchmarks/bench_pipeline.py --duration 8 --composed-dds --repeats 3
+	$(BIN)/python benchmarks/bench_pipeline.py --duration 8 --repeats 3 --cpu-latency off,on
 
 clean:
 	rm -rf $(VENV) build install log

@@ -13,6 +13,10 @@ Marks of tick k (stamp t_k), in loop order::
         (6 publishes)           (gait phase)   (5 inputs paired, update, publish)  (physics ->
                                                                                     tick k+1)
 
+plus ``ctl_in_<input>`` for each of the controller's five inputs (``joint_states``, ``odom``,
+``left_wrench``, ``right_wrench``, ``gait_phase``): when it reached the controller, so a
+timeline shows which input came last.
+
 :func:`breakdown` turns them into per-tick durations (seconds):
 
 ``period``       sim_pub_start[k+1] - sim_pub_start[k]: the wall time of one control period

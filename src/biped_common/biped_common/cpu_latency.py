@@ -3,11 +3,11 @@
 A lockstep tick in three processes is a chain of eight DDS writes, each waking a process
 that sleeps on the other core. An idle core enters a C-state (on a VM: the vCPU halts and the
 hypervisor deschedules it), so each wake-up pays the exit latency: on the 2-vCPU machine of
-``benchmarks/RESULTS_pipeline.md`` (cpuidle driver ``haltpoll``, halt polling off) that was
-~200 us from a publish to the reader's callback. Writing a latency bound to
-``/dev/cpu_dma_latency`` asks the kernel's cpuidle governor to use only idle states that
-wake within the bound: with 0 the idle cores poll, and the 3-process loop ran ~35 % faster
-(steady real-time factor median 0.80 -> 1.08).
+``benchmarks/RESULTS_pipeline.md`` (cpuidle driver ``haltpoll``, halt polling off) the
+simulator's first message of a tick reached the gait-phase node ~250 us after it was sent.
+Writing a latency bound to ``/dev/cpu_dma_latency`` asks the kernel's cpuidle governor to use
+only idle states that wake within the bound: with 0 the idle cores poll, and the 3-process
+loop ran ~40 % faster (steady real-time factor, medians of 3: 0.83 -> 1.18).
 
 The request is the kernel's standard interface (``Documentation/power/pm_qos_interface``,
 what ``tuned``'s latency-performance profile and ``cyclictest`` use): it holds while the file
