@@ -99,6 +99,12 @@ def test_bad_ros_arguments_are_one_line_not_a_traceback(ros_env, exe, bad, expec
      "error: parameter 'use_sim_time': Trying to set parameter 'use_sim_time' to '1'"),
     ('biped-system', ['--ros-args', '-p', 'use_sim_time:=abc'],
      "error: parameter 'use_sim_time': Trying to set parameter 'use_sim_time' to 'abc'"),
+    # a bare -p reaches every node of biped-system: the first node without it says how to aim it
+    ('biped-system', ['--ros-args', '-p', 'duration:=5.0'],
+     "error: parameter 'duration' = 5.0: unknown parameter of node 'biped_gait_phase' "
+     '(biped-system gives a bare -p to every node: address it to the one that has it, '
+     '-p <node>:duration:=VALUE with <node> one of biped_gait_phase, '
+     'biped_impedance_controller, biped_sim)'),
     # each gait value in range, together out of the legs' reach (was an UnreachableError)
     ('biped_impedance_controller_node', ['--ros-args', '-p', 'gait.hip_height_m:=0.66'],
      "error: parameter 'gait.hip_height_m' = 0.66: the planned gait is out of the legs' reach"),
@@ -114,3 +120,20 @@ def test_a_node_s_help_says_how_to_set_its_parameters(ros_env):
     proc = run_to_exit('biped_gait_phase_node', ['--help'], ros_env)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith('usage: biped_gait_phase_node [--ros-args')
+
+
+def test_bare_parameter_names_are_those_without_a_node_prefix():
+    from biped_bringup.composed import bare_parameter_names
+    args = ['biped-system', '--record', 'x', '--ros-args', '-p', 'duration:=1.0', '--param',
+            'biped_sim:dt:=0.001', '-p', 'a.b:=[1, 2]', '--params-file', 'f.yaml', '-p']
+    assert bare_parameter_names(args) == {'duration', 'a.b'}
+    assert bare_parameter_names(['x', '-p', 'duration:=1.0']) == set()   # not a ROS argument
+
+
+def test_a_misspelling_addressed_to_one_node_of_biped_system_gets_no_bare_p_hint(ros_env):
+    proc = run_to_exit('biped-system', ['--ros-args', '-p', 'biped_sim:durat:=5.0'], ros_env)
+    assert proc.returncode == 2, proc.stderr
+    # the other two nodes were created first and logged; the error is the last line
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "error: parameter 'durat' = 5.0: unknown parameter of node 'biped_sim'; did you mean "
+        "'duration'?")

@@ -44,9 +44,12 @@ from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import (BAD_PARAMETER_ERRORS, argv_without_ros_args,
                                    exit_on_bad_parameter, freeze_heap, make_executor,
                                    wait_for_acks)
+from biped_common.params_ros import ParameterError
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
 NODE_ORDER = ('gait_phase', 'controller', 'sim')
+#: the ROS names of those nodes
+NODE_NAMES = ('biped_gait_phase', 'biped_impedance_controller', 'biped_sim')
 
 
 def _factories() -> dict[str, Callable[[], Node]]:
@@ -108,6 +111,35 @@ def recorder_args(ns: argparse.Namespace) -> argparse.Namespace | None:
     return record
 
 
+def bare_parameter_names(args: Sequence[str]) -> set[str]:
+    """Names set by ``-p name:=value`` (or ``--param``) without a ``node:`` prefix after
+    ``--ros-args``: rcl gives those to every node of the process."""
+    names: set[str] = set()
+    in_ros = False
+    for flag, item in zip(args, [*args[1:], '']):
+        if flag == '--ros-args':
+            in_ros = True
+        elif flag == '--':
+            in_ros = False
+        elif in_ros and flag in ('-p', '--param') and ':=' in item:
+            name = item.split(':=', 1)[0]
+            if ':' not in name:
+                names.add(name)
+    return names
+
+
+def with_bare_parameter_hint(exc: Exception, args: Sequence[str]) -> Exception:
+    """``exc``, or for a parameter unknown to one node that came from a bare ``-p``, the same
+    error saying how to address it to the node that has it."""
+    if (isinstance(exc, ParameterError) and exc.reason.startswith('unknown parameter of node')
+            and exc.name in bare_parameter_names(args)):
+        return ParameterError(exc.name, exc.value,
+                              f'{exc.reason} (biped-system gives a bare -p to every node: '
+                              f'address it to the one that has it, -p <node>:{exc.name}:=VALUE '
+                              f'with <node> one of {", ".join(NODE_NAMES)})')
+    return exc
+
+
 def parse_nodes(text: str) -> list[str]:
     """``'sim,controller'`` -> the keys in start order; ValueError naming an unknown key."""
     wanted = [s.strip() for s in text.split(',') if s.strip()]
@@ -147,7 +179,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
             for node in nodes:
                 node.destroy_node()
             rclpy.try_shutdown()
-            exit_on_bad_parameter(exc)
+            exit_on_bad_parameter(with_bare_parameter_hint(exc, args))
         if record is not None:
             from biped_bringup.bagio import BagError
             from biped_bringup.recorder import Recorder, drain as drain_recorder
