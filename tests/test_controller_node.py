@@ -9,6 +9,8 @@ publisher's); the node runs with its default ``fast_cdr: true`` (raw subscriptio
 from __future__ import annotations
 
 import math
+import signal
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -167,3 +169,19 @@ def test_one_step_stamped_in_the_future_does_not_wedge_the_controller(ros_env, t
         log = node.stderr()
     assert 'arrived after that step was answered' in log and 'simulator restarted' in log
     assert 'Traceback' not in log
+
+
+def test_a_signal_while_a_long_walk_is_planned_stops_the_node_quietly(ros_env, tmp_path):
+    """SIGTERM shut rclpy's context down under the planning constructor, whose next rcl call
+    then failed with an RCLError traceback."""
+    args = ros_args({'gait.n_steps': 600}, CONFIG / 'biped_impedance_controller.yaml')
+    with NodeProcess('biped_impedance_controller_node', args, ros_env, tmp_path) as ctl:
+        deadline = time.monotonic() + 20.0
+        while 'planning 600 steps' not in ctl.stderr():
+            assert ctl.poll() is None and time.monotonic() < deadline, ctl.stderr()
+            time.sleep(0.05)
+        ctl.proc.send_signal(signal.SIGTERM)
+        code = ctl.wait(timeout=30.0)   # the plan is finished first (pure Python)
+    assert code == 0, ctl.stderr()
+    assert 'Traceback' not in ctl.stderr() and 'RCLError' not in ctl.stderr(), ctl.stderr()
+    assert 'controller ready' not in ctl.stderr()

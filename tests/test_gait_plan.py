@@ -111,3 +111,19 @@ def test_nominal_feet_by_bisection_equals_the_scan(kwargs):
              *(np.nextafter(e, -np.inf) for e in edges), math.nan]
     for t in times:
         assert plan.nominal_feet(float(t)) == _nominal_feet_by_scan(plan, float(t)), t
+
+
+@pytest.mark.parametrize('kwargs', [{}, {'n_steps': 0}, {'n_steps': 1},
+                                    {'n_steps': 7, 'plan_dt_s': 0.002}])
+def test_duration_and_plan_samples_are_those_of_the_plan(kwargs):
+    gait = GaitParams(**kwargs)
+    plan = GaitPlan(gait, BipedModel())
+    assert gait.duration_s == pytest.approx(plan.end_time, abs=1e-9)
+    assert abs(gait.plan_samples - len(plan.times)) <= 1
+
+
+def test_a_plan_too_large_to_make_is_refused_naming_plan_dt_s():
+    GaitParams(n_steps=10000)   # the longest walk at the default sampling is allowed
+    with pytest.raises(ValueError, match=r'GaitParams.plan_dt_s = 0.0001 s samples the 9001.1 s '
+                                         r'walk 9001[01]001 times, more than 2000000'):
+        GaitParams(n_steps=10000, plan_dt_s=1e-4)

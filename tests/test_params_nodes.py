@@ -99,6 +99,11 @@ def test_bad_ros_arguments_are_one_line_not_a_traceback(ros_env, exe, bad, expec
      "error: parameter 'use_sim_time': Trying to set parameter 'use_sim_time' to '1'"),
     ('biped-system', ['--ros-args', '-p', 'use_sim_time:=abc'],
      "error: parameter 'use_sim_time': Trying to set parameter 'use_sim_time' to 'abc'"),
+    # every value in range, together a plan too large to make (it was ~0.1e9 samples)
+    ('biped_impedance_controller_node', ['--ros-args', '-p', 'gait.plan_dt_s:=0.0001', '-p',
+                                         'gait.n_steps:=10000'],
+     "error: parameter 'gait.plan_dt_s' = 0.0001: GaitParams.plan_dt_s = 0.0001 s samples the "
+     '9001.1 s walk'),
     # a bare -p reaches every node of biped-system: the first node without it says how to aim it
     ('biped-system', ['--ros-args', '-p', 'duration:=5.0'],
      "error: parameter 'duration' = 5.0: unknown parameter of node 'biped_gait_phase' "

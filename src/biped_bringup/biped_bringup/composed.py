@@ -180,6 +180,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
                 node.destroy_node()
             rclpy.try_shutdown()
             exit_on_bad_parameter(with_bare_parameter_hint(exc, args))
+        except Exception:
+            if rclpy.ok():
+                raise
+            raise ExternalShutdownException() from None   # a signal while a node was made
         if record is not None:
             from biped_bringup.bagio import BagError
             from biped_bringup.recorder import Recorder, drain as drain_recorder

@@ -145,11 +145,20 @@ def exit_on_bad_parameter(exc: ParameterError | ParameterException) -> NoReturn:
 
 
 def create_node(factory: Callable[[], Node]) -> Node:
-    """``factory()``; a bad parameter exits 2 with one line (:func:`exit_on_bad_parameter`)."""
+    """``factory()``; a bad parameter exits 2 with one line (:func:`exit_on_bad_parameter`).
+
+    A signal while the node is being made (the controller plans a long walk for seconds)
+    shuts the context down under it, and its next rcl call fails: that is
+    ``ExternalShutdownException``, a quiet stop, not a traceback.
+    """
     try:
         return factory()
     except BAD_PARAMETER_ERRORS as exc:
         exit_on_bad_parameter(exc)
+    except Exception:
+        if rclpy.ok():
+            raise
+        raise ExternalShutdownException() from None
 
 
 def _reject_plain_arguments(argv: list[str]) -> None:

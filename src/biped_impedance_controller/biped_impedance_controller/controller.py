@@ -164,14 +164,19 @@ class WalkingController:
     gait : GaitParams
     model : BipedModel
         The controller's own robot model (it never touches the simulator's).
+    plan : GaitPlan, optional
+        A plan made for this ``gait`` (and ``model``), reused instead of planning again: a
+        plan is never changed by a run, and planning a long walk takes seconds.
     """
 
     def __init__(self, params: ControllerParams | None = None, gait: GaitParams | None = None,
-                 model: BipedModel | None = None) -> None:
+                 model: BipedModel | None = None, plan: GaitPlan | None = None) -> None:
         self.params = params if params is not None else ControllerParams()
         self.gait = gait if gait is not None else GaitParams()
         self.model = model if model is not None else BipedModel()
-        self.plan = GaitPlan(self.gait, self.model)
+        if plan is not None and plan.params != self.gait:
+            raise ValueError('WalkingController: the plan was made for other gait parameters')
+        self.plan = plan if plan is not None else GaitPlan(self.gait, self.model)
         p = self.params
         self.swing_impedance = critically_damped(p.swing_mass, p.swing_natural_frequency,
                                                  p.swing_damping_ratio)

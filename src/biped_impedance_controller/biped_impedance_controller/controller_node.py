@@ -139,6 +139,8 @@ GAIT_TABLE: dict[str, dict[str, Any]] = {
                   'high': 0.1},
 }
 
+#: plans larger than this are announced before they are made (~50 us per sample here)
+_SLOW_PLAN_SAMPLES = 100_000
 _INPUTS = ('joint_states', 'odom', 'left_wrench', 'right_wrench', 'gait_phase')
 #: wall period of the fault watchdog (state silence, missing gait phase, collisions) [s]
 _WATCHDOG_S = 0.02
@@ -229,6 +231,10 @@ class ControllerNode(Node):
         self.values = values
         self.status_period = int(values['status_period_steps'])
         self.fast_cdr: bool = values['fast_cdr']
+        if self.gait.plan_samples > _SLOW_PLAN_SAMPLES:   # ~50 us each: say why nothing happens
+            self.get_logger().info(
+                f'planning {self.gait.n_steps} steps ({self.gait.duration_s:.0f} s of walk, '
+                f'{self.gait.plan_samples} samples): about {self.gait.plan_samples * 5e-5:.0f} s')
         try:
             self.controller = WalkingController(self.params, self.gait)
         except UnreachableError as exc:
@@ -358,7 +364,9 @@ class ControllerNode(Node):
         self.get_logger().warning(
             f'simulator restarted (stamp went back from {self.steps.last_done_ns / 1e9:.3f} s to '
             f'{stamp / 1e9:.3f} s): new run, the gait plan starts again')
-        self.controller = WalkingController(self.params, self.gait)
+        # the same plan: it is read-only, and planning a long walk again would take seconds
+        self.controller = WalkingController(self.params, self.gait, self.controller.model,
+                                            plan=self.controller.plan)
         self.steps.reset()
         self._new_run_state()
         self._publish_status(stamp)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from dataclasses import dataclass
-from math import exp
+from math import ceil, exp
 
 import numpy as np
 
@@ -24,6 +24,10 @@ from biped_model.kinematics import standing_configuration
 from biped_model.params import LEGS
 
 from biped_impedance_controller.zmp import preview_control_com
+
+#: largest plan (samples of the base trajectory): ~100 s of planning and ~0.4 GB of arrays here;
+#: the longest walk (10000 steps) at the default 5 ms has 1.8e6
+MAX_PLAN_SAMPLES = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,24 @@ class GaitParams:
                              f'horizontal_fraction), got {self.horizontal_start_fraction!r}')
         if not (0 <= self.n_steps <= 10000):
             raise ValueError(f'GaitParams.n_steps must be in [0, 10000], got {self.n_steps!r}')
+        if self.plan_samples > MAX_PLAN_SAMPLES:
+            raise ValueError(f'GaitParams.plan_dt_s = {self.plan_dt_s!r} s samples the '
+                             f'{self.duration_s:.6g} s walk {self.plan_samples} times, more '
+                             f'than {MAX_PLAN_SAMPLES}: sample it coarser or plan fewer steps')
+
+    @property
+    def duration_s(self) -> float:
+        """Time the plan covers: standing, every step and its weight acceptance, 1 s more [s]."""
+        t = self.stand_time_s
+        if self.n_steps:
+            t += self.first_swing_s + self.weight_acceptance_s
+            t += (self.n_steps - 1) * (self.swing_s + self.weight_acceptance_s)
+        return t + 1.0
+
+    @property
+    def plan_samples(self) -> int:
+        """Samples of the precomputed base trajectory (``duration_s / plan_dt_s``, rounded up)."""
+        return int(ceil(self.duration_s / self.plan_dt_s)) + 1
 
 
 @dataclass(frozen=True)
