@@ -125,5 +125,5 @@ def test_duration_and_plan_samples_are_those_of_the_plan(kwargs):
 def test_a_plan_too_large_to_make_is_refused_naming_plan_dt_s():
     GaitParams(n_steps=10000)   # the longest walk at the default sampling is allowed
     with pytest.raises(ValueError, match=r'GaitParams.plan_dt_s = 0.0001 s samples the 9001.1 s '
-                                         r'walk 9001[01]001 times, more than 2000000'):
+                                         r'walk 9.0011e\+07 times, more than 2000000'):
         GaitParams(n_steps=10000, plan_dt_s=1e-4)

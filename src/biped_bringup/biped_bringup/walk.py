@@ -108,7 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='simulator pacing (default lockstep: deterministic, as fast as possible)')
     p.add_argument('--low-latency', action='store_true',
                    help='keep idle cores polling while the walk runs (a CPU wake-up latency '
-                        'bound of 0 us, Linux PM QoS; needs root): ~35 %% faster in 3 '
+                        'bound of 0 us, Linux PM QoS; needs root): ~40 %% faster in 3 '
                         'processes on a VM; sets sim:cpu_latency_us:=0')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')

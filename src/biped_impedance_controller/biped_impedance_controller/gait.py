@@ -77,10 +77,11 @@ class GaitParams:
                              f'horizontal_fraction), got {self.horizontal_start_fraction!r}')
         if not (0 <= self.n_steps <= 10000):
             raise ValueError(f'GaitParams.n_steps must be in [0, 10000], got {self.n_steps!r}')
-        if self.plan_samples > MAX_PLAN_SAMPLES:
+        if not self.duration_s / self.plan_dt_s < MAX_PLAN_SAMPLES:   # (inf for a tiny dt)
             raise ValueError(f'GaitParams.plan_dt_s = {self.plan_dt_s!r} s samples the '
-                             f'{self.duration_s:.6g} s walk {self.plan_samples} times, more '
-                             f'than {MAX_PLAN_SAMPLES}: sample it coarser or plan fewer steps')
+                             f'{self.duration_s:.6g} s walk '
+                             f'{self.duration_s / self.plan_dt_s:.6g} times, more than '
+                             f'{MAX_PLAN_SAMPLES}: sample it coarser or plan fewer steps')
 
     @property
     def duration_s(self) -> float:

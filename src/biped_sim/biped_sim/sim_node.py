@@ -175,7 +175,7 @@ NODE_SPECS = [
               'the state publishers stay reliable)', choices=RELIABILITY_CHOICES),
     ParamSpec('cpu_latency_us', -1, 'hold this CPU wake-up latency bound (Linux PM QoS, '
               '/dev/cpu_dma_latency, needs root) while the node runs [us]: 0 keeps idle cores '
-              'polling, ~35 % faster lockstep in 3 processes on a VM; -1 = no request',
+              'polling, ~40 % faster lockstep in 3 processes on a VM; -1 = no request',
               low=-1, high=MAX_LATENCY_US),
 ]
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
@@ -523,7 +523,8 @@ class SimNode(Node):
     def _realtime_torque(self) -> np.ndarray:
         """Torque of the next realtime step: the answer to state k, else the held command while
         it is young enough, else the fallback (every non-answer is a missed deadline)."""
-        if self.loss.lost:
+        if self.loss.lost:   # no answer either: a missed deadline too
+            self.counters['missed_deadlines'] += 1
             self.loss.fallback_step()
             return self._fallback_torque()
         k_ns = self.k * self.period_ns
