@@ -33,6 +33,7 @@ import tempfile
 from pathlib import Path
 
 from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
+from biped_bringup.walk import WalkError, check_cpu_latency
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
@@ -71,6 +72,11 @@ def main() -> int:
     latencies = [c == 'on' for c in args.cpu_latency.split(',') if c]
     if set(args.cpu_latency.split(',')) - {'off', 'on'}:
         p.error(f'--cpu-latency {args.cpu_latency!r}: expected a comma list of off,on')
+    if any(latencies):
+        try:
+            check_cpu_latency()
+        except WalkError as exc:
+            p.error(str(exc))
     configs = []   # (layout, variant, intra_process, record, low_latency)
     for layout in layouts:
         intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
