@@ -18,8 +18,16 @@ from biped_common.cpu_latency import (CpuLatencyError, CpuLatencyRequest, curren
 from ros_helpers import CONFIG, NodeProcess, ros_args
 
 
-def _open_fds() -> set[str]:
-    return set(os.listdir('/proc/self/fd'))
+def _fds_on(path: Path | str) -> int:
+    """Descriptors of this process open on ``path`` (not all of them: DDS threads of other
+    tests may open and close files meanwhile)."""
+    n = 0
+    for fd in os.listdir('/proc/self/fd'):
+        try:
+            n += os.readlink(f'/proc/self/fd/{fd}') == str(path)
+        except OSError:
+            pass
+    return n
 
 
 def _device_usable() -> bool:
@@ -39,22 +47,20 @@ needs_device = pytest.mark.skipif(not _device_usable(),
 def test_the_bound_is_written_as_a_native_int32_and_held_until_release(tmp_path, bound):
     dev = tmp_path / 'dev'
     dev.write_bytes(b'')
-    before = _open_fds()
     req = CpuLatencyRequest(bound, str(dev))
-    assert req.held and len(_open_fds() - before) == 1   # the request lives in an open fd
+    assert req.held and _fds_on(dev) == 1   # the request lives in an open fd
     assert dev.read_bytes() == struct.pack('=i', bound)
     req.release()
     req.release()   # idempotent
-    assert not req.held and _open_fds() == before
+    assert not req.held and _fds_on(dev) == 0
 
 
 def test_a_context_manager_releases_on_exit(tmp_path):
     dev = tmp_path / 'dev'
     dev.write_bytes(b'')
-    before = _open_fds()
     with CpuLatencyRequest(0, str(dev)) as req:
-        assert req.held
-    assert not req.held and _open_fds() == before
+        assert req.held and _fds_on(dev) == 1
+    assert not req.held and _fds_on(dev) == 0
 
 
 @pytest.mark.parametrize('bound', [-1, cpu_latency.MAX_LATENCY_US + 1, True, 1.5, '0'])
@@ -84,10 +90,9 @@ def test_a_device_we_may_not_write_says_what_is_needed(tmp_path, monkeypatch):
 
 
 def test_a_failed_write_leaves_no_descriptor_open(tmp_path):
-    before = _open_fds()
     with pytest.raises(CpuLatencyError, match='cannot write the CPU latency bound'):
         CpuLatencyRequest(0, '/dev/full')   # opens, every write fails with ENOSPC
-    assert _open_fds() == before
+    assert _fds_on('/dev/full') == 0
 
 
 def test_current_latency_reads_one_int32(tmp_path):
