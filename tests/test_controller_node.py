@@ -13,6 +13,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -171,11 +172,15 @@ def test_one_step_stamped_in_the_future_does_not_wedge_the_controller(ros_env, t
     assert 'Traceback' not in log
 
 
-def test_a_signal_while_a_long_walk_is_planned_stops_the_node_quietly(ros_env, tmp_path):
+@pytest.mark.parametrize('exe, prefix', [('biped_impedance_controller_node', ''),
+                                         ('biped-system', 'biped_impedance_controller:')])
+def test_a_signal_while_a_long_walk_is_planned_stops_the_node_quietly(ros_env, tmp_path, exe,
+                                                                      prefix):
     """SIGTERM shut rclpy's context down under the planning constructor, whose next rcl call
-    then failed with an RCLError traceback."""
-    args = ros_args({'gait.n_steps': 600}, CONFIG / 'biped_impedance_controller.yaml')
-    with NodeProcess('biped_impedance_controller_node', args, ros_env, tmp_path) as ctl:
+    then failed with an RCLError traceback (alone, and composed in biped-system)."""
+    args = ['--ros-args', '--params-file', str(CONFIG / 'biped_impedance_controller.yaml'),
+            '-p', f'{prefix}gait.n_steps:=600']
+    with NodeProcess(exe, args, ros_env, tmp_path) as ctl:
         deadline = time.monotonic() + 20.0
         while 'planning 600 steps' not in ctl.stderr():
             assert ctl.poll() is None and time.monotonic() < deadline, ctl.stderr()

@@ -32,7 +32,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, NoReturn, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -41,9 +41,8 @@ from rclpy.node import Node
 from biped_bringup.cli import topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
-from biped_common.main_ros import (BAD_PARAMETER_ERRORS, argv_without_ros_args,
-                                   exit_on_bad_parameter, freeze_heap, make_executor,
-                                   wait_for_acks)
+from biped_common.main_ros import (argv_without_ros_args, create_node, exit_on_bad_parameter,
+                                   freeze_heap, make_executor, wait_for_acks)
 from biped_common.params_ros import ParameterError
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
@@ -172,18 +171,14 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
     recorder = None
     t0 = time.monotonic()
     try:
-        try:
-            for factory in factories:
-                nodes.append(factory())
-        except BAD_PARAMETER_ERRORS as exc:
+        def bad_parameter(exc: Exception) -> NoReturn:
             for node in nodes:
                 node.destroy_node()
             rclpy.try_shutdown()
             exit_on_bad_parameter(with_bare_parameter_hint(exc, args))
-        except Exception:
-            if rclpy.ok():
-                raise
-            raise ExternalShutdownException() from None   # a signal while a node was made
+
+        for factory in factories:
+            nodes.append(create_node(factory, bad_parameter))
         if record is not None:
             from biped_bringup.bagio import BagError
             from biped_bringup.recorder import Recorder, drain as drain_recorder

@@ -144,8 +144,11 @@ def exit_on_bad_parameter(exc: ParameterError | ParameterException) -> NoReturn:
     raise SystemExit(EXIT_BAD_PARAMETER)
 
 
-def create_node(factory: Callable[[], Node]) -> Node:
-    """``factory()``; a bad parameter exits 2 with one line (:func:`exit_on_bad_parameter`).
+def create_node(factory: Callable[[], Node],
+                on_bad_parameter: Callable[[Exception], NoReturn] = exit_on_bad_parameter
+                ) -> Node:
+    """``factory()``; a bad parameter goes to ``on_bad_parameter`` (by default
+    :func:`exit_on_bad_parameter`: exit 2 with one line).
 
     A signal while the node is being made (the controller plans a long walk for seconds)
     shuts the context down under it, and its next rcl call fails: that is
@@ -154,7 +157,7 @@ def create_node(factory: Callable[[], Node]) -> Node:
     try:
         return factory()
     except BAD_PARAMETER_ERRORS as exc:
-        exit_on_bad_parameter(exc)
+        on_bad_parameter(exc)
     except Exception:
         if rclpy.ok():
             raise
