@@ -9,6 +9,9 @@ biped_sim:
     torque_limit: 300.0         # |tau| saturation [N m]
     gravity: 9.81               # [m/s^2]
     implicit_stiffness: 0.0     # 0 symplectic pad springs .. 1 implicit Euler
+    # stops enforcing the URDF's joint limits (biped_sim.joint_limits); stiffness 0 = off
+    joint_limit_stiffness: 10000.0  # [N m/rad]
+    joint_limit_damping: 20.0   # [N m s/rad]
     # pad model, Table 2 of the paper (biped_sim.contact.PadParams)
     pad:
       alpha: 0.5                # Eq. 1 nonlinear damping [s/m]

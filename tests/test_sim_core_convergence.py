@@ -56,7 +56,9 @@ def test_default_step_agrees_with_a_ten_times_smaller_step():
 
 
 def _free_flight(gravity: float, duration: float = 0.3) -> tuple[float, float, Simulator]:
-    sim = Simulator(params=SimParams(gravity=gravity))
+    # joint stops off: these fast joint motions leave the joint ranges, and the stops' damping
+    # is not the integrator's energy error under test (tests/test_joint_limits.py tests them)
+    sim = Simulator(params=SimParams(gravity=gravity, joint_limit_stiffness=0.0))
     q, _ = standing_state(sim.model, sim.pad, sim.ground, base_x=None)
     q[1] += 1.5
     v = np.array([0.3, 0.5, 1.0, -3.0, 4.0, 2.0, 2.5, -1.5, 3.0])

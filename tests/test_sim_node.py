@@ -166,6 +166,7 @@ def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
         p.spin_until(lambda: 'timeouts' in status_values(p), 5.0, 'a start-up status', [sim])
         assert {stamp_ns(m) for m in states} == {0}
         assert status_values(p)['timeouts'] == '0'
+        assert status_values(p)['joint_limit_steps'] == '0'   # standing: no joint on a stop
         # answer state 0 once with a torque, then go silent
         p.spin_until(lambda: pub.get_subscription_count() > 0, 5.0,
                      'command subscriber')

@@ -12,6 +12,7 @@ ankle angle tips the toe down: all are right-handed rotations about +y.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 JOINT_NAMES: tuple[str, ...] = (
@@ -21,6 +22,19 @@ JOINT_NAMES: tuple[str, ...] = (
 LEGS: tuple[str, ...] = ('left', 'right')
 NQ = 9  #: number of generalized coordinates (3 floating base + 6 joints)
 NJ = 6  #: number of actuated joints
+#: joint limits by joint kind [rad] (the paper gives none; wide human-like ranges, the knee only
+#: flexes): the URDF declares them and the simulator enforces them (``biped_sim.joint_limits``)
+JOINT_LIMITS: dict[str, tuple[float, float]] = {
+    'hip': (-math.pi / 2, math.pi / 2),
+    'knee': (-0.05, 2.6),
+    'ankle': (-math.pi / 3, math.pi / 3),
+}
+
+
+def joint_limit_bounds() -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Lower and upper limit of each joint in ``JOINT_NAMES`` order, (6,) each [rad]."""
+    kinds = [name.split('_')[1] for name in JOINT_NAMES]
+    return (tuple(JOINT_LIMITS[k][0] for k in kinds), tuple(JOINT_LIMITS[k][1] for k in kinds))
 
 
 def leg_joint_indices(leg: str) -> tuple[int, int, int]:

@@ -16,20 +16,13 @@ viewers.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
 
-from biped_model.params import JOINT_NAMES, RobotParams
+from biped_model.params import JOINT_LIMITS, JOINT_NAMES, RobotParams
 
-#: joint limits [rad] (the paper gives none; wide human-like ranges, knee only flexes)
-JOINT_LIMITS: dict[str, tuple[float, float]] = {
-    'hip': (-math.pi / 2, math.pi / 2),
-    'knee': (-0.05, 2.6),
-    'ankle': (-math.pi / 3, math.pi / 3),
-}
 EFFORT_LIMIT = 300.0     #: [N m], the simulator's default torque saturation
 VELOCITY_LIMIT = 20.0    #: [rad/s]
 #: the simulator's plausible pad thickness [m] (biped_sim.contact.PadParams: 0 < t_pad <= 0.1)

@@ -631,6 +631,7 @@ class SimNode(Node):
             ('command_lost', loss.lost), ('fallback_steps', loss.fallback_steps),
             ('recoveries', loss.recoveries), ('missed_deadlines', c['missed_deadlines']),
             ('held_steps', c['held_steps']), ('topic_collisions', c['topic_collisions']),
+            ('joint_limit_steps', self.sim.joint_limit_steps),
             ('command_publishers', self._publisher_counts['command']),
             ('state_publishers', self._publisher_counts['state']),
             ('on_command_loss', self.on_command_loss)])

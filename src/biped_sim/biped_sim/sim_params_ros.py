@@ -28,6 +28,10 @@ SIM_TABLE = {
     'gravity': dict(description='gravitational acceleration [m/s^2]', low=0.0, high=100.0),
     'implicit_stiffness': dict(description='0 = symplectic pad springs, 1 = implicit Euler',
                                low=0.0, high=1.0),
+    'joint_limit_stiffness': dict(description='stiffness of the stops enforcing the URDF joint '
+                                  'limits [N m/rad]; 0 = limits off', low=0.0, high=1.0e7),
+    'joint_limit_damping': dict(description='damping of the joint-limit stops [N m s/rad]',
+                                low=0.0, high=1.0e5),
 }
 PAD_TABLE = {
     'alpha': dict(description='Eq. 1 nonlinear damping (restitution) constant [s/m]',

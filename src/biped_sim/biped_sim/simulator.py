@@ -2,9 +2,9 @@
 
 State: generalized coordinates ``q`` and velocities ``v`` (9,) of :mod:`biped_model.params` plus
 the horizontal pad anchors ``x_org`` of each foot. Each physics step of ``dt`` evaluates the pad
-forces (Eqs. 1-3, :mod:`biped_sim.contact`) on the ground profile, then advances with the
-symplectic Euler step that is implicit in the pad damping (:mod:`biped_sim.integrator`). The
-joint torques are held over a control period of ``steps_per_control`` steps (zero-order hold).
+forces (Eqs. 1-3, :mod:`biped_sim.contact`) on the ground profile and the stops of any joint
+beyond its limit (:mod:`biped_sim.joint_limits`), then advances with the symplectic Euler step
+that is implicit in the pad damping (:mod:`biped_sim.integrator`). The joint torques are held over a control period of ``steps_per_control`` steps (zero-order hold).
 
 Example
 -------
@@ -26,6 +26,7 @@ from biped_model.params import LEGS, NJ, NQ
 from biped_sim.contact import PadParams, evaluate_pads
 from biped_sim.ground import GroundProfile
 from biped_sim.integrator import TreeSparsity, implicit_velocity, make_dot
+from biped_sim.joint_limits import JointStops, stop_directions
 
 
 class SimulationDiverged(FloatingPointError):
@@ -51,6 +52,12 @@ class SimParams:
     implicit_stiffness : float
         ``theta`` in [0, 1]: 0 keeps the pad springs symplectic (accurate restitution), 1 is
         the linearly implicit Euler step (more numerical damping, see ``docs/model.md``).
+    joint_limit_stiffness : float
+        Stiffness ``k_s`` of the stops that enforce the URDF's joint limits
+        (:mod:`biped_sim.joint_limits`) [N m/rad]; 0 switches them off. 1e4: 30 mrad past the
+        limit at the 300 N m torque limit.
+    joint_limit_damping : float
+        Damping ``d_s`` of the stops [N m s/rad]: about critical for the hip and knee.
     """
 
     dt: float = 0.0005
@@ -58,6 +65,8 @@ class SimParams:
     torque_limit: float = 300.0
     gravity: float = 9.81
     implicit_stiffness: float = 0.0
+    joint_limit_stiffness: float = 1.0e4
+    joint_limit_damping: float = 20.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.dt, (int, float)) and isfinite(self.dt) and 0.0 < self.dt <= 0.01):
@@ -75,6 +84,10 @@ class SimParams:
         if not (0.0 <= self.implicit_stiffness <= 1.0):
             raise ValueError(
                 f'SimParams.implicit_stiffness must be in [0, 1], got {self.implicit_stiffness!r}')
+        for name in ('joint_limit_stiffness', 'joint_limit_damping'):
+            value = getattr(self, name)
+            if not (isfinite(value) and value >= 0.0):
+                raise ValueError(f'SimParams.{name} must be >= 0 and finite, got {value!r}')
 
     @property
     def control_period(self) -> float:
@@ -197,7 +210,8 @@ _TREE = TreeSparsity(TREE_PARENT)
 #: nonzero Jacobian columns of the x / z row of each pad point (l_heel, l_toe, r_heel, r_toe)
 _COLS_X = ((0, 2, 3, 4, 5), (0, 2, 3, 4, 5), (0, 2, 6, 7, 8), (0, 2, 6, 7, 8))
 _COLS_Z = ((1, 2, 3, 4, 5), (1, 2, 3, 4, 5), (1, 2, 6, 7, 8), (1, 2, 6, 7, 8))
-_DOT_Z = {cols: make_dot(cols) for cols in set(_COLS_Z)}
+#: row . v of the one-sided directions (pad verticals, joint stops), by nonzero columns
+_DOT = {cols: make_dot(cols) for cols in set(_COLS_Z) | {(j,) for j in range(NQ - NJ, NQ)}}
 
 
 def _vector(name: str, value, n: int) -> list[float]:
@@ -237,6 +251,8 @@ class Simulator:
         if v0 is None:
             v0 = np.zeros(NQ)
         self._tau = [0.0] * NJ
+        self.stops = JointStops.urdf(self.params.joint_limit_stiffness,
+                                     self.params.joint_limit_damping)
         self.reset(q0, v0)
 
     # ------------------------------------------------------------------ state
@@ -266,6 +282,11 @@ class Simulator:
         return np.array(self._tau)
 
     @property
+    def joint_limit_steps(self) -> int:
+        """Physics steps since the last reset that began with a joint beyond its limit."""
+        return self._stop_steps
+
+    @property
     def x_org(self) -> tuple:
         """Horizontal pad anchors (left, right) [m], None while a foot does not touch."""
         return tuple(self._x_org)
@@ -284,6 +305,7 @@ class Simulator:
             raise ValueError(f't must be finite, got {t!r}')
         self._t0 = float(t)
         self._k = 0
+        self._stop_steps = 0
         self._x_org = [None, None]
         self._tau = [0.0] * NJ
         self._kernel_cache = None
@@ -322,14 +344,23 @@ class Simulator:
         t0, t1, t2, t3, t4, t5 = self._tau
         force = [-h[0], -h[1], -h[2], t0 - h[3], t1 - h[4], t2 - h[5], t3 - h[6], t4 - h[7],
                  t5 - h[8]]
+        # One-sided directions first (pad verticals, joint stops): a step that would make one
+        # pull is solved again without it (the clamp of Eq. 1; a stop never pulls either).
         dirs = []
-        zdot = []  # j_d . v of the vertical directions: the points' vertical velocities
+        jvs = []   # their row . v: the points' vertical velocities, the stops' joint rates
         for i in range(4):
             f, stiff, damp = pads.vertical[i]
             if f > 0.0:
                 dirs.append((points[i][5], _COLS_Z[i], f, stiff, damp))
-                zdot.append(points[i][3])
-        n_vertical = len(dirs)
+                jvs.append(points[i][3])
+        if self.stops.enabled:
+            stops = stop_directions(self.stops, q, v, dt)
+            if stops:
+                self._stop_steps += 1
+                for d in stops:
+                    dirs.append(d)
+                    jvs.append(_DOT[d[1]](d[0], v))
+        n_sided = len(dirs)
         for leg in (0, 1):
             hz = pads.horizontal[leg]
             if hz is not None:
@@ -348,17 +379,17 @@ class Simulator:
             # The linearised damper may pull if the pad extends faster than 1/(1.5 alpha)
             # within the step: release those points (the clamp of Eq. 1) and solve again.
             keep = []
-            keep_zdot = []
-            for d, jv in zip(dirs[:n_vertical], zdot):
-                jvp = _DOT_Z[d[1]](d[0], vp)
+            keep_jv = []
+            for d, jv in zip(dirs[:n_sided], jvs):
+                jvp = _DOT[d[1]](d[0], vp)
                 if d[2] - theta * dt * d[3] * jvp - d[4] * (jvp - jv) >= 0.0:
                     keep.append(d)
-                    keep_zdot.append(jv)
-            if len(keep) == n_vertical:
+                    keep_jv.append(jv)
+            if len(keep) == n_sided:
                 break
-            dirs = keep + dirs[n_vertical:]
-            zdot = keep_zdot
-            n_vertical = len(keep)
+            dirs = keep + dirs[n_sided:]
+            jvs = keep_jv
+            n_sided = len(keep)
             mm = self.model.kernel(q, v, prm.gravity)[0]
         qp = [qi + dt * vi for qi, vi in zip(q, vp)]
         if not isfinite(sum(qp) + sum(vp)):
