@@ -60,6 +60,23 @@ def test_computed_torque_bounces_and_hits_harder(flat_impedance, flat_ct):
     assert controller_fell(flat_ct)  # 'the entire supporting state becomes unstable'
 
 
+@pytest.mark.parametrize('mode', ['computed_torque', 'impedance'])
+def test_torques_are_smooth_and_unsaturated_before_any_fall(mode, flat_ct, flat_impedance):
+    """A control law that is unstable in discrete time shows as torques reversing every tick
+    at the limit. The computed-torque baseline once did so from its first tick (its PD scaled
+    by the locked-base leg inertia, 13x the hip's effective one): every increment reversed and
+    98 % of the ticks before lift-off were clipped at 300 N m, and that, not the landing, made
+    its foot bounce. Measured now: reversals on <= 10 % of the ticks, nothing clipped."""
+    log, _ = flat_ct if mode == 'computed_torque' else flat_impedance
+    a = log.arrays()
+    before = a['t'] < 1.5                  # computed torque falls at ~1.6 s
+    tau = np.asarray(log.tau)[before]
+    steps = np.diff(tau, axis=0)
+    reversals = (steps[1:] * steps[:-1] < 0).mean(axis=0)
+    assert reversals.max() < 0.2, reversals
+    assert (np.abs(tau) >= 0.999 * 300.0).any(axis=1).mean() < 0.01
+
+
 def test_without_modulation_the_foot_bounces():
     log, controller = run_core_loop(get_scenario('flat'), 'impedance_no_modulation', 2.0)
     stats = strike_stats(log, controller)

@@ -2,8 +2,8 @@ scenario: flat
 controller: computed_torque
 recorder:
   bag: bags/reference/flat_computed_torque
-  wall_s: 17.117
-  total: 24046
+  wall_s: 10.588
+  total: 24035
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -11,7 +11,7 @@ recorder:
       count: 3001
     /controller/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 7
+      count: 6
     /foot_contacts:
       type: sensor_msgs/msg/JointState
       count: 3001
@@ -23,7 +23,7 @@ recorder:
       count: 3001
     /heel_strike:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 5
+      count: 4
     /joint_commands:
       type: sensor_msgs/msg/JointState
       count: 3001
@@ -38,12 +38,13 @@ recorder:
       count: 3001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 26
+      count: 17
 duration_s: 3.0
 sim_mode: lockstep
 composed: false
-wall_s: 16.166
-ros_domain_id: 64
+cpus: null
+wall_s: 9.55
+ros_domain_id: 86
 parameters:
   biped_sim:
     ros__parameters:

@@ -68,7 +68,8 @@ class ControllerParams:
     base_natural_frequency: tuple[float, float, float] = (8.0, 10.0, 10.0)
     base_damping_ratio: float = 1.0
     #: joint-space PD bandwidth of the computed-torque baseline (hip, knee, ankle) [rad/s]; the
-    #: gains are scaled by each leg's inertia H, and the foot's is tiny: the ankle needs more
+    #: gains are scaled by each leg's effective inertia, and the foot's is tiny: the ankle needs
+    #: more
     ct_natural_frequency: tuple[float, float, float] = (50.0, 50.0, 400.0)
     #: the same for the swinging / weight-accepting leg: a stiff position servo (the baseline's
     #: point: it tracks the foot trajectory through the impact)
@@ -468,9 +469,13 @@ class WalkingController:
                                   for a, b, c in zip(q_p[3:], q_d[3:], q_m[3:])]
         # Feed-forward: floating-base inverse dynamics along the planned joint accelerations, with
         # the stance sole as the root (the base acceleration keeps it still). Feedback: joint PD
-        # scaled by each leg chain's inertia H (Eqs. 5-6). Putting the PD inside the root-based
-        # inverse dynamics would reflect the whole robot's inertia onto the light foot resting on
-        # its compliant pad: that loop is unstable at 1 kHz.
+        # per leg (Eqs. 5-6), scaled by the leg's effective inertia Lambda = ((M^-1)_leg)^-1,
+        # the inertia its joint torques meet on the floating robot: a torque at the hip also
+        # turns the base, so Lambda_hip (~0.04 kg m^2) is 13x below the locked-base M_hip,hip.
+        # Gains scaled by M_leg,leg put 2 zeta w_n T M / Lambda > 2 at 1 kHz: the torques then
+        # reversed every tick at the 300 N m limit. Putting the PD inside the root-based inverse
+        # dynamics reflects the whole robot's inertia onto the light foot on its pad: unstable
+        # too.
         m, h = terms.mass_matrix, terms.bias
         c = leg_joint_indices(stance)
         jc, ju = terms.feet[stance].jacobian, terms.feet[free].jacobian
@@ -487,17 +492,16 @@ class WalkingController:
         gen = [g - (jc[0][i] * f_stance[0] + jc[1][i] * f_stance[1] + jc[2][i] * f_stance[2])
                for i, g in enumerate(gen)]
         tau = gen[3:]
+        m_inv = np.linalg.inv(np.array(m))
+        zeta2 = 2.0 * p.ct_damping_ratio
         for leg in LEGS:
             w = (p.ct_natural_frequency if self.legs[leg].role == STANCE
                  else p.ct_swing_natural_frequency)
-            idx = leg_joint_indices(leg)
-            i, j, k = idx
-            zeta2 = 2.0 * p.ct_damping_ratio
-            pi_, pj, pk = (wn * wn * (q_d[n] - q[n]) + zeta2 * wn * (qd_d[n] - v[n])
-                           for wn, n in zip(w, idx))
-            for n in idx:
-                mn = m[n]
-                tau[n - 3] += mn[i] * pi_ + mn[j] * pj + mn[k] * pk
+            i, _, k = idx = leg_joint_indices(leg)
+            pd = [wn * wn * (q_d[n] - q[n]) + zeta2 * wn * (qd_d[n] - v[n])
+                  for wn, n in zip(w, idx)]
+            for n, extra in zip(idx, np.linalg.solve(m_inv[i:k + 1, i:k + 1], pd).tolist()):
+                tau[n - 3] += extra
         return tau
 
 

@@ -4,7 +4,8 @@ State: generalized coordinates ``q`` and velocities ``v`` (9,) of :mod:`biped_mo
 the horizontal pad anchors ``x_org`` of each foot. Each physics step of ``dt`` evaluates the pad
 forces (Eqs. 1-3, :mod:`biped_sim.contact`) on the ground profile and the stops of any joint
 beyond its limit (:mod:`biped_sim.joint_limits`), then advances with the symplectic Euler step
-that is implicit in the pad damping (:mod:`biped_sim.integrator`). The joint torques are held over a control period of ``steps_per_control`` steps (zero-order hold).
+that is implicit in the pad damping (:mod:`biped_sim.integrator`). The joint torques are held
+over a control period of ``steps_per_control`` steps (zero-order hold).
 
 Example
 -------
