@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from biped_bringup import player, plot, recorder, sweep, walk
-from biped_bringup.cli import finite_float
+from biped_bringup.cli import cpu_list, finite_float
 
 REPO = Path(__file__).resolve().parent.parent
 BAG = str(REPO / 'bags' / 'reference' / 'flat_impedance')
@@ -20,6 +20,37 @@ def test_finite_float_takes_numbers_only():
     for text in ('nan', 'inf', '-inf', '1e400', 'fast'):
         with pytest.raises(argparse.ArgumentTypeError, match=repr(text)):
             finite_float(text)
+
+
+def test_cpu_list_takes_available_cpus_only():
+    import os
+    allowed = sorted(os.sched_getaffinity(0))
+    first, last = allowed[0], allowed[-1]
+    assert cpu_list(str(first)) == {first}
+    assert cpu_list(f'{first}-{last}') >= {first, last}
+    assert cpu_list(f' {first} , {last}') == {first, last}
+    for text, words in (('x', 'is not a CPU list'), ('1-0', 'bad CPU range'),
+                        ('-1', 'is not a CPU list'), ('', 'is not a CPU list'),
+                        (str(last + 1), f'CPU {last + 1} is not available')):
+        with pytest.raises(argparse.ArgumentTypeError, match=words):
+            cpu_list(text)
+
+
+def test_walk_cpus_bind_the_walk_before_anything_starts():
+    """biped-walk --cpus sets its own affinity before the nodes start (they inherit it): a
+    subprocess, so this test's own affinity is left alone."""
+    import os
+    import subprocess
+    import sys
+    cpu = min(os.sched_getaffinity(0))
+    code = ('import os, sys\n'
+            'from biped_bringup import walk\n'
+            'walk._run = lambda args: print(sorted(os.sched_getaffinity(0))) or 0\n'
+            f'sys.exit(walk.main(["--cpus", "{cpu}", "--no-record", "--duration", "1"]))\n')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == f'[{cpu}]'
 
 
 def _run(main, argv):
@@ -64,6 +95,8 @@ CASES = [
     ('biped-walk', walk.main, ['--timeout', 'nan', '--no-record'], "--timeout: 'nan'"),
     ('biped-walk', walk.main, ['--timeout', '-1', '--no-record'], '--timeout -1.0'),
     ('biped-walk', walk.main, ['--duration', 'inf', '--no-record'], "--duration: 'inf'"),
+    ('biped-walk', walk.main, ['--cpus', '4096', '--no-record'],
+     "--cpus: '4096': CPU 4096 is not available"),
 ]
 
 

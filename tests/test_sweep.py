@@ -81,6 +81,43 @@ def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
     assert stiff / soft == pytest.approx(0.5, rel=0.05)
 
 
+def test_pinned_sweep_gives_every_running_walk_a_cpu_of_its_own(tmp_path, monkeypatch):
+    """--pin: a cell takes a free CPU from the pool and returns it; two cells running at once
+    never share one (walks replaced by sleeps that note their CPU and time)."""
+    import threading
+    import time
+    spans = []
+    lock = threading.Lock()
+
+    def fake_cell(cell, *_args, cpu=None):
+        t0 = time.monotonic()
+        time.sleep(0.05)
+        with lock:
+            spans.append((cpu, t0, time.monotonic()))
+        return sweep.summarize_metrics(cell, None, 'fake')
+    monkeypatch.setattr(sweep, 'run_cell',
+                        lambda cell, sc, d, out, x, sets, env, cpu: fake_cell(cell, cpu=cpu))
+    monkeypatch.setattr(sweep, 'write_outputs', lambda *_a: None)
+    cells = grid(['impedance', 'computed_torque'], [-0.01, 0.0, 0.01], [2e4], [0.5])
+    summary = sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[4, 7])
+    assert summary['pinned_cpus'] == [4, 7] and len(spans) == 6
+    assert {cpu for cpu, _, _ in spans} <= {4, 7}
+    for i, (cpu_a, a0, a1) in enumerate(spans):
+        for cpu_b, b0, b1 in spans[i + 1:]:
+            if a0 < b1 and b0 < a1:          # ran at the same time
+                assert cpu_a != cpu_b
+    with pytest.raises(ValueError, match='2 workers need as many CPUs'):
+        sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[0])
+
+
+def test_walk_argv_pins_a_cell_to_its_cpu(tmp_path):
+    argv = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b', 0.18,
+                     cpu=1)
+    assert argv[argv.index('--cpus') + 1] == '1'
+    assert '--cpus' not in walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0,
+                                     tmp_path / 'b', 0.18)
+
+
 @pytest.fixture
 def no_walks(monkeypatch):
     """biped-sweep.main with the sweep itself replaced: a check that fails to stop the run
@@ -109,6 +146,17 @@ def test_bad_options_fail_before_anything_is_created(no_walks, tmp_path, capsys,
     for word in words:
         assert word in err
     assert not out.exists()
+
+
+def test_pin_with_more_workers_than_cpus_is_a_usage_error(no_walks, tmp_path, capsys):
+    import os
+    n = len(os.sched_getaffinity(0))
+    out = tmp_path / 'sweep'
+    assert no_walks(['--controllers', 'impedance', '--pin', '--workers', str(n + 1),
+                     '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f'biped-sweep: error: --pin with --workers {n + 1}: only {n} ')
+    assert '\n' not in err and not out.exists()
 
 
 def test_unusable_out_is_a_usage_error(no_walks, tmp_path, capsys):

@@ -27,6 +27,29 @@ def finite_float(text: str) -> float:
     return value
 
 
+def cpu_list(text: str) -> frozenset[int]:
+    """argparse ``type`` for a CPU list (``0``, ``0,1``, ``0-3``): the CPUs, each one this
+    process may run on (``os.sched_getaffinity``), else a usage error naming the bad one."""
+    cpus: set[int] = set()
+    for part in text.split(','):
+        lo, sep, hi = part.strip().partition('-')
+        try:
+            first, last = int(lo), int(hi if sep else lo)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f'{text!r} is not a CPU list (e.g. 0 or 0,1 or 0-3)') from None
+        if first < 0 or last < first:
+            raise argparse.ArgumentTypeError(f'{text!r}: bad CPU range {part.strip()!r}')
+        cpus.update(range(first, last + 1))
+    allowed = os.sched_getaffinity(0)
+    missing = sorted(cpus - allowed)
+    if missing:
+        raise argparse.ArgumentTypeError(
+            f'{text!r}: CPU {missing[0]} is not available to this process (available: '
+            f'{",".join(map(str, sorted(allowed)))})')
+    return frozenset(cpus)
+
+
 #: Largest queue depth rclpy's ``QoSProfile`` accepts (its pybind binding takes a C ``int``;
 #: 2**31 raised "incompatible constructor arguments" only once ROS had started).
 QOS_DEPTH_MAX = 2**31 - 1

@@ -4,7 +4,8 @@ parallel, one ``biped-walk`` process tree per cell, and a summary table and plot
 Every cell is an independent ``biped-walk`` run (lockstep, its own DDS domain from
 :func:`biped_common.dds.allocate_domain_id`, its own bag under ``OUT/cells/<cell>/bag``), so the
 cells cannot hear each other and each result is the deterministic lockstep result whatever the
-number of workers. ``--workers`` walks run at a time (default: the number of cores).
+number of workers. ``--workers`` walks run at a time (default: the number of cores); ``--pin``
+gives each running walk a CPU of its own.
 
 The ground offset is one step of the ground, ``offset`` metres high, at ``--step-x`` (default:
 midway in the gap between the soles of the first and second footholds, so the second gait lands
@@ -29,6 +30,7 @@ import csv
 import itertools
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
@@ -152,14 +154,16 @@ def default_step_x(scenario: str) -> float:
 
 
 def walk_argv(cell: Cell, scenario: str, duration: float, bag: Path, step_x: float,
-              extra_sets: Sequence[str] = ()) -> list[str]:
-    """``biped-walk`` command line of one cell."""
+              extra_sets: Sequence[str] = (), cpu: int | None = None) -> list[str]:
+    """``biped-walk`` command line of one cell (on CPU ``cpu`` only, if given)."""
     exe = Path(sys.executable).parent / 'biped-walk'
     sets = [f'sim:pad.k_v:={cell.pad_k_v!r}', f'sim:pad.alpha:={cell.pad_alpha!r}',
             f'sim:ground_step_x:=[{step_x!r}]',
             f'sim:ground_step_height:=[{cell.ground_offset_m!r}]', *extra_sets]
     argv = [str(exe), '--scenario', scenario, '--controller', cell.controller,
             '--duration', repr(float(duration)), '--bag', str(bag), '--json', '--quiet']
+    if cpu is not None:
+        argv += ['--cpus', str(cpu)]
     for s in sets:
         argv += ['--set', s]
     return argv
@@ -210,13 +214,15 @@ _WALKS = _Walks()
 
 
 def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: float,
-             extra_sets: Sequence[str] = (), env: dict[str, str] | None = None) -> dict:
-    """Run one cell with ``biped-walk`` and return its summary row (never raises)."""
+             extra_sets: Sequence[str] = (), env: dict[str, str] | None = None,
+             cpu: int | None = None) -> dict:
+    """Run one cell with ``biped-walk`` (on CPU ``cpu`` only, if given) and return its summary
+    row (never raises)."""
     if _WALKS.stopped is not None:
         return summarize_metrics(cell, None, 'not run: the sweep was stopped')
     cell_dir = out / 'cells' / cell.name
     cell_dir.mkdir(parents=True, exist_ok=True)
-    argv = walk_argv(cell, scenario, duration, cell_dir / 'bag', step_x, extra_sets)
+    argv = walk_argv(cell, scenario, duration, cell_dir / 'bag', step_x, extra_sets, cpu)
     log = cell_dir / 'walk.log'
     with open(log, 'w') as fh:
         fh.write(' '.join(argv) + '\n')
@@ -245,15 +251,30 @@ def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: floa
 
 def run_sweep(cells: Sequence[Cell], scenario: str, duration: float, out: Path,
               workers: int, step_x: float | None = None, extra_sets: Sequence[str] = (),
-              progress: bool = True, env: dict[str, str] | None = None) -> dict[str, Any]:
-    """Run every cell (``workers`` at a time), write the summary files, return the summary."""
+              progress: bool = True, env: dict[str, str] | None = None,
+              cpus: Sequence[int] = ()) -> dict[str, Any]:
+    """Run every cell (``workers`` at a time), write the summary files, return the summary.
+
+    With ``cpus`` (at least ``workers`` of them) every running walk has a CPU of its own: a
+    cell takes a free one from the pool and gives it back when it ends.
+    """
+    if cpus and len(cpus) < workers:
+        raise ValueError(f'{workers} workers need as many CPUs, got {list(cpus)}')
     out.mkdir(parents=True, exist_ok=True)
     x = default_step_x(scenario) if step_x is None else step_x
     t0 = time.monotonic()
     rows: list[dict | None] = [None] * len(cells)
+    free: queue.SimpleQueue[int] = queue.SimpleQueue()
+    for cpu in cpus:
+        free.put(cpu)
 
     def job(i: int) -> None:
-        rows[i] = run_cell(cells[i], scenario, duration, out, x, extra_sets, env)
+        cpu = free.get() if cpus else None
+        try:
+            rows[i] = run_cell(cells[i], scenario, duration, out, x, extra_sets, env, cpu)
+        finally:
+            if cpu is not None:
+                free.put(cpu)
         if progress:
             r = rows[i]
             done = sum(r is not None for r in rows)
@@ -263,8 +284,8 @@ def run_sweep(cells: Sequence[Cell], scenario: str, duration: float, out: Path,
     with ThreadPoolExecutor(max_workers=workers) as pool:
         list(pool.map(job, range(len(cells))))
     summary = {'scenario': scenario, 'duration_s': duration, 'step_x_m': x,
-               'workers': workers, 'wall_s': round(time.monotonic() - t0, 2),
-               'cells': rows}
+               'workers': workers, 'pinned_cpus': list(cpus) or None,
+               'wall_s': round(time.monotonic() - t0, 2), 'cells': rows}
     write_outputs(summary, out)
     return summary
 
@@ -350,6 +371,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=finite_float, default=4.0, help='simulated s per cell')
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='walks at a time (default: number of cores)')
+    p.add_argument('--pin', action='store_true',
+                   help='give every running walk a CPU of its own (biped-walk --cpus N): '
+                        'its three nodes hand over on one core and the walks do not compete; '
+                        'needs --workers <= the CPUs available')
     p.add_argument('--out', type=Path, help='output directory (default sweeps/<time>)')
     p.add_argument('--set', action='append', default=[], metavar='NODE:PARAM:=VALUE',
                    help='extra biped-walk --set for every cell')
@@ -366,6 +391,11 @@ def main(argv: list[str] | None = None) -> int:
     if not 0.0 < args.duration <= 3600.0:
         print(f'biped-sweep: error: --duration {args.duration}: must be in (0, 3600] s',
               file=sys.stderr)
+        return 2
+    cpus = sorted(os.sched_getaffinity(0))[:args.workers] if args.pin else []
+    if args.pin and len(cpus) < args.workers:
+        print(f'biped-sweep: error: --pin with --workers {args.workers}: only {len(cpus)} '
+              f'CPU(s) available ({",".join(map(str, cpus))})', file=sys.stderr)
         return 2
     out = args.out or Path('sweeps') / time.strftime('%Y%m%d_%H%M%S')
     # everything checkable is checked before anything is created: a bad option found by the
@@ -387,7 +417,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = {sig: signal.signal(sig, _WALKS.stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         summary = run_sweep(cells, args.scenario, args.duration, out, args.workers, step_x,
-                            args.set, progress=not args.quiet)
+                            args.set, progress=not args.quiet, cpus=cpus)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

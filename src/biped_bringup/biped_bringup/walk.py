@@ -28,7 +28,7 @@ from typing import Any, NoReturn
 
 import yaml
 
-from biped_bringup.cli import dir_location_error, finite_float
+from biped_bringup.cli import cpu_list, dir_location_error, finite_float
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
@@ -110,6 +110,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help='keep idle cores polling while the walk runs (a CPU wake-up latency '
                         'bound of 0 us, Linux PM QoS; needs root): ~40 %% faster in 3 '
                         'processes on a VM; sets sim:cpu_latency_us:=0')
+    p.add_argument('--cpus', type=cpu_list, metavar='LIST',
+                   help='run every process of the walk on these CPUs only (e.g. 0 or 0,1; '
+                        'inherited CPU affinity). One CPU keeps the hand-overs of the three '
+                        'nodes on one core, without cross-core wake-ups: ~10 %% faster in 3 '
+                        'processes on this VM, and two walks side by side on a CPU each do '
+                        'not compete (biped-sweep --pin)')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -394,6 +400,7 @@ class Walk:
                 'recorder': self.recorder_stats(),
                 'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
                 'composed': bool(self.args.composed),
+                'cpus': sorted(self.args.cpus) if self.args.cpus else None,
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
                 'parameters': self.params}
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
@@ -435,6 +442,8 @@ def main(argv: list[str] | None = None) -> int:
     except WalkError as exc:
         print(f'biped-walk: error: {exc}', file=sys.stderr)
         return 2
+    if args.cpus:
+        os.sched_setaffinity(0, args.cpus)   # before any process starts: they all inherit it
     # SIGTERM (kill, timeout, a sweep being stopped) stops the nodes as Ctrl-C does: they run in
     # sessions of their own and would otherwise outlive biped-walk.
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
