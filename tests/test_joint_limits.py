@@ -148,8 +148,8 @@ def test_urdf_declares_the_limits_the_simulator_enforces():
 
 
 def test_falling_computed_torque_robot_keeps_its_joints_in_range():
-    """The baseline falls at ~1.9 s; its saturated torques then drove the ankles round and round
-    (26 rad) before the stops. Now every joint stays within a few hundredths of its range."""
+    """The baseline falls at ~1.6 s; without stops its torques then drive the ankles round and
+    round (13 rad by 3 s). With them every joint stays within about 0.1 rad of its range."""
     log, _ = run_core_loop(get_scenario('flat'), 'computed_torque', 3.0)
     q = np.array(log.q)[:, 3:]
     assert np.all(q >= LOWER - 0.15) and np.all(q <= UPPER + 0.15)
