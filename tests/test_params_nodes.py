@@ -142,3 +142,23 @@ def test_a_misspelling_addressed_to_one_node_of_biped_system_gets_no_bare_p_hint
     assert proc.stderr.strip().splitlines()[-1] == (
         "error: parameter 'durat' = 5.0: unknown parameter of node 'biped_sim'; did you mean "
         "'duration'?")
+
+
+@pytest.mark.parametrize('layout', [[], ['--composed']], ids=['processes', 'composed'])
+def test_controller_stops_when_the_simulator_steps_at_another_period(ros_env, layout):
+    """A simulator at 2 ms (dt x steps_per_control) and a controller told 1 ms: the law would
+    run with the wrong T. The controller reads the period off the state stamps and stops the
+    walk: one line, exit 2 (biped-walk itself keeps them equal when only the simulator's
+    period is set)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    walk = Path(sys.executable).parent / 'biped-walk'
+    proc = subprocess.run(
+        [str(walk), *layout, '--duration', '2', '--no-record', '--quiet',
+         '--set', 'sim:steps_per_control:=4', '--set', 'controller:control_period_s:=0.001'],
+        env=ros_env, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    who = 'biped-system' if layout else 'controller'
+    check_one_line(proc, f"biped-walk: error: {who}: parameter 'control_period_s' = 0.001: "
+                         "the simulator's states come every 0.002 s: set it to the "
+                         "simulator's dt x steps_per_control")

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
-from biped_bringup.walk import WalkError, apply_sets
+from biped_bringup.walk import WalkError, apply_sets, build_parser, walk_params
 
 
 @pytest.mark.parametrize('name', sorted(SCENARIOS))
@@ -112,3 +112,17 @@ def test_a_value_a_node_rejects_is_a_usage_error_too(tmp_path, item, line):
     assert len(lines) == 1 and lines[0].startswith(
         "biped-walk: error: " + line), res.stderr
     assert 'Traceback' not in res.stderr and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('sets, period', [
+    ([], None),                                                  # the shipped 1 ms throughout
+    (['sim:steps_per_control:=4'], 0.002),
+    (['sim:dt:=0.001'], 0.002),
+    (['sim:dt:=0.00025', 'sim:steps_per_control:=4'], 0.001),
+    (['sim:steps_per_control:=4', 'controller:control_period_s:=0.004'], 0.004),  # as given
+    (['sim:steps_per_control:=four'], None),              # the simulator rejects it, not us
+])
+def test_walk_gives_the_controller_the_simulators_control_period(sets, period):
+    args = build_parser().parse_args([arg for s in sets for arg in ('--set', s)])
+    ctl = walk_params(args).get('biped_impedance_controller', {}).get('ros__parameters', {})
+    assert ctl.get('control_period_s') == (pytest.approx(period) if period else None)

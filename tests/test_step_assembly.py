@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from biped_impedance_controller.step_assembly import StepAssembler
+from biped_impedance_controller.step_assembly import StatePeriodCheck, StepAssembler
 
 KINDS = ('joint_states', 'odom', 'left_wrench', 'right_wrench', 'gait_phase')
 STATE = KINDS[:4]
@@ -96,3 +96,45 @@ def test_bad_construction_names_the_value(kw, match):
     args = {'kinds': KINDS, 'phase_kind': 'gait_phase', 'max_pending': 10, **kw}
     with pytest.raises(ValueError, match=match):
         StepAssembler(**args)
+
+
+def _first_problem(check: StatePeriodCheck, stamps) -> tuple[int, str] | None:
+    for i, stamp in enumerate(stamps):
+        problem = check.observe(stamp)
+        if problem:
+            return i, problem
+    return None
+
+
+def test_period_check_accepts_the_simulators_period_then_retires():
+    check = StatePeriodCheck(MS, window=50)
+    assert _first_problem(check, [k * MS for k in range(200)]) is None
+    assert check.done
+
+
+def test_period_check_tolerates_skipped_states_and_restarts():
+    """Realtime may skip a state now and then; a new run starts the stamps from 0 again."""
+    stamps = [k * MS for k in range(10)] + [k * MS for k in range(12, 60, 2)]
+    assert _first_problem(StatePeriodCheck(MS), stamps) is None
+    check = StatePeriodCheck(MS, window=5)
+    assert _first_problem(check, [0, MS, 2 * MS]) is None
+    check.reset()
+    assert not check.done
+    assert _first_problem(check, [0, MS, 2 * MS, 3 * MS, 4 * MS, 5 * MS]) is None
+
+
+def test_period_check_catches_a_slower_simulator_after_its_window():
+    """dt x steps_per_control = 2 ms for a 1 ms controller: every gap is 2 ms."""
+    found = _first_problem(StatePeriodCheck(MS, window=50), [k * 2 * MS for k in range(100)])
+    assert found == (50, "the simulator's states come every 0.002 s")
+
+
+def test_period_check_catches_a_faster_or_offset_simulator_at_once():
+    assert _first_problem(StatePeriodCheck(2 * MS), [0, MS]) == (
+        1, 'the simulator stamped a state 0.001 s, not a multiple of 0.002 s')
+    assert _first_problem(StatePeriodCheck(3 * MS), [0, 6 * MS, 9 * MS, 12 * MS]) is None
+    check = StatePeriodCheck(MS)
+    assert _first_problem(check, [0, 1500 * 1000]) == (
+        1, 'the simulator stamped a state 0.0015 s, not a multiple of 0.001 s')
+    with pytest.raises(ValueError, match='period_ns 0'):
+        StatePeriodCheck(0)

@@ -36,6 +36,7 @@ from biped_common.cpu_latency import CpuLatencyError, CpuLatencyRequest
 from biped_common.dds import allocate_domain_id, isolated_env
 from biped_common.params_ros import EXIT_BAD_PARAMETER
 from biped_impedance_controller.controller import MODES
+from biped_sim.simulator import SimParams
 
 NODE_EXECUTABLES = {
     'sim': ('biped_sim', 'biped_sim_node'),
@@ -188,7 +189,23 @@ def walk_params(args: argparse.Namespace) -> dict[str, Any]:
     if args.low_latency:   # before the --set items: an explicit sim:cpu_latency_us wins
         params['biped_sim']['ros__parameters']['cpu_latency_us'] = 0
     apply_sets(params, args.set)
+    _follow_control_period(params)
     return params
+
+
+def _follow_control_period(params: dict[str, Any]) -> None:
+    """A ``--set`` of the simulator's ``dt`` or ``steps_per_control`` changes the control
+    period; give the controller the same ``control_period_s`` unless it was set too (the
+    controller checks the state stamps and stops on a mismatch)."""
+    sim = params.get('biped_sim', {}).get('ros__parameters', {})
+    ctl = params.setdefault('biped_impedance_controller',
+                            {'ros__parameters': {}})['ros__parameters']
+    if ('dt' not in sim and 'steps_per_control' not in sim) or 'control_period_s' in ctl:
+        return
+    dt, steps = sim.get('dt', SimParams.dt), sim.get('steps_per_control',
+                                                     SimParams.steps_per_control)
+    if isinstance(dt, (int, float)) and isinstance(steps, int) and not isinstance(steps, bool):
+        ctl['control_period_s'] = float(dt) * steps   # (a bad type: the simulator says so)
 
 
 def check_bag_location(bag: Path) -> None:
@@ -343,9 +360,13 @@ class Walk:
     def _raise_exited(self, key: str, how: str) -> NoReturn:
         """A node ended the run; a parameter it rejected (``--set``) is a usage error."""
         code = self.procs[key].returncode
-        last = self._tail(key, 1)
-        if code == EXIT_BAD_PARAMETER and last.startswith('error: parameter '):
-            raise WalkError(f"{key}: {last[len('error: '):]}", exit_code=2)
+        if code == EXIT_BAD_PARAMETER:
+            # the node's own line; biped-system (composed) adds its summary line after it
+            lines = [x.strip() for x in self._tail(key, 3).split(' | ')]
+            bad = [x for x in lines if x.startswith('error: parameter ')]
+            if bad:
+                who = 'biped-system' if self.args.composed else key
+                raise WalkError(f"{who}: {bad[-1][len('error: '):]}", exit_code=2)
         name = 'simulator' if key == 'sim' else key
         raise WalkError(f'{name} {how} with code {code}: {self._tail(key)}')
 

@@ -37,6 +37,7 @@ invalid values; without even a readable stamp it is counted and dropped.
 from __future__ import annotations
 
 import random
+import sys
 import time
 from types import SimpleNamespace
 from typing import Any, Sequence
@@ -47,6 +48,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
@@ -55,8 +57,8 @@ from biped_common.conversions import (MessageError, checked_stamp_ns, controller
 from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
-    ParameterError, ParamSpec, build_dataclass, declare_parameters, default_use_sim_time,
-    specs_for_dataclass,
+    EXIT_BAD_PARAMETER, ParameterError, ParamSpec, build_dataclass, declare_parameters,
+    default_use_sim_time, specs_for_dataclass,
 )
 from biped_common.qos_ros import (
     LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
@@ -69,12 +71,13 @@ from biped_impedance_controller.controller import (
     MODES, ControllerInput, ControllerParams, WalkingController,
 )
 from biped_impedance_controller.gait import GaitParams
-from biped_impedance_controller.step_assembly import Dropped, StepAssembler
+from biped_impedance_controller.step_assembly import Dropped, StatePeriodCheck, StepAssembler
 
 _POS = {'low': 0.0, 'high': 1e6}
 CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
     'mode': {'description': 'control law: ' + ', '.join(MODES), 'choices': MODES},
-    'control_period_s': {'description': 'control period T [s] (matches the simulator)',
+    'control_period_s': {'description': "control period T [s]: the simulator's dt x "
+                         'steps_per_control (checked on the state stamps: exit 2 otherwise)',
                          'low': 1e-5, 'high': 1.0},
     'swing_mass': {'description': 'swing foot impedance mass (x, z, pitch) [kg, kg, kg m^2]',
                    'length': 3, **_POS},
@@ -243,6 +246,9 @@ class ControllerNode(Node):
                                  f'the planned gait is out of the legs\' reach with these gait '
                                  f'parameters ({exc})') from None
         self.steps = StepAssembler(_INPUTS, 'gait_phase', int(values['max_pending_steps']))
+        self._period_check = StatePeriodCheck(int(round(self.params.control_period_s * 1e9)))
+        #: completes with the exit code when the node must stop (a period mismatch: 2)
+        self.done = Future()
         self.counts = {'commands': 0, 'incomplete_dropped': 0, 'late_inputs': 0,
                        'invalid_inputs': 0, 'compute_errors': 0, 'state_timeouts': 0,
                        'sim_restarts': 0, 'phase_timeouts': 0, 'phase_held_steps': 0,
@@ -358,6 +364,16 @@ class ControllerNode(Node):
             self.counts['incomplete_dropped'] += 1
             self._warn(f'dropped step {stamp} ns: never received {missing}')
 
+    def _stop_on_period_mismatch(self, problem: str) -> None:
+        """A control law discretised with the wrong period: stop, one line, exit code 2."""
+        if self.done.done():
+            return
+        period = self.params.control_period_s
+        print(ParameterError('control_period_s', period,
+                             f"{problem}: set it to the simulator's dt x steps_per_control"),
+              file=sys.stderr, flush=True)
+        self.done.set_result(EXIT_BAD_PARAMETER)
+
     def _restart(self, stamp: int) -> None:
         """A stamp went back: a new simulator run. Start over (fresh plan and detector state)."""
         self.counts['sim_restarts'] += 1
@@ -368,6 +384,7 @@ class ControllerNode(Node):
         self.controller = WalkingController(self.params, self.gait, self.controller.model,
                                             plan=self.controller.plan)
         self.steps.reset()
+        self._period_check.reset()
         self._new_run_state()
         self._publish_status(stamp)
 
@@ -465,6 +482,11 @@ class ControllerNode(Node):
         return tau
 
     def _step(self, stamp: int, entry: dict[str, Any]) -> None:
+        if not self._period_check.done:
+            problem = self._period_check.observe(stamp)
+            if problem:
+                self._stop_on_period_mismatch(problem)
+                return
         self._count_dropped(self.steps.begin(stamp))   # older ones can never complete now
         tau = self._compute(stamp, entry)
         drop = self.values['test_drop_fraction']

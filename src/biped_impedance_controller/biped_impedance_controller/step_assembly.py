@@ -127,3 +127,60 @@ class StepAssembler:
         missing = sorted(set(self.kinds) - set(self.pending.pop(stamp)))
         self._state_complete_wall.pop(stamp, None)
         return stamp, missing
+
+
+class StatePeriodCheck:
+    """Whether the simulator's states come every ``control_period_s``.
+
+    The control law is discretised with the period T it was given (backward-Euler impedance,
+    force filter, reference differences); a simulator stepping at another period (its ``dt x
+    steps_per_control``) would run it with the wrong T, silently. The states of one run are
+    stamped ``k P`` with the simulator's period P, so the stamps tell P: a stamp that is not a
+    multiple of T, or two states closer than T, is a mismatch at once; after ``window``
+    consecutive steps the closest pair must be exactly T (a realtime simulator may skip a state,
+    never all of them).
+
+    Parameters
+    ----------
+    period_ns : int
+        The controller's T [ns].
+    window : int
+        Steps watched before the check retires (it then costs one comparison per step).
+    """
+
+    def __init__(self, period_ns: int, window: int = 50) -> None:
+        if period_ns <= 0 or window < 1:
+            raise ValueError(f'StatePeriodCheck: period_ns {period_ns} and window {window} '
+                             'must be positive')
+        self.period_ns = int(period_ns)
+        self.window = int(window)
+        self.reset()
+
+    def reset(self) -> None:
+        """Watch again from the next stamp (a new simulator run)."""
+        self._last: int | None = None
+        self._closest: int | None = None
+        self._seen = 0
+        self.done = False
+
+    def observe(self, stamp_ns: int) -> str | None:
+        """Note the stamp of a step about to be answered; a mismatch's description, else None."""
+        if self.done:
+            return None
+        t = self.period_ns
+        if stamp_ns % t:
+            self.done = True
+            return (f'the simulator stamped a state {stamp_ns / 1e9:.9g} s, not a multiple of '
+                    f'{t / 1e9:g} s')
+        last, self._last = self._last, stamp_ns
+        if last is None or stamp_ns <= last:
+            return None
+        gap = stamp_ns - last
+        self._closest = gap if self._closest is None else min(gap, self._closest)
+        self._seen += 1
+        if self._closest < t or (self._seen >= self.window and self._closest != t):
+            self.done = True
+            return f"the simulator's states come every {self._closest / 1e9:g} s"
+        if self._seen >= self.window:
+            self.done = True
+        return None
