@@ -163,3 +163,31 @@ def test_plot_reports_the_same_defects_and_writes_nothing(tmp_path, capsys, defe
     assert plot.main([str(bag), '--out', str(out)]) == 1
     assert word in _one_line(capsys, 'biped-plot')
     assert not out.exists()
+
+
+def test_output_into_a_closed_pipe_ends_quietly():
+    """``biped-analyze BAG --json | head -1``: the reader is gone when the metrics are
+    written (closed here before the analysis ends); no BrokenPipeError traceback, exit 141 as
+    a C tool killed by SIGPIPE."""
+    import subprocess
+    import sys
+    repo = Path(__file__).resolve().parent.parent
+    exe = Path(sys.executable).parent / 'biped-analyze'
+    proc = subprocess.Popen([str(exe), str(repo / 'bags' / 'reference' / 'flat_impedance'),
+                             '--json'], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()                 # the reader goes away before the output comes
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 141 and err == b'', err.decode()
+
+
+def test_fall_is_judged_by_the_hip_height_above_the_run_s_ground(tmp_path):
+    """The hip stays at z = 0.58 m; over a ground raised 0.3 m (a sweep's ground offset, in
+    run.yaml's simulator parameters) it is 0.28 m above the ground: fallen. It was compared
+    with z = 0, and a walk over raised ground never fell, one over lowered ground always did."""
+    flat = analyze.analyze_bag(write_bag(tmp_path / 'flat'))
+    raised = copy.deepcopy(RUN_YAML)
+    raised['parameters']['biped_sim'] = {'ros__parameters': {
+        'ground_step_x': [-10.0], 'ground_step_height': [0.3]}}
+    high = analyze.analyze_bag(write_bag(tmp_path / 'raised', run_yaml=raised))
+    assert flat['fallen'] is False
+    assert high['fallen'] is True and high['fall_time_s'] == pytest.approx(0.01)

@@ -133,3 +133,33 @@ def test_use_sim_time_default_respects_an_override(make_node):
     node = make_node(use_sim_time=False)
     default_use_sim_time(node, True)
     assert node.get_parameter('use_sim_time').value is False
+
+
+def _bound_cases():
+    import dataclasses
+    from biped_gait_phase.detector import DetectorParams
+    from biped_gait_phase.gait_phase_node import PARAM_TABLE
+    from biped_impedance_controller.controller import ControllerParams
+    from biped_impedance_controller.controller_node import CONTROLLER_TABLE
+    from biped_sim.contact import PadParams
+    from biped_sim.sim_params_ros import PAD_TABLE, SIM_TABLE
+    from biped_sim.simulator import SimParams
+    # hysteresis pairs: a bound of one is fine, both at once are not the point here
+    cross = {'make_threshold_n', 'break_threshold_n'}
+    for cls, table in ((ControllerParams, CONTROLLER_TABLE), (SimParams, SIM_TABLE),
+                       (PadParams, PAD_TABLE), (DetectorParams, PARAM_TABLE)):
+        fields = {f.name for f in dataclasses.fields(cls)}
+        for name, spec in table.items():
+            if name in fields and name not in cross:
+                for bound in ('low', 'high'):
+                    if bound in spec:
+                        yield cls, name, bound, spec
+
+
+@pytest.mark.parametrize('cls, name, bound, spec', list(_bound_cases()),
+                         ids=[f'{c.__name__}.{n}.{b}' for c, n, b, _ in _bound_cases()])
+def test_every_declared_range_bound_is_a_valid_value(cls, name, bound, spec):
+    """``ros2 param describe`` shows each range; its ends must be values the node accepts
+    (a descriptor of [0, 1] for a parameter that must be > 0 misled)."""
+    value = spec[bound]
+    cls(**{name: (value,) * spec['length'] if 'length' in spec else value})

@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from biped_bringup.bagio import BagError, BagInfo, open_bag, read_messages
+from biped_bringup.cli import EXIT_BROKEN_PIPE, description, print_stdout
 from biped_common import topics
 from biped_common.conversions import (
     foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
@@ -150,6 +151,39 @@ def run_params(info: dict[str, Any], node: str) -> dict[str, Any]:
     """The ``ros__parameters`` of ``node`` in a run.yaml checked by :func:`load_run_info`."""
     block = (info.get('parameters') or {}).get(node) or {}
     return block.get('ros__parameters') or {}
+
+
+def ground_steps_of_run(info: dict[str, Any]) -> tuple[tuple[float, float], ...]:
+    """Ground steps ``((x_start, height), ...)`` [m] the simulator of the run used.
+
+    The simulator's own parameters in ``run.yaml`` win (they are what it simulated); without
+    them the named scenario's profile is used; with neither the ground is flat.
+    """
+    sim = run_params(info, 'biped_sim')
+    xs, zs = sim.get('ground_step_x'), sim.get('ground_step_height')
+    if xs and zs and len(xs) == len(zs):
+        return tuple((float(x), float(z)) for x, z in zip(xs, zs))
+    if xs == [] and zs == []:
+        return ()
+    name = info.get('scenario')
+    if name:
+        from biped_bringup.scenarios import get_scenario
+        try:
+            return tuple(get_scenario(str(name)).ground.steps)
+        except ValueError:
+            pass
+    return ()
+
+
+def ground_under(steps: tuple[tuple[float, float], ...], x: np.ndarray) -> np.ndarray:
+    """Height [m] of the ground ``steps`` (:func:`ground_steps_of_run`) at each ``x`` [m]
+    (the rule of ``biped_sim.ground.GroundProfile``: a step's height from its x on)."""
+    x = np.asarray(x, dtype=float)
+    if not steps:
+        return np.zeros_like(x)
+    starts = np.array([s[0] for s in steps])
+    heights = np.concatenate([[0.0], [s[1] for s in steps]])
+    return heights[np.searchsorted(starts, x, side='right')]
 
 
 def _check_gait(path: Path, gait: dict[str, Any], where: str) -> None:
@@ -307,8 +341,7 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
         return None
     x_ref = np.interp(t, plan.times, plan.base_x)
     pose = series['pose'][keep]
-    ground = np.array([scenario.ground.height(float(x)) for x in pose[:, 0]])
-    z_ref = gait.hip_height_m + ground
+    z_ref = gait.hip_height_m + ground_under(ground_steps_of_run(info), pose[:, 0])
     err = np.hypot(pose[:, 0] - x_ref, pose[:, 1] - z_ref)
     return round(float(np.sqrt(np.mean(err ** 2))), 5)
 
@@ -330,7 +363,8 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     pose = series['pose']
     fall_t = None
     if len(pose):
-        fallen_mask = (pose[:, 1] < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
+        hip_above_ground = pose[:, 1] - ground_under(ground_steps_of_run(info), pose[:, 0])
+        fallen_mask = (hip_above_ground < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
         if fallen_mask.any():
             fall_t = float(series['odom_t'][int(np.argmax(fallen_mask))])
     events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
@@ -379,7 +413,7 @@ def format_table(m: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point of ``biped-analyze``."""
-    p = argparse.ArgumentParser(prog='biped-analyze', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-analyze', description=description(__doc__))
     p.add_argument('run', type=Path, help='bag directory of the run')
     p.add_argument('--json', action='store_true', help='print the metrics as JSON')
     args = p.parse_args(argv)
@@ -388,8 +422,8 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         print(f'biped-analyze: error: {exc}', file=sys.stderr)
         return 1
-    print(json.dumps(metrics, indent=2) if args.json else format_table(metrics))
-    return 0
+    text = json.dumps(metrics, indent=2) if args.json else format_table(metrics)
+    return 0 if print_stdout(text) else EXIT_BROKEN_PIPE
 
 
 if __name__ == '__main__':

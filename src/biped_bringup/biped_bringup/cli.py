@@ -6,8 +6,32 @@ import argparse
 import math
 import os
 import re
+import sys
 import tempfile
 from pathlib import Path
+
+
+EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, what a C tool killed by the closed pipe returns
+
+
+def print_stdout(text: str) -> bool:
+    """``print(text)``; False if the reader of stdout went away (``biped-analyze --json |
+    head``), which then ends quietly: stdout is pointed at /dev/null so that Python's own
+    flush at exit does not print a ``BrokenPipeError`` traceback either."""
+    try:
+        print(text, flush=True)
+        return True
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return False
+
+
+def description(doc: str | None) -> str:
+    """A tool's ``--help`` description: the first paragraph of its module docstring, on one
+    line, without reST markup (a first line alone cut some sentences in half)."""
+    first = (doc or '').strip().split('\n\n', 1)[0]
+    return ' '.join(first.replace('``', '').split())
 
 
 def finite_float(text: str) -> float:

@@ -38,7 +38,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from biped_bringup.cli import topic_name
+from biped_bringup.cli import description, topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import (argv_without_ros_args, create_node, exit_on_bad_parameter,
@@ -61,7 +61,7 @@ def _factories() -> dict[str, Callable[[], Node]]:
 
 def build_parser() -> argparse.ArgumentParser:
     """Options of ``biped-system`` (ROS arguments go after ``--ros-args``)."""
-    p = argparse.ArgumentParser(prog='biped-system', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-system', description=description(__doc__))
     p.add_argument('--executor', choices=('events', 'single'), default='events',
                    help='rclpy executor (events: rclpy.experimental.EventsExecutor, faster)')
     p.add_argument('--nodes', default=','.join(NODE_ORDER),

@@ -23,7 +23,7 @@ from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
-from .cli import MAX_WAIT_S, QOS_DEPTH_MAX, finite_float, range_error
+from .cli import MAX_WAIT_S, QOS_DEPTH_MAX, description, finite_float, range_error
 
 CLOCK = '/clock'
 
@@ -58,7 +58,7 @@ def plan(info: bagio.BagInfo, topics: list[str] | None) -> tuple[list[str], bool
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line options of ``biped-play``."""
-    p = argparse.ArgumentParser(prog='biped-play', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-play', description=description(__doc__))
     p.add_argument('bag', type=Path, help='bag directory (metadata.yaml + .mcap)')
     p.add_argument('--rate', type=finite_float, default=1.0,
                    help='playback speed factor (default 1)')

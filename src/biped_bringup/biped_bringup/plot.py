@@ -38,9 +38,9 @@ from typing import Any, Callable
 import numpy as np
 
 from biped_bringup.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
-                                   content_error, load_run_info)
+                                   content_error, ground_steps_of_run, load_run_info)
 from biped_bringup.bagio import BagError, open_bag, read_messages
-from biped_bringup.cli import finite_float
+from biped_bringup.cli import description, finite_float
 from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
                                    figure_impact, figure_strike_forces, figure_uneven_walk,
                                    phase_code, save_figure)
@@ -63,28 +63,6 @@ SPEED_RANGE = (0.01, 100.0)
 def _ros_params(info: dict[str, Any], node: str) -> dict[str, Any]:
     block = (info.get('parameters') or {}).get(node) or {}
     return block.get('ros__parameters') or {}
-
-
-def ground_steps_of_run(info: dict[str, Any]) -> tuple[tuple[float, float], ...]:
-    """Ground steps ``((x_start, height), ...)`` [m] the simulator of the run used.
-
-    The simulator's own parameters in ``run.yaml`` win (they are what it simulated); without
-    them the named scenario's profile is used; with neither the ground is flat.
-    """
-    sim = _ros_params(info, 'biped_sim')
-    xs, zs = sim.get('ground_step_x'), sim.get('ground_step_height')
-    if xs and zs and len(xs) == len(zs):
-        return tuple((float(x), float(z)) for x, z in zip(xs, zs))
-    if xs == [] and zs == []:
-        return ()
-    name = info.get('scenario')
-    if name:
-        from biped_bringup.scenarios import get_scenario
-        try:
-            return tuple(get_scenario(str(name)).ground.steps)
-        except ValueError:
-            pass
-    return ()
 
 
 def _pad_thickness(info: dict[str, Any]) -> float:
@@ -314,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
     matplotlib.use('Agg')  # never a display, even if a GUI backend is configured
 
-    p = argparse.ArgumentParser(prog='biped-plot', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-plot', description=description(__doc__))
     p.add_argument('bag', type=Path, nargs='?', help='bag directory of the run')
     p.add_argument('--out', type=Path, help='output directory (default BAG/figures)')
     p.add_argument('--strike', type=int, default=2,

@@ -36,7 +36,7 @@ from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
 from .cli import (
-    MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, dir_location_error,
+    MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, description, dir_location_error,
     file_location_error, finite_float, range_error, regex, topic_name,
 )
 
@@ -239,7 +239,7 @@ def default_output(name: str | None) -> Path:
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line options of ``biped-record``."""
-    p = argparse.ArgumentParser(prog='biped-record', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-record', description=description(__doc__))
     p.add_argument('--topics', nargs='+', metavar='TOPIC', type=topic_name,
                    help='record only these topics (default: every topic that has a publisher)')
     p.add_argument('--exclude', default=DEFAULT_EXCLUDE, metavar='REGEX', type=regex,

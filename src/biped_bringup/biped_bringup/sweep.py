@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from biped_bringup.cli import dir_location_error, finite_float
+from biped_bringup.cli import description, dir_location_error, finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
 from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams
@@ -356,7 +356,7 @@ def plot_summary(rows: Sequence[dict], path: Path) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line options of ``biped-sweep``."""
-    p = argparse.ArgumentParser(prog='biped-sweep', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-sweep', description=description(__doc__))
     p.add_argument('--scenario', default='uneven', choices=sorted(SCENARIOS),
                    help='gait of every cell (default uneven: its feet leave a gap for a step)')
     p.add_argument('--controllers', nargs='+', default=['impedance', 'computed_torque'],

@@ -28,7 +28,9 @@ from typing import Any, NoReturn
 
 import yaml
 
-from biped_bringup.cli import cpu_list, dir_location_error, finite_float
+from biped_bringup.cli import (
+    EXIT_BROKEN_PIPE, cpu_list, description, dir_location_error, finite_float, print_stdout,
+)
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
@@ -87,7 +89,7 @@ class WalkError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='biped-walk', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(prog='biped-walk', description=description(__doc__))
     p.add_argument('--scenario', default='flat', choices=sorted(SCENARIOS),
                    help='ground and gait (default flat)')
     p.add_argument('--controller', default='impedance', choices=MODES,
@@ -124,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
                         'factor only)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
     p.add_argument('--set', action='append', default=[], metavar='NODE:PARAM:=VALUE',
-                   help='extra parameter, e.g. controller:ct_natural_frequency:=30.0')
+                   help='extra parameter, e.g. controller:target_weight_fraction:=0.8')
     return p
 
 
@@ -525,12 +527,9 @@ def _run(args: argparse.Namespace) -> int:
         return 1
     metrics['wall_s'] = round(walk.wall_s, 2)
     metrics['real_time_factor'] = round(args.duration / walk.wall_s, 3)
-    if args.json:
-        print(json.dumps(metrics, indent=2))
-    else:
-        print(format_table(metrics))
-        print(f'bag: {walk.bag}')
-    return 0
+    text = (json.dumps(metrics, indent=2) if args.json
+            else f'{format_table(metrics)}\nbag: {walk.bag}')
+    return 0 if print_stdout(text) else EXIT_BROKEN_PIPE
 
 
 if __name__ == '__main__':

@@ -106,8 +106,11 @@ class HeelStrike:
     leg : str
         'left' or 'right'.
     t_strike : float
-        Stamp of the first sample of the load run that confirmed contact [s]. The controller
-        computes the contact height z_c from its own kinematics at this stamp.
+        Stamp of the first sample of the load run that confirmed contact [s] (what
+        ``biped-analyze`` dates strikes by). The controller does not read this event: it takes
+        the strike, and the contact height z_c from its own kinematics, at the first state
+        whose ``/gait_phase`` says ``weight_acceptance``, ``min_hold_s`` (2 ms) later, when
+        the pad is ~0.9 mm compressed by the impact (~40 N).
     load_n : float
         Load on that foot at ``t_strike`` [N].
     """

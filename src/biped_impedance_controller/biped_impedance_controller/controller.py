@@ -93,12 +93,14 @@ class ControllerParams:
         for name in ('control_period_s', 'swing_damping_ratio', 'modulation_damping_ratio',
                      'base_damping_ratio', 'ct_damping_ratio',
                      'torque_limit', 'fall_height_m', 'fall_pitch_rad', 'strike_timeout_s',
-                     'force_filter_hz', 'cop_margin_m', 'min_weight_acceptance_s',
-                     'min_swing_fraction'):
+                     'force_filter_hz', 'cop_margin_m', 'min_weight_acceptance_s'):
             value = getattr(self, name)
             if not (0.0 < value < 1e9):
                 raise ValueError(f'ControllerParams.{name} must be positive and finite, '
                                  f'got {value!r}')
+        if not (0.0 <= self.min_swing_fraction <= 1.0):   # 0: every contact is a strike
+            raise ValueError('ControllerParams.min_swing_fraction must be in [0, 1], got '
+                             f'{self.min_swing_fraction!r}')
         if not (0.0 <= self.target_weight_fraction <= 1.0):
             raise ValueError('ControllerParams.target_weight_fraction must be in [0, 1], got '
                              f'{self.target_weight_fraction!r}')

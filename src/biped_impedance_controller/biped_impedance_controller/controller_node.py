@@ -73,7 +73,7 @@ from biped_impedance_controller.controller import (
 from biped_impedance_controller.gait import GaitParams
 from biped_impedance_controller.step_assembly import Dropped, StatePeriodCheck, StepAssembler
 
-_POS = {'low': 0.0, 'high': 1e6}
+_POS = {'low': 1e-9, 'high': 1e6}   # positive: the dataclass rejects 0 (ROS ranges are closed)
 CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
     'mode': {'description': 'control law: ' + ', '.join(MODES), 'choices': MODES},
     'control_period_s': {'description': "control period T [s]: the simulator's dt x "
