@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import pytest
 import yaml
@@ -126,3 +127,15 @@ def test_walk_gives_the_controller_the_simulators_control_period(sets, period):
     args = build_parser().parse_args([arg for s in sets for arg in ('--set', s)])
     ctl = walk_params(args).get('biped_impedance_controller', {}).get('ros__parameters', {})
     assert ctl.get('control_period_s') == (pytest.approx(period) if period else None)
+
+
+def test_default_bags_of_runs_in_the_same_second_do_not_collide(tmp_path, monkeypatch):
+    from biped_bringup.walk import default_bag
+    monkeypatch.chdir(tmp_path)
+    first = default_bag('flat', 'impedance')
+    assert first.parent == Path('bags') and first.name.startswith('flat_impedance_')
+    first.mkdir(parents=True)
+    second = default_bag('flat', 'impedance')
+    if second.name[:-2] == first.name:     # (unless the second ticked over meanwhile)
+        assert second.name == first.name + '_2'
+    assert not second.exists()

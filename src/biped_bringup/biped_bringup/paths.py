@@ -20,7 +20,3 @@ def config_dir() -> Path:
         pass
     return Path(__file__).resolve().parents[3] / 'config'
 
-
-def workspace_root() -> Path:
-    """The workspace (``bags/`` is created there by default)."""
-    return Path(__file__).resolve().parents[3]

@@ -230,8 +230,16 @@ def check_cpu_latency() -> None:
 
 
 def default_bag(scenario: str, controller: str) -> Path:
+    """``bags/<scenario>_<controller>_<time>`` in the working directory (as ``ros2 bag
+    record`` names its bags there); a second run started within the same second gets
+    ``_2``, ``_3``, ... instead of failing on an existing bag."""
     stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
-    return Path('bags') / f'{scenario}_{controller}_{stamp}'
+    base = Path('bags') / f'{scenario}_{controller}_{stamp}'
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f'{base.name}_{n}')
+    return path
 
 
 class Walk:

@@ -5,12 +5,15 @@
 
 Parameters: share/biped_bringup/config/<node>.yaml, then config/scenarios/<scenario>.yaml (the
 scenario's ground and gait, generated from biped_bringup.scenarios), then the arguments. With
-record:=true a `ros2 bag record` of every topic runs beside it (storage mcap). The nodes load
+record:=true a `ros2 bag record` of every topic runs beside it (storage mcap, into bag:=, by
+default bags/launch_<time>), and the nodes hold their first state, command and phase until it
+listens, so the bag starts at t = 0 as biped-walk's do. The nodes load
 the system's Fast DDS profile themselves (biped_common/fastdds_profiles.xml); the launch sets it
 for `ros2 bag record` too, unless FASTRTPS_DEFAULT_PROFILES_FILE is set.
 """
 
 import os
+import time
 
 from ament_index_python.packages import get_package_share_directory
 from biped_common.dds import FASTDDS_PROFILES_ENV, fastdds_profiles
@@ -20,8 +23,18 @@ from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+
+def readers(without_recorder: int) -> ParameterValue:
+    """A reader count: 2 with record:=true (the recorder is every loop topic's 2nd reader;
+    biped-walk sets the same), else the node's default. The nodes wait for that many before
+    their first state, phase and command, or those would go out before the recorder listens."""
+    return ParameterValue(PythonExpression(
+        ["2 if '", LaunchConfiguration('record'), "'.lower() in ('true', '1') else ",
+         str(without_recorder)]), value_type=int)
 
 
 def generate_launch_description():
@@ -31,15 +44,18 @@ def generate_launch_description():
     sim = Node(package='biped_sim', executable='biped_sim_node', name='biped_sim',
                output='screen',
                parameters=[os.path.join(config, 'biped_sim.yaml'), scenario,
-                           {'duration': LaunchConfiguration('duration')}])
+                           {'duration': LaunchConfiguration('duration'),
+                            'min_subscribers': readers(0)}])
     gait_phase = Node(package='biped_gait_phase', executable='biped_gait_phase_node',
                       name='biped_gait_phase', output='screen',
-                      parameters=[os.path.join(config, 'biped_gait_phase.yaml')])
+                      parameters=[os.path.join(config, 'biped_gait_phase.yaml'),
+                                  {'min_phase_readers': readers(1)}])
     controller = Node(package='biped_impedance_controller',
                       executable='biped_impedance_controller_node',
                       name='biped_impedance_controller', output='screen',
                       parameters=[os.path.join(config, 'biped_impedance_controller.yaml'),
-                                  scenario, {'mode': LaunchConfiguration('controller')}])
+                                  scenario, {'mode': LaunchConfiguration('controller'),
+                                             'min_command_readers': readers(1)}])
     record = ExecuteProcess(
         cmd=['ros2', 'bag', 'record', '--all', '--storage', 'mcap', '--use-sim-time',
              '--output', LaunchConfiguration('bag')],
@@ -57,7 +73,8 @@ def generate_launch_description():
         DeclareLaunchArgument('duration', default_value='12.0',
                               description='simulated seconds (0 = forever)'),
         DeclareLaunchArgument('record', default_value='false'),
-        DeclareLaunchArgument('bag', default_value='bags/launch_run'),
+        DeclareLaunchArgument('bag', default_value=time.strftime('bags/launch_%Y%m%d_%H%M%S'),
+                              description='bag directory of record:=true (must not exist)'),
         record, gait_phase, controller, sim,
         # the run ends with the simulator (after `duration`)
         RegisterEventHandler(OnProcessExit(target_action=sim,
