@@ -19,4 +19,3 @@ def config_dir() -> Path:
     except Exception:  # noqa: BLE001 -- no ament index (plain venv): fall back to the tree
         pass
     return Path(__file__).resolve().parents[3] / 'config'
-
