@@ -115,10 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'processes on a VM; sets sim:cpu_latency_us:=0')
     p.add_argument('--cpus', type=cpu_list, metavar='LIST',
                    help='run every process of the walk on these CPUs only (e.g. 0 or 0,1; '
-                        'inherited CPU affinity). One CPU keeps the hand-overs of the three '
-                        'nodes on one core, without cross-core wake-ups: ~10 %% faster in 3 '
-                        'processes on this VM, and two walks side by side on a CPU each do '
-                        'not compete (biped-sweep --pin)')
+                        'inherited CPU affinity): to keep a run off cores used otherwise, or '
+                        'one walk per core when walks run side by side (biped-sweep --pin); '
+                        'a single walk is not faster on one core (docs/performance.md)')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
