@@ -66,7 +66,7 @@ def _strike(ns: int, t_strike: str) -> object:
 
 def write_bag(path: Path, *, contacts_type: str = 'sensor_msgs/msg/JointState',
               contact_names: list[str] | None = None, t_strike: str | None = None,
-              run_yaml: object = RUN_YAML) -> Path:
+              run_yaml: object = RUN_YAML, command_effort=None) -> Path:
     """A small run bag; the keyword arguments plant one defect each."""
     writer = bagio.BagWriter(path)
     writer.add_topic(topics.FOOT_CONTACTS, contacts_type, [RELIABLE])
@@ -74,6 +74,8 @@ def write_bag(path: Path, *, contacts_type: str = 'sensor_msgs/msg/JointState',
     writer.add_topic(topics.JOINT_STATES, JointState.__msgtype__, [RELIABLE])
     if t_strike is not None:
         writer.add_topic(topics.HEEL_STRIKE, DiagnosticArray.__msgtype__, [RELIABLE])
+    if command_effort is not None:
+        writer.add_topic(topics.JOINT_COMMANDS, JointState.__msgtype__, [RELIABLE])
     for k in range(N):
         ns = (k + 1) * DT_NS
         if contacts_type == String.__msgtype__:
@@ -83,6 +85,10 @@ def write_bag(path: Path, *, contacts_type: str = 'sensor_msgs/msg/JointState',
         writer.write(topics.GROUND_TRUTH_ODOM, ns, _cdr(_odom(ns)))
         writer.write(topics.JOINT_STATES, ns, _cdr(JointState(
             _header(ns), list(JOINT_NAMES), np.zeros(6), np.zeros(6), np.zeros(6))))
+        if command_effort is not None:
+            writer.write(topics.JOINT_COMMANDS, ns, _cdr(JointState(
+                _header(ns), list(JOINT_NAMES), np.zeros(0), np.zeros(0),
+                np.array(command_effort(k), dtype=float))))
         if t_strike is not None and k == N // 2:
             writer.write(topics.HEEL_STRIKE, ns, _cdr(_strike(ns, t_strike)))
     writer.close()
@@ -191,3 +197,18 @@ def test_fall_is_judged_by_the_hip_height_above_the_run_s_ground(tmp_path):
     high = analyze.analyze_bag(write_bag(tmp_path / 'raised', run_yaml=raised))
     assert flat['fallen'] is False
     assert high['fallen'] is True and high['fall_time_s'] == pytest.approx(0.01)
+
+
+def test_commands_at_the_torque_limit_are_counted(tmp_path):
+    """Every other command has a joint clipped at the controller's 300 N m (the default) or at
+    the limit run.yaml gives: the share is reported; a bag without commands reports None."""
+    def chatter(k):
+        return [0.0, 300.0 if k % 2 else -12.0, 0.0, 0.0, 0.0, -5.0]
+    m = analyze.analyze_bag(write_bag(tmp_path / 'ct', command_effort=chatter))
+    assert m['torque_at_limit_fraction'] == pytest.approx(0.5, abs=0.02)
+    assert 'clipped    50.0 % of the commands' in analyze.format_table(m)
+    low = _gait()
+    low['parameters']['biped_impedance_controller']['ros__parameters']['torque_limit'] = 12.0
+    m = analyze.analyze_bag(write_bag(tmp_path / 'low', command_effort=chatter, run_yaml=low))
+    assert m['torque_at_limit_fraction'] == 1.0
+    assert analyze.analyze_bag(write_bag(tmp_path / 'none'))['torque_at_limit_fraction'] is None

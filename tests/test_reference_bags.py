@@ -100,5 +100,8 @@ def test_reference_metrics_keep_the_papers_result():
     assert not uneven['fallen'] and all(s['liftoffs'] == 0 for s in uneven['strikes'])
     ct = analyze_bag(bag('flat_computed_torque'))
     assert ct['strikes'] and ct['strikes'][0]['liftoffs'] >= 1
+    # smooth laws: nothing clipped before any fall (the old baseline clipped 84 % of its ticks)
+    for metrics in (flat, uneven, ct):
+        assert metrics['torque_at_limit_fraction'] < 0.01
     assert max(s['peak_force_n'] for s in flat['strikes']) < \
         max(s['peak_force_n'] for s in ct['strikes'])

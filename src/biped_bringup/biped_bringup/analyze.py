@@ -7,6 +7,9 @@ Metrics (SI units)::
                         recontacts (a foot tapping down after lift-off or bouncing on)
     fallen              hip below fall_height_m (0.35 m) above the ground or |pitch| > 0.7 rad
     base_tracking_rms_m RMS distance of the hip from the planned hip trajectory
+    torque_at_limit_fraction  share of the /joint_commands before the fall with a joint at the
+                        controller's torque_limit (clipped): a law that is unstable in discrete
+                        time shows here (None without /joint_commands in the bag)
     strikes[]           per heel strike: leg, t, liftoffs (contact losses during its weight
                         acceptance, from the raw pad compression: every bounce counts),
                         peak_force_n (vertical pad load) and max_compression_m in that window,
@@ -53,6 +56,7 @@ TOPIC_TYPES = {
     topics.GROUND_TRUTH_ODOM: 'nav_msgs/msg/Odometry',
     topics.GAIT_PHASE: 'diagnostic_msgs/msg/DiagnosticArray',
     topics.HEEL_STRIKE: 'diagnostic_msgs/msg/DiagnosticArray',
+    topics.JOINT_COMMANDS: 'sensor_msgs/msg/JointState',
 }
 #: what reading a message of unexpected content raises (MessageError is a ValueError)
 CONTENT_ERRORS = (KeyError, IndexError, ValueError, AttributeError, TypeError)
@@ -91,7 +95,9 @@ def checked_strikes(msg: Any) -> list[tuple[str, float, float]]:
 
 
 SERIES_TOPICS = (topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM, topics.GAIT_PHASE,
-                 topics.HEEL_STRIKE)
+                 topics.HEEL_STRIKE, topics.JOINT_COMMANDS)
+#: the controller's default torque_limit [N m] (ControllerParams), for a run.yaml without one
+DEFAULT_TORQUE_LIMIT_NM = 300.0
 
 
 def _load_series(bag: Path) -> dict[str, Any]:
@@ -100,6 +106,7 @@ def _load_series(bag: Path) -> dict[str, Any]:
     odom_t, pose = [], []
     phase_t, phase = [], []
     strikes: list[tuple[str, float, float]] = []
+    command_t, command_peak = [], []
     for topic, _t_ns, msg in read_messages(bag, wanted):
         try:
             stamp = stamp_to_ns(msg.header.stamp) * 1e-9
@@ -118,6 +125,10 @@ def _load_series(bag: Path) -> dict[str, Any]:
                 phase.append(tuple(str(legs.get(leg, {}).get('phase', '')) for leg in LEGS))
             elif topic == topics.HEEL_STRIKE:
                 strikes.extend(checked_strikes(msg))
+            elif topic == topics.JOINT_COMMANDS:
+                effort = np.asarray(msg.effort, dtype=float)
+                command_t.append(stamp)
+                command_peak.append(float(np.abs(effort).max()) if effort.size else 0.0)
         except CONTENT_ERRORS as err:
             raise content_error(bag, topic, err) from None
     if not contacts_t:
@@ -125,7 +136,8 @@ def _load_series(bag: Path) -> dict[str, Any]:
     return {'contacts_t': np.array(contacts_t), 'compression': np.array(comp),
             'force': np.array(force), 'odom_t': np.array(odom_t),
             'pose': np.array(pose).reshape(-1, 3), 'phase_t': np.array(phase_t),
-            'phase': phase, 'strikes': strikes}
+            'phase': phase, 'strikes': strikes, 'command_t': np.array(command_t),
+            'command_peak': np.array(command_peak)}
 
 
 def _show(value: Any) -> str:
@@ -346,6 +358,20 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
     return round(float(np.sqrt(np.mean(err ** 2))), 5)
 
 
+def _torque_at_limit(series: dict[str, Any], info: dict[str, Any],
+                     until: float | None) -> float | None:
+    """Share of the commands (up to the fall) with a joint at the controller's torque limit."""
+    t, peak = series['command_t'], series['command_peak']
+    if until is not None:
+        peak = peak[t <= until]
+    if not len(peak):
+        return None
+    limit = run_params(info, 'biped_impedance_controller').get('torque_limit')
+    if not (_number(limit) and math.isfinite(limit) and limit > 0):
+        limit = DEFAULT_TORQUE_LIMIT_NM
+    return round(float(np.mean(peak >= 0.999 * limit)), 4)
+
+
 def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     """Metrics of the run recorded in ``bag_dir`` (see the module docstring).
 
@@ -380,6 +406,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
         'fallen': fall_t is not None,
         'fall_time_s': None if fall_t is None else round(fall_t, 3),
         'base_tracking_rms_m': _tracking_rms(series, info, fall_t),
+        'torque_at_limit_fraction': _torque_at_limit(series, info, fall_t),
         'strikes': strikes,
         'recontacts': recontacts,
     }
@@ -395,6 +422,12 @@ def format_table(m: dict[str, Any]) -> str:
         f"steps      {m['steps']}",
         f"fallen     {'yes at t = %.2f s' % m['fall_time_s'] if m['fallen'] else 'no'}",
         f"tracking   {'n/a' if rms is None else '%.4f m RMS' % rms}",
+    ]
+    clipped = m.get('torque_at_limit_fraction')
+    if clipped is not None:
+        lines.append(f'clipped    {100 * clipped:.1f} % of the commands at the torque limit'
+                     + (' (before the fall)' if m['fallen'] else ''))
+    lines += [
         '',
         '  #  leg    t [s]  liftoffs  impact peak [N]  peak force [N]  max compression [mm]',
     ]
