@@ -12,6 +12,10 @@ biped_sim:
     # stops enforcing the URDF's joint limits (biped_sim.joint_limits); stiffness 0 = off
     joint_limit_stiffness: 10000.0  # [N m/rad]
     joint_limit_damping: 20.0   # [N m s/rad]
+    # ground contact of knees, hip and torso top (biped_sim.body_contact); stiffness 0 = off
+    body_contact_stiffness: 50000.0  # [N/m]
+    body_contact_damping: 500.0  # [N s/m]
+    body_contact_friction: 0.8  # Coulomb mu
     # pad model, Table 2 of the paper (biped_sim.contact.PadParams)
     pad:
       alpha: 0.5                # Eq. 1 nonlinear damping [s/m]

@@ -167,6 +167,7 @@ def test_startup_republish_then_timeout_fallback(ros_env, tmp_path):
         assert {stamp_ns(m) for m in states} == {0}
         assert status_values(p)['timeouts'] == '0'
         assert status_values(p)['joint_limit_steps'] == '0'   # standing: no joint on a stop
+        assert status_values(p)['body_contact_steps'] == '0'  # ... and only the pads touch
         # answer state 0 once with a torque, then go silent
         p.spin_until(lambda: pub.get_subscription_count() > 0, 5.0,
                      'command subscriber')

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 3000000000
-    message_count: 24035
+    message_count: 24037
     path: flat_computed_torque.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 24035
+  message_count: 24037
   relative_file_paths:
   - flat_computed_torque.mcap
   ros_distro: rosbags
@@ -42,7 +42,7 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       type_description_hash: 
         RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-  - message_count: 4
+  - message_count: 2
     topic_metadata:
       name: /heel_strike
       offered_qos_profiles:
@@ -249,7 +249,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/WrenchStamped
       type_description_hash: 
         RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-  - message_count: 17
+  - message_count: 21
     topic_metadata:
       name: /sim/status
       offered_qos_profiles:

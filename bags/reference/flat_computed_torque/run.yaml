@@ -2,8 +2,8 @@ scenario: flat
 controller: computed_torque
 recorder:
   bag: bags/reference/flat_computed_torque
-  wall_s: 10.588
-  total: 24035
+  wall_s: 12.049
+  total: 24037
   lost_reported_by_dds: {}
   topics:
     /clock:
@@ -23,7 +23,7 @@ recorder:
       count: 3001
     /heel_strike:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 4
+      count: 2
     /joint_commands:
       type: sensor_msgs/msg/JointState
       count: 3001
@@ -38,13 +38,13 @@ recorder:
       count: 3001
     /sim/status:
       type: diagnostic_msgs/msg/DiagnosticArray
-      count: 17
+      count: 21
 duration_s: 3.0
 sim_mode: lockstep
 composed: false
 cpus: null
-wall_s: 9.55
-ros_domain_id: 86
+wall_s: 11.228
+ros_domain_id: 73
 parameters:
   biped_sim:
     ros__parameters:

@@ -632,6 +632,7 @@ class SimNode(Node):
             ('recoveries', loss.recoveries), ('missed_deadlines', c['missed_deadlines']),
             ('held_steps', c['held_steps']), ('topic_collisions', c['topic_collisions']),
             ('joint_limit_steps', self.sim.joint_limit_steps),
+            ('body_contact_steps', self.sim.body_contact_steps),
             ('command_publishers', self._publisher_counts['command']),
             ('state_publishers', self._publisher_counts['state']),
             ('on_command_loss', self.on_command_loss)])

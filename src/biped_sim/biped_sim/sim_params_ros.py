@@ -32,6 +32,13 @@ SIM_TABLE = {
                                   'limits [N m/rad]; 0 = limits off', low=0.0, high=1.0e7),
     'joint_limit_damping': dict(description='damping of the joint-limit stops [N m s/rad]',
                                 low=0.0, high=1.0e5),
+    'body_contact_stiffness': dict(description='ground contact of knees, hip and torso top '
+                                   '[N/m]; 0 = off (a fallen robot sinks through the ground)',
+                                   low=0.0, high=1.0e7),
+    'body_contact_damping': dict(description='damping of the body contact [N s/m]',
+                                 low=0.0, high=1.0e5),
+    'body_contact_friction': dict(description='Coulomb friction of the body contact [-]',
+                                  low=0.0, high=10.0),
 }
 PAD_TABLE = {
     'alpha': dict(description='Eq. 1 nonlinear damping (restitution) constant [s/m]',

@@ -24,6 +24,7 @@ import numpy as np
 from biped_model.dynamics import BipedModel, TREE_PARENT
 from biped_model.kinematics import standing_configuration
 from biped_model.params import LEGS, NJ, NQ
+from biped_sim.body_contact import BodyContactParams, body_contact_directions
 from biped_sim.contact import PadParams, evaluate_pads
 from biped_sim.ground import GroundProfile
 from biped_sim.integrator import TreeSparsity, implicit_velocity, make_dot
@@ -59,6 +60,9 @@ class SimParams:
         limit at the 300 N m torque limit.
     joint_limit_damping : float
         Damping ``d_s`` of the stops [N m s/rad]: about critical for the hip and knee.
+    body_contact_stiffness, body_contact_damping, body_contact_friction : float
+        Ground contact of knees, hip and torso top (:mod:`biped_sim.body_contact`): ``k_b``
+        [N/m] (0 switches it off), ``d_b`` [N s/m] and Coulomb ``mu`` [-].
     """
 
     dt: float = 0.0005
@@ -68,6 +72,9 @@ class SimParams:
     implicit_stiffness: float = 0.0
     joint_limit_stiffness: float = 1.0e4
     joint_limit_damping: float = 20.0
+    body_contact_stiffness: float = 5.0e4
+    body_contact_damping: float = 500.0
+    body_contact_friction: float = 0.8
 
     def __post_init__(self) -> None:
         if not (isinstance(self.dt, (int, float)) and isfinite(self.dt) and 0.0 < self.dt <= 0.01):
@@ -85,7 +92,8 @@ class SimParams:
         if not (0.0 <= self.implicit_stiffness <= 1.0):
             raise ValueError(
                 f'SimParams.implicit_stiffness must be in [0, 1], got {self.implicit_stiffness!r}')
-        for name in ('joint_limit_stiffness', 'joint_limit_damping'):
+        for name in ('joint_limit_stiffness', 'joint_limit_damping', 'body_contact_stiffness',
+                     'body_contact_damping', 'body_contact_friction'):
             value = getattr(self, name)
             if not (isfinite(value) and value >= 0.0):
                 raise ValueError(f'SimParams.{name} must be >= 0 and finite, got {value!r}')
@@ -211,8 +219,9 @@ _TREE = TreeSparsity(TREE_PARENT)
 #: nonzero Jacobian columns of the x / z row of each pad point (l_heel, l_toe, r_heel, r_toe)
 _COLS_X = ((0, 2, 3, 4, 5), (0, 2, 3, 4, 5), (0, 2, 6, 7, 8), (0, 2, 6, 7, 8))
 _COLS_Z = ((1, 2, 3, 4, 5), (1, 2, 3, 4, 5), (1, 2, 6, 7, 8), (1, 2, 6, 7, 8))
-#: row . v of the one-sided directions (pad verticals, joint stops), by nonzero columns
-_DOT = {cols: make_dot(cols) for cols in set(_COLS_Z) | {(j,) for j in range(NQ - NJ, NQ)}}
+#: row . v of the one-sided directions (pad verticals, joint stops, body points), by columns
+_DOT = {cols: make_dot(cols) for cols in set(_COLS_Z) | {(j,) for j in range(NQ - NJ, NQ)}
+        | {(1, 2, 3), (1, 2, 6), (1,), (1, 2)}}
 
 
 def _vector(name: str, value, n: int) -> list[float]:
@@ -254,6 +263,14 @@ class Simulator:
         self._tau = [0.0] * NJ
         self.stops = JointStops.urdf(self.params.joint_limit_stiffness,
                                      self.params.joint_limit_damping)
+        self.body = BodyContactParams(stiffness=self.params.body_contact_stiffness,
+                                      damping=self.params.body_contact_damping,
+                                      friction=self.params.body_contact_friction)
+        rp = self.model.params
+        # the body points reach at most this far below the hip axis: above it no body contact
+        # is possible, whatever the pose (one comparison per step while walking)
+        self._body_reach = max(rp.thigh_length, rp.base_length) + max(
+            [0.0] + [z for _, z in self.ground.steps])
         self.reset(q0, v0)
 
     # ------------------------------------------------------------------ state
@@ -288,6 +305,12 @@ class Simulator:
         return self._stop_steps
 
     @property
+    def body_contact_steps(self) -> int:
+        """Physics steps since the last reset that began with a knee, the hip or the torso
+        on the ground (the robot has fallen)."""
+        return self._body_steps
+
+    @property
     def x_org(self) -> tuple:
         """Horizontal pad anchors (left, right) [m], None while a foot does not touch."""
         return tuple(self._x_org)
@@ -307,6 +330,7 @@ class Simulator:
         self._t0 = float(t)
         self._k = 0
         self._stop_steps = 0
+        self._body_steps = 0
         self._x_org = [None, None]
         self._tau = [0.0] * NJ
         self._kernel_cache = None
@@ -361,11 +385,20 @@ class Simulator:
                 for d in stops:
                     dirs.append(d)
                     jvs.append(_DOT[d[1]](d[0], v))
+        friction = ()
+        if self.body.enabled and q[1] < self._body_reach:
+            body, rates, friction = body_contact_directions(
+                self.body, self.model.params, self.ground.height, q, v)
+            if body:
+                self._body_steps += 1
+                dirs += body
+                jvs += rates
         n_sided = len(dirs)
         for leg in (0, 1):
             hz = pads.horizontal[leg]
             if hz is not None:
                 dirs.append((points[2 * leg + 1][4], _COLS_X[2 * leg + 1]) + hz)
+        dirs += friction
         theta = prm.implicit_stiffness
         for _ in range(5):
             try:
