@@ -197,6 +197,11 @@ def test_fall_is_judged_by_the_hip_height_above_the_run_s_ground(tmp_path):
     high = analyze.analyze_bag(write_bag(tmp_path / 'raised', run_yaml=raised))
     assert flat['fallen'] is False
     assert high['fallen'] is True and high['fall_time_s'] == pytest.approx(0.01)
+    # biped-plot marks the same fall (one rule: analyze.fall_time)
+    from biped_bringup.plot import load_run
+    assert load_run(tmp_path / 'flat', warn=lambda _m: None).fall_time_s is None
+    assert load_run(tmp_path / 'raised', warn=lambda _m: None).fall_time_s == \
+        pytest.approx(0.01)
 
 
 def test_commands_at_the_torque_limit_are_counted(tmp_path):

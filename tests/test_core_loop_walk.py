@@ -49,6 +49,9 @@ def test_modulated_impedance_walks_without_bouncing(flat_impedance):
     q = log.arrays()['q']
     assert q[-1, 0] > 0.35                      # it moved forward
     assert np.max(np.abs(q[:, 2])) < 0.05       # upright base
+    # the simulator's joint stops and body contact never act on a walk (docs/model.md: it
+    # steps bit for bit as without them)
+    assert log.joint_limit_steps == 0 and log.body_contact_steps == 0
 
 
 def test_computed_torque_bounces_and_hits_harder(flat_impedance, flat_ct):
@@ -77,7 +80,17 @@ def test_torques_are_smooth_and_unsaturated_before_any_fall(mode, flat_ct, flat_
     assert (np.abs(tau) >= 0.999 * 300.0).any(axis=1).mean() < 0.01
 
 
-def test_without_modulation_the_foot_bounces():
-    log, controller = run_core_loop(get_scenario('flat'), 'impedance_no_modulation', 2.0)
+def test_without_modulation_the_foot_bounces_but_the_robot_walks_on():
+    """The ablation row of the README: every strike bounces (1 liftoff), no fall, the peak
+    load in weight acceptance about the impedance controller's."""
+    log, controller = run_core_loop(get_scenario('flat'), 'impedance_no_modulation', 5.0)
     stats = strike_stats(log, controller)
-    assert stats and all(s['liftoffs'] >= 1 for s in stats)
+    assert len(stats) >= 4 and all(s['liftoffs'] >= 1 for s in stats)
+    assert not controller.fallen
+    assert max(s['peak'] for s in stats) < 200.0
+
+
+def test_impedance_on_uneven_ground_keeps_off_stops_and_ground():
+    log, controller = run_core_loop(get_scenario('uneven'), 'impedance', 5.0)
+    assert not controller.fallen
+    assert log.joint_limit_steps == 0 and log.body_contact_steps == 0

@@ -119,6 +119,7 @@ def test_a_value_a_node_rejects_is_a_usage_error_too(tmp_path, item, line):
     ([], None),                                                  # the shipped 1 ms throughout
     (['sim:steps_per_control:=4'], 0.002),
     (['sim:dt:=0.001'], 0.002),
+    (['sim:dt:=1e-3'], 0.002),                  # YAML 1.2 / rcl float (PyYAML: a string)
     (['sim:dt:=0.00025', 'sim:steps_per_control:=4'], 0.001),
     (['sim:steps_per_control:=4', 'controller:control_period_s:=0.004'], 0.004),  # as given
     (['sim:steps_per_control:=four'], None),              # the simulator rejects it, not us
@@ -139,3 +140,14 @@ def test_default_bags_of_runs_in_the_same_second_do_not_collide(tmp_path, monkey
     if second.name[:-2] == first.name:     # (unless the second ticked over meanwhile)
         assert second.name == first.name + '_2'
     assert not second.exists()
+
+
+def test_set_values_are_read_as_rcl_reads_them():
+    """rcl's parameter parser takes 1e-3 for a double; PyYAML (YAML 1.1) kept it a string,
+    which then escaped biped-walk's own checks. Quoted, it stays a string."""
+    args = build_parser().parse_args(['--set', 'sim:dt:=1e-3', '--set', 'sim:pad.k_v:=2E4',
+                                      '--set', 'sim:initial.foot_x:=[1e-2, -1e-2]',
+                                      '--set', "sim:mode:='1e3'"])
+    sim = walk_params(args)['biped_sim']['ros__parameters']
+    assert sim['dt'] == 0.001 and sim['pad']['k_v'] == 20000.0
+    assert sim['initial']['foot_x'] == [0.01, -0.01] and sim['mode'] == '1e3'

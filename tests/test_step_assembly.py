@@ -121,6 +121,19 @@ def test_period_check_tolerates_skipped_states_and_restarts():
     check.reset()
     assert not check.done
     assert _first_problem(check, [0, MS, 2 * MS, 3 * MS, 4 * MS, 5 * MS]) is None
+    assert check.done
+
+
+def test_period_check_rearms_after_a_reset():
+    """A new run (the simulator restarted, now at 2 ms) is checked again from its first state,
+    also after an earlier run passed or failed the check."""
+    check = StatePeriodCheck(MS, window=5)
+    assert _first_problem(check, [k * MS for k in range(10)]) is None and check.done
+    check.reset()
+    assert _first_problem(check, [k * 2 * MS for k in range(10)]) == (
+        5, "the simulator's states come every 0.002 s")
+    check.reset()
+    assert _first_problem(check, [0, 1500 * 1000]) is not None
 
 
 def test_period_check_catches_a_slower_simulator_after_its_window():

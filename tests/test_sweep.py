@@ -102,10 +102,14 @@ def test_pinned_sweep_gives_every_running_walk_a_cpu_of_its_own(tmp_path, monkey
     summary = sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[4, 7])
     assert summary['pinned_cpus'] == [4, 7] and len(spans) == 6
     assert {cpu for cpu, _, _ in spans} <= {4, 7}
+    overlaps = 0
     for i, (cpu_a, a0, a1) in enumerate(spans):
         for cpu_b, b0, b1 in spans[i + 1:]:
             if a0 < b1 and b0 < a1:          # ran at the same time
+                overlaps += 1
                 assert cpu_a != cpu_b
+    assert overlaps >= 1, 'no two cells ran at once: nothing was checked'
+
     with pytest.raises(ValueError, match='2 workers need as many CPUs'):
         sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[0])
 

@@ -58,6 +58,9 @@ def test_computed_torque_flat_bounces_on_most_strikes(runs):
     assert m['strikes']
     bounced = sum(1 for s in m['strikes'] if s['liftoffs'] >= 1)
     assert bounced > len(m['strikes']) / 2
+    # "the entire supporting state becomes unstable": it falls (README: at ~1.6 s)
+    assert m['fallen'] and 1.3 < m['fall_time_s'] < 2.0
+    assert m['torque_at_limit_fraction'] < 0.01        # a smooth law, not a shaking one
 
 
 def test_impedance_uneven_no_fall_no_liftoff(runs):

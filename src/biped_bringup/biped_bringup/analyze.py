@@ -198,6 +198,19 @@ def ground_under(steps: tuple[tuple[float, float], ...], x: np.ndarray) -> np.nd
     return heights[np.searchsorted(starts, x, side='right')]
 
 
+def fall_time(t: np.ndarray, pose: np.ndarray, info: dict[str, Any]) -> float | None:
+    """First time [s] the robot is down: hip axis below ``FALL_HEIGHT_M`` above the run's
+    ground (:func:`ground_steps_of_run`) or ``|pitch| > FALL_PITCH_RAD``; None if never.
+
+    ``t`` (n,) [s], ``pose`` (n, 3) base x, z, pitch [m, m, rad]; biped-plot uses it too.
+    """
+    if not len(pose):
+        return None
+    above = pose[:, 1] - ground_under(ground_steps_of_run(info), pose[:, 0])
+    down = (above < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
+    return float(t[int(np.argmax(down))]) if down.any() else None
+
+
 def _check_gait(path: Path, gait: dict[str, Any], where: str) -> None:
     from biped_impedance_controller.gait import GaitParams
     defaults = {f.name: f.default for f in dataclasses.fields(GaitParams)}
@@ -386,13 +399,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     check_topic_types(info_bag, SERIES_TOPICS)
     info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
     series = _load_series(bag)
-    pose = series['pose']
-    fall_t = None
-    if len(pose):
-        hip_above_ground = pose[:, 1] - ground_under(ground_steps_of_run(info), pose[:, 0])
-        fallen_mask = (hip_above_ground < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
-        if fallen_mask.any():
-            fall_t = float(series['odom_t'][int(np.argmax(fallen_mask))])
+    fall_t = fall_time(series['odom_t'], series['pose'], info)
     events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
               if fall_t is None or t < fall_t]
     strikes = [e for e in events if e['airborne_s'] >= MIN_AIRBORNE_S]

@@ -54,6 +54,7 @@ def finite_float(text: str) -> float:
 def cpu_list(text: str) -> frozenset[int]:
     """argparse ``type`` for a CPU list (``0``, ``0,1``, ``0-3``): the CPUs, each one this
     process may run on (``os.sched_getaffinity``), else a usage error naming the bad one."""
+    allowed = os.sched_getaffinity(0)
     cpus: set[int] = set()
     for part in text.split(','):
         lo, sep, hi = part.strip().partition('-')
@@ -64,13 +65,13 @@ def cpu_list(text: str) -> frozenset[int]:
                 f'{text!r} is not a CPU list (e.g. 0 or 0,1 or 0-3)') from None
         if first < 0 or last < first:
             raise argparse.ArgumentTypeError(f'{text!r}: bad CPU range {part.strip()!r}')
+        missing = [c for c in (first, last) if c not in allowed] or sorted(
+            set(range(first, last + 1)) - allowed)   # (bounded now: last is a real CPU)
+        if missing:
+            raise argparse.ArgumentTypeError(
+                f'{text!r}: CPU {missing[0]} is not available to this process (available: '
+                f'{",".join(map(str, sorted(allowed)))})')
         cpus.update(range(first, last + 1))
-    allowed = os.sched_getaffinity(0)
-    missing = sorted(cpus - allowed)
-    if missing:
-        raise argparse.ArgumentTypeError(
-            f'{text!r}: CPU {missing[0]} is not available to this process (available: '
-            f'{",".join(map(str, sorted(allowed)))})')
     return frozenset(cpus)
 
 

@@ -38,6 +38,8 @@ class CoreLog:
                                                   'controller': []})
     setup_s: float = 0.0   #: wall time building simulator, detector, controller (gait plan) [s]
     loop_s: float = 0.0    #: wall time of the loop itself [s]
+    joint_limit_steps: int = 0   #: physics steps with a joint on its stop (Simulator's count)
+    body_contact_steps: int = 0  #: physics steps with a knee, the hip or the torso on the ground
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {'t': np.array(self.t), 'q': np.array(self.q),
@@ -83,6 +85,7 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         log.timing['controller'].append(t2 - t1)
         log.timing['physics'].append(t3 - t2)
     log.loop_s = perf() - t_loop
+    log.joint_limit_steps, log.body_contact_steps = sim.joint_limit_steps, sim.body_contact_steps
     return log, controller
 
 

@@ -38,7 +38,8 @@ from typing import Any, Callable
 import numpy as np
 
 from biped_bringup.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
-                                   content_error, ground_steps_of_run, load_run_info)
+                                   content_error, fall_time, ground_steps_of_run,
+                                   load_run_info)
 from biped_bringup.bagio import BagError, open_bag, read_messages
 from biped_bringup.cli import description, finite_float
 from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
@@ -73,13 +74,6 @@ def _pad_thickness(info: dict[str, Any]) -> float:
         if isinstance(value, (int, float)) and value > 0:
             return float(value)
     return DEFAULT_PAD_THICKNESS_M
-
-
-def _fall_time(t: np.ndarray, q: np.ndarray) -> float | None:
-    # the same rule as biped-analyze, so figures and the metrics table agree
-    from biped_bringup.analyze import FALL_HEIGHT_M, FALL_PITCH_RAD
-    fallen = (q[:, 1] < FALL_HEIGHT_M) | (np.abs(q[:, 2]) > FALL_PITCH_RAD)
-    return float(t[int(np.argmax(fallen))]) if fallen.any() else None
 
 
 def _sorted_unique(stamps: dict[int, Any]) -> tuple[np.ndarray, list[Any]]:
@@ -156,7 +150,7 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
         strikes=tuple(sorted(strikes.values(), key=lambda s: s.t)),
         ground_steps=ground_steps_of_run(info),
         pad_thickness_m=_pad_thickness(info),
-        fall_time_s=_fall_time(t, q),
+        fall_time_s=fall_time(t, q[:, :3], info),
         scenario=str(info.get('scenario') or ''),
         controller=str(info.get('controller') or ''),
         name=bag.name)

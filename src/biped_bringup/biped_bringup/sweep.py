@@ -369,8 +369,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--pad-k-v', nargs='+', type=finite_float, default=[20000.0], metavar='N_PER_M')
     p.add_argument('--pad-alpha', nargs='+', type=finite_float, default=[0.5], metavar='S_PER_M')
     p.add_argument('--duration', type=finite_float, default=4.0, help='simulated s per cell')
-    p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
-                   help='walks at a time (default: number of cores)')
+    p.add_argument('--workers', type=int, default=len(os.sched_getaffinity(0)),
+                   help='walks at a time (default: the CPUs this process may use)')
     p.add_argument('--pin', action='store_true',
                    help='give every running walk a CPU of its own (biped-walk --cpus N): '
                         'its three nodes hand over on one core and the walks do not compete; '

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -139,6 +140,21 @@ def _yaml_scalar(item: str, text: str) -> Any:
     if isinstance(value, dict):
         raise WalkError(f'--set {item!r}: value {text!r} is a mapping; set each parameter '
                         'on its own (NODE:GROUP.PARAM:=VALUE)')
+    if text.lstrip()[:1] in ('"', "'"):
+        return value      # quoted: a string, whatever it looks like
+    return _yaml12_floats(value)
+
+
+#: a float in YAML 1.2 (and rcl's parser): PyYAML's YAML 1.1 wants a dot, so 1e-3 was a string
+_FLOAT_1_2 = re.compile(r'[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?')
+
+
+def _yaml12_floats(value: Any) -> Any:
+    """``value`` with the strings that rcl reads as doubles (``1e-3``) made floats."""
+    if isinstance(value, list):
+        return [_yaml12_floats(v) for v in value]
+    if isinstance(value, str) and _FLOAT_1_2.fullmatch(value):
+        return float(value)
     return value
 
 
@@ -230,8 +246,10 @@ def check_cpu_latency() -> None:
 
 def default_bag(scenario: str, controller: str) -> Path:
     """``bags/<scenario>_<controller>_<time>`` in the working directory (as ``ros2 bag
-    record`` names its bags there); a second run started within the same second gets
-    ``_2``, ``_3``, ... instead of failing on an existing bag."""
+    record`` names its bags there); a run started after another within the same second gets
+    ``_2``, ``_3``, ... instead of failing on an existing bag. (Not a reservation: two walks
+    started at the same moment may pick one name, and the second stops with "exists
+    already".)"""
     stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
     base = Path('bags') / f'{scenario}_{controller}_{stamp}'
     path, n = base, 1

@@ -76,7 +76,13 @@ def generate_launch_description():
         DeclareLaunchArgument('bag', default_value=time.strftime('bags/launch_%Y%m%d_%H%M%S'),
                               description='bag directory of record:=true (must not exist)'),
         record, gait_phase, controller, sim,
-        # the run ends with the simulator (after `duration`)
-        RegisterEventHandler(OnProcessExit(target_action=sim,
-                                           on_exit=[EmitEvent(event=Shutdown())])),
+        # the run ends with the simulator (after `duration`); a recorder, gait-phase node or
+        # controller that stops early (a bag that exists, a bad parameter) ends it too: the
+        # simulator would otherwise wait for its missing reader or command for ever
+        *(RegisterEventHandler(OnProcessExit(
+            target_action=action,
+            on_exit=[EmitEvent(event=Shutdown(reason=f'{name} exited'))]))
+          for name, action in (('biped_sim', sim), ('ros2 bag record', record),
+                               ('biped_gait_phase', gait_phase),
+                               ('biped_impedance_controller', controller))),
     ])

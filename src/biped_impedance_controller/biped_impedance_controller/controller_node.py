@@ -482,6 +482,8 @@ class ControllerNode(Node):
         return tau
 
     def _step(self, stamp: int, entry: dict[str, Any]) -> None:
+        if self.done.done():   # stopping (a period mismatch): answer nothing more
+            return
         if not self._period_check.done:
             problem = self._period_check.observe(stamp)
             if problem:

@@ -136,9 +136,9 @@ class StatePeriodCheck:
     force filter, reference differences); a simulator stepping at another period (its ``dt x
     steps_per_control``) would run it with the wrong T, silently. The states of one run are
     stamped ``k P`` with the simulator's period P, so the stamps tell P: a stamp that is not a
-    multiple of T, or two states closer than T, is a mismatch at once; after ``window``
-    consecutive steps the closest pair must be exactly T (a realtime simulator may skip a state,
-    never all of them).
+    multiple of T is a mismatch at once (P not a multiple of T); otherwise every gap is a
+    multiple of T, and after ``window`` steps the closest pair must be exactly T (P = n T with
+    n > 1 fails here; a realtime simulator may skip a state, never all of them).
 
     Parameters
     ----------
@@ -178,7 +178,7 @@ class StatePeriodCheck:
         gap = stamp_ns - last
         self._closest = gap if self._closest is None else min(gap, self._closest)
         self._seen += 1
-        if self._closest < t or (self._seen >= self.window and self._closest != t):
+        if self._seen >= self.window and self._closest != t:
             self.done = True
             return f"the simulator's states come every {self._closest / 1e9:g} s"
         if self._seen >= self.window:

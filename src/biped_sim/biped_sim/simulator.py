@@ -59,7 +59,8 @@ class SimParams:
         (:mod:`biped_sim.joint_limits`) [N m/rad]; 0 switches them off. 1e4: 30 mrad past the
         limit at the 300 N m torque limit.
     joint_limit_damping : float
-        Damping ``d_s`` of the stops [N m s/rad]: about critical for the hip and knee.
+        Damping ``d_s`` of the stops [N m s/rad]: damping ratio ~0.5 for the hip and knee, ~3
+        for the light ankle, plus the implicit step's own ``k_s dt``.
     body_contact_stiffness, body_contact_damping, body_contact_friction : float
         Ground contact of knees, hip and torso top (:mod:`biped_sim.body_contact`): ``k_b``
         [N/m] (0 switches it off), ``d_b`` [N s/m] and Coulomb ``mu`` [-].
