@@ -35,6 +35,7 @@ import yaml
 
 from biped_bringup.bagio import BagError, BagInfo, open_bag, read_messages
 from biped_bringup.cli import EXIT_BROKEN_PIPE, description, print_stdout
+from biped_bringup.figures import ground_height
 from biped_common import topics
 from biped_common.conversions import (
     foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
@@ -187,17 +188,6 @@ def ground_steps_of_run(info: dict[str, Any]) -> tuple[tuple[float, float], ...]
     return ()
 
 
-def ground_under(steps: tuple[tuple[float, float], ...], x: np.ndarray) -> np.ndarray:
-    """Height [m] of the ground ``steps`` (:func:`ground_steps_of_run`) at each ``x`` [m]
-    (the rule of ``biped_sim.ground.GroundProfile``: a step's height from its x on)."""
-    x = np.asarray(x, dtype=float)
-    if not steps:
-        return np.zeros_like(x)
-    starts = np.array([s[0] for s in steps])
-    heights = np.concatenate([[0.0], [s[1] for s in steps]])
-    return heights[np.searchsorted(starts, x, side='right')]
-
-
 def fall_time(t: np.ndarray, pose: np.ndarray, info: dict[str, Any]) -> float | None:
     """First time [s] the robot is down: hip axis below ``FALL_HEIGHT_M`` above the run's
     ground (:func:`ground_steps_of_run`) or ``|pitch| > FALL_PITCH_RAD``; None if never.
@@ -206,7 +196,7 @@ def fall_time(t: np.ndarray, pose: np.ndarray, info: dict[str, Any]) -> float | 
     """
     if not len(pose):
         return None
-    above = pose[:, 1] - ground_under(ground_steps_of_run(info), pose[:, 0])
+    above = pose[:, 1] - ground_height(ground_steps_of_run(info), pose[:, 0])
     down = (above < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
     return float(t[int(np.argmax(down))]) if down.any() else None
 
@@ -366,7 +356,7 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
         return None
     x_ref = np.interp(t, plan.times, plan.base_x)
     pose = series['pose'][keep]
-    z_ref = gait.hip_height_m + ground_under(ground_steps_of_run(info), pose[:, 0])
+    z_ref = gait.hip_height_m + ground_height(ground_steps_of_run(info), pose[:, 0])
     err = np.hypot(pose[:, 0] - x_ref, pose[:, 1] - z_ref)
     return round(float(np.sqrt(np.mean(err ** 2))), 5)
 
