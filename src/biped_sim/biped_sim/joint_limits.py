@@ -16,9 +16,9 @@ the pads would need ``k_s dt^2 < 4 I + 2 d_s dt``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from math import isfinite
-from typing import Sequence
+from typing import Callable, Sequence
 
 from biped_model.params import NJ, NQ, joint_limit_bounds
 
@@ -43,6 +43,7 @@ class JointStops:
     upper: tuple[float, ...]
     stiffness: float
     damping: float
+    _inside: Callable[[Sequence[float]], bool] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if len(self.lower) != NJ or len(self.upper) != NJ:
@@ -55,6 +56,7 @@ class JointStops:
             value = getattr(self, name)
             if not (isfinite(value) and value >= 0.0):
                 raise ValueError(f'JointStops.{name} must be >= 0 and finite, got {value!r}')
+        object.__setattr__(self, '_inside', _compile_inside(self.lower, self.upper))
 
     @classmethod
     def urdf(cls, stiffness: float, damping: float) -> 'JointStops':
@@ -65,6 +67,21 @@ class JointStops:
     @property
     def enabled(self) -> bool:
         return self.stiffness > 0.0
+
+    def all_inside(self, q: Sequence[float]) -> bool:
+        """Whether every joint of ``q`` (9,) is within its limits (the common case: a walk)."""
+        return self._inside(q)
+
+
+def _compile_inside(lower: Sequence[float], upper: Sequence[float]):
+    """Straight-line ``q -> all(lower_j <= q_j <= upper_j)``: a step asks it every time, and
+    a loop over the six joints cost ~0.5 us of a ~25 us step."""
+    terms = ' and '.join(f'{lo!r} <= q[{JOINT_OFFSET + j}] <= {hi!r}'
+                         for j, (lo, hi) in enumerate(zip(lower, upper)))
+    namespace: dict = {}
+    exec(compile(f'def inside(q):\n    return {terms}\n', '<biped_sim.joint_limits>', 'exec'),
+         namespace)
+    return namespace['inside']
 
 
 #: Jacobian rows of the stops: (+e_j for the lower stop, -e_j for the upper one), cols (j,)
@@ -97,7 +114,7 @@ def stop_directions(stops: JointStops, q: Sequence[float], v: Sequence[float],
     """
     out: list[tuple] = []
     k, d = stops.stiffness, stops.damping
-    if not k > 0.0:
+    if not k > 0.0 or stops.all_inside(q):
         return out
     kdt = k * dt
     for j in range(NJ):

@@ -379,7 +379,7 @@ class Simulator:
             if f > 0.0:
                 dirs.append((points[i][5], _COLS_Z[i], f, stiff, damp))
                 jvs.append(points[i][3])
-        if self.stops.enabled:
+        if self.stops.enabled and not self.stops.all_inside(q):
             stops = stop_directions(self.stops, q, v, dt)
             if stops:
                 self._stop_steps += 1
