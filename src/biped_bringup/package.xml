@@ -17,10 +17,24 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <!-- rosbags, mcap and mcap-ros2-support come from PyPI (requirements.txt): no rosdep keys -->
+  <!-- the launch file's record:=true runs `ros2 bag record -s mcap` -->
+  <exec_depend>ros2bag</exec_depend>
+  <exec_depend>rosbag2_storage_mcap</exec_depend>
+  <!-- biped-bag-recover reads the chunks itself -->
+  <exec_depend>python3-lz4</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <!-- rosbags, mcap and mcap-ros2-support have no rosdep keys: pip install them on a ROS
+       install (README, "On a ROS 2 Jazzy install"); the venv gets them from requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

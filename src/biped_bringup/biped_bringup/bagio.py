@@ -13,6 +13,7 @@ a bag surfaces as :class:`BagError` with a one-line message naming the bag and t
 from __future__ import annotations
 
 import mmap
+import os
 import struct
 import zlib
 from collections.abc import Callable, Iterable, Iterator
@@ -213,6 +214,9 @@ class _FlushingMcapWriter(McapWriter):
         self.bio.write(struct.pack('<I', crc))
         self.bio.seek(end)
         self.bio.flush()
+        # flush() hands the chunk to the kernel, which survives SIGKILL; fsync puts it on the
+        # disk, so that a power cut also loses at most the open chunk (~0.6 ms a chunk here)
+        os.fsync(self.bio.fileno())
 
     def has_pending_messages(self) -> bool:
         return bool(self.chunk.msgs)

@@ -44,7 +44,8 @@ def generate_launch_description():
     sim = Node(package='biped_sim', executable='biped_sim_node', name='biped_sim',
                output='screen',
                parameters=[os.path.join(config, 'biped_sim.yaml'), scenario,
-                           {'duration': LaunchConfiguration('duration'),
+                           {'duration': ParameterValue(LaunchConfiguration('duration'),
+                                                       value_type=float),
                             'min_subscribers': readers(0)}])
     gait_phase = Node(package='biped_gait_phase', executable='biped_gait_phase_node',
                       name='biped_gait_phase', output='screen',

@@ -54,7 +54,8 @@ STATUS_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-#: event topics (/heel_strike): rare, must not be lost, late joiners get recent ones
+#: event topics (/heel_strike): rare, must not be lost; volatile like the loop topics (a
+#: viewer joining mid-run sees the strikes from then on; the bag has them all)
 EVENT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     history=HistoryPolicy.KEEP_LAST,
