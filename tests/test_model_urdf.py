@@ -100,3 +100,13 @@ def test_a_full_standard_output_is_one_line_not_a_traceback():
     assert res.returncode == 1
     assert res.stderr.strip() == ('biped_urdf: error: cannot write to standard output: '
                                   'No space left on device')
+
+
+def test_installed_urdf_file_is_the_generated_one():
+    """src/biped_model/urdf/biped.urdf (installed to share/biped_model/urdf for
+    robot_state_publisher) must not drift from the model: regenerate it with
+    ``biped_urdf -o src/biped_model/urdf/biped.urdf``."""
+    from pathlib import Path
+    from biped_model.urdf import robot_urdf
+    path = Path(__file__).resolve().parent.parent / 'src' / 'biped_model' / 'urdf' / 'biped.urdf'
+    assert path.read_text() == robot_urdf(), f'{path} is stale: regenerate it'

@@ -29,6 +29,8 @@
   <exec_depend>launch_ros</exec_depend>
   <!-- the launch file's record:=true runs `ros2 bag record -s mcap` -->
   <exec_depend>ros2bag</exec_depend>
+  <!-- and robot_state_publisher:=true the URDF's TF -->
+  <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rosbag2_storage_mcap</exec_depend>
   <!-- biped-bag-recover reads the chunks itself -->
   <exec_depend>python3-lz4</exec_depend>

@@ -1,7 +1,7 @@
 """Launch the walking system on a ROS 2 Jazzy install (the same processes biped-walk starts).
 
     ros2 launch biped_bringup biped_walk.launch.py scenario:=flat controller:=impedance \
-        duration:=12.0 record:=true
+        duration:=12.0 record:=true [robot_state_publisher:=true]
 
 Parameters: share/biped_bringup/config/<node>.yaml, then config/scenarios/<scenario>.yaml (the
 scenario's ground and gait, generated from biped_bringup.scenarios), then the arguments. With
@@ -57,6 +57,15 @@ def generate_launch_description():
                       parameters=[os.path.join(config, 'biped_impedance_controller.yaml'),
                                   scenario, {'mode': LaunchConfiguration('controller'),
                                              'min_command_readers': readers(1)}])
+    # opt-in: TF of the legs (base_link -> ... -> l_sole, r_sole) for RViz's RobotModel with
+    # fixed frame base_link; a 4th reader of /joint_states at 1 kHz, so it slows the lockstep
+    urdf = os.path.join(get_package_share_directory('biped_model'), 'urdf', 'biped.urdf')
+    with open(urdf) as fh:
+        description = fh.read()
+    state_publisher = Node(
+        package='robot_state_publisher', executable='robot_state_publisher', output='screen',
+        parameters=[{'robot_description': description, 'use_sim_time': True}],
+        condition=IfCondition(LaunchConfiguration('robot_state_publisher')))
     record = ExecuteProcess(
         cmd=['ros2', 'bag', 'record', '--all', '--storage', 'mcap', '--use-sim-time',
              '--output', LaunchConfiguration('bag')],
@@ -74,9 +83,12 @@ def generate_launch_description():
         DeclareLaunchArgument('duration', default_value='12.0',
                               description='simulated seconds (0 = forever)'),
         DeclareLaunchArgument('record', default_value='false'),
+        DeclareLaunchArgument('robot_state_publisher', default_value='false',
+                              description='also run robot_state_publisher on the URDF (TF of '
+                                          'the legs; slows the lockstep loop)'),
         DeclareLaunchArgument('bag', default_value=time.strftime('bags/launch_%Y%m%d_%H%M%S'),
                               description='bag directory of record:=true (must not exist)'),
-        record, gait_phase, controller, sim,
+        record, state_publisher, gait_phase, controller, sim,
         # the run ends with the simulator (after `duration`); a recorder, gait-phase node or
         # controller that stops early (a bag that exists, a bad parameter) ends it too: the
         # simulator would otherwise wait for its missing reader or command for ever
