@@ -112,7 +112,8 @@ def test_stop_directions_sign_and_clamp():
     q, v = np.zeros(9), np.zeros(9)
     q[3 + KNEE] = LOWER[KNEE] - 0.01          # 10 mrad past the lower knee limit
     q[3 + 0] = UPPER[0] + 0.02                # 20 mrad past the upper hip limit
-    dirs = stop_directions(stops, q.tolist(), v.tolist(), 1e-3)
+    dirs, rates = stop_directions(stops, q.tolist(), v.tolist(), 1e-3)
+    assert rates == [0.0, 0.0]                # the joints' rates along the rows: at rest
     assert sorted(d[1] for d in dirs) == [(3,), (4,)]
     by_col = {d[1]: d for d in dirs}
     assert by_col[(4,)][0][4] == 1.0 and by_col[(3,)][0][3] == -1.0   # pushes back into range
@@ -120,7 +121,7 @@ def test_stop_directions_sign_and_clamp():
     assert stop_torques(stops, q, v)[KNEE] == pytest.approx(K_S * 0.01)
     assert stop_torques(stops, q, v)[0] == pytest.approx(-K_S * 0.02)
     v[3 + KNEE] = 10.0                         # leaving the stop fast: the damper would pull
-    assert (4,) not in {d[1] for d in stop_directions(stops, q.tolist(), v.tolist(), 1e-3)}
+    assert (4,) not in {d[1] for d in stop_directions(stops, q.tolist(), v.tolist(), 1e-3)[0]}
     assert stop_torques(stops, q, v)[KNEE] == 0.0
 
 

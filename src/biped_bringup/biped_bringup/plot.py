@@ -39,7 +39,7 @@ import numpy as np
 
 from biped_bringup.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
                                    content_error, fall_time, ground_steps_of_run,
-                                   load_run_info)
+                                   load_run_info, run_params)
 from biped_bringup.bagio import BagError, open_bag, read_messages
 from biped_bringup.cli import description, finite_float
 from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
@@ -61,15 +61,10 @@ FPS_RANGE = (0.1, 100.0)
 SPEED_RANGE = (0.01, 100.0)
 
 
-def _ros_params(info: dict[str, Any], node: str) -> dict[str, Any]:
-    block = (info.get('parameters') or {}).get(node) or {}
-    return block.get('ros__parameters') or {}
-
-
 def _pad_thickness(info: dict[str, Any]) -> float:
-    sim = _ros_params(info, 'biped_sim')
+    sim = run_params(info, 'biped_sim')
     pad = sim.get('pad') or {}
-    gait = _ros_params(info, 'biped_impedance_controller').get('gait') or {}
+    gait = run_params(info, 'biped_impedance_controller').get('gait') or {}
     for value in (pad.get('t_pad'), gait.get('pad_thickness_m')):
         if isinstance(value, (int, float)) and value > 0:
             return float(value)

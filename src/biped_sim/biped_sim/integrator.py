@@ -218,6 +218,17 @@ def rank_one_update(cols: tuple[int, ...]):
     return fn
 
 
+_DOTS: dict = {}
+
+
+def dot(cols: tuple[int, ...]):
+    """Cached :func:`make_dot` for ``cols``."""
+    fn = _DOTS.get(cols)
+    if fn is None:
+        fn = _DOTS[cols] = make_dot(cols)
+    return fn
+
+
 def implicit_velocity(mass_matrix: list[list[float]], generalized_force: Sequence[float],
                       v: Sequence[float], dt: float, directions: Sequence[tuple],
                       tree: TreeSparsity, theta: float = 0.0) -> list[float]:

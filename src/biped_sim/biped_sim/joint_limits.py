@@ -92,7 +92,7 @@ _COLS = tuple((JOINT_OFFSET + j,) for j in range(NJ))
 
 
 def stop_directions(stops: JointStops, q: Sequence[float], v: Sequence[float],
-                    dt: float) -> list[tuple]:
+                    dt: float) -> tuple[list[tuple], list[float]]:
     """The stops a state presses on, as step directions.
 
     Parameters
@@ -105,17 +105,20 @@ def stop_directions(stops: JointStops, q: Sequence[float], v: Sequence[float],
 
     Returns
     -------
-    list of ``(row, cols, force, stiffness, damping)``
+    directions : list of ``(row, cols, force, stiffness, damping)``
         In the form of :func:`biped_sim.integrator.implicit_velocity`, spring folded into the
         damper so the stop is implicit whatever the integrator's ``theta``: with ``jv`` the
         row's velocity, ``force = tau_s - k_s dt jv``, ``stiffness = 0``, ``damping = d_s +
         k_s dt``, which linearises ``tau_s`` at the end of the step (``p+ = p - dt jv+``).
         Empty when no joint is beyond a limit or the stops are off.
+    rates : list of float
+        ``jv`` of each direction (one-sided: the step checks the end-of-step torque with it).
     """
     out: list[tuple] = []
+    rates: list[float] = []
     k, d = stops.stiffness, stops.damping
     if not k > 0.0 or stops.all_inside(q):
-        return out
+        return out, rates
     kdt = k * dt
     for j in range(NJ):
         qj, vj = q[JOINT_OFFSET + j], v[JOINT_OFFSET + j]
@@ -129,7 +132,8 @@ def stop_directions(stops: JointStops, q: Sequence[float], v: Sequence[float],
         torque = k * pen - d * jv
         if torque > 0.0:
             out.append((row, _COLS[j], torque - kdt * jv, 0.0, d + kdt))
-    return out
+            rates.append(jv)
+    return out, rates
 
 
 def stop_torques(stops: JointStops, q: Sequence[float], v: Sequence[float]) -> list[float]:

@@ -27,7 +27,7 @@ from biped_model.params import LEGS, NJ, NQ
 from biped_sim.body_contact import BodyContactParams, body_contact_directions
 from biped_sim.contact import PadParams, evaluate_pads
 from biped_sim.ground import GroundProfile
-from biped_sim.integrator import TreeSparsity, implicit_velocity, make_dot
+from biped_sim.integrator import TreeSparsity, dot, implicit_velocity
 from biped_sim.joint_limits import JointStops, stop_directions
 
 
@@ -220,9 +220,6 @@ _TREE = TreeSparsity(TREE_PARENT)
 #: nonzero Jacobian columns of the x / z row of each pad point (l_heel, l_toe, r_heel, r_toe)
 _COLS_X = ((0, 2, 3, 4, 5), (0, 2, 3, 4, 5), (0, 2, 6, 7, 8), (0, 2, 6, 7, 8))
 _COLS_Z = ((1, 2, 3, 4, 5), (1, 2, 3, 4, 5), (1, 2, 6, 7, 8), (1, 2, 6, 7, 8))
-#: row . v of the one-sided directions (pad verticals, joint stops, body points), by columns
-_DOT = {cols: make_dot(cols) for cols in set(_COLS_Z) | {(j,) for j in range(NQ - NJ, NQ)}
-        | {(1, 2, 3), (1, 2, 6), (1,), (1, 2)}}
 
 
 def _vector(name: str, value, n: int) -> list[float]:
@@ -380,12 +377,11 @@ class Simulator:
                 dirs.append((points[i][5], _COLS_Z[i], f, stiff, damp))
                 jvs.append(points[i][3])
         if self.stops.enabled and not self.stops.all_inside(q):
-            stops = stop_directions(self.stops, q, v, dt)
+            stops, rates = stop_directions(self.stops, q, v, dt)
             if stops:
                 self._stop_steps += 1
-                for d in stops:
-                    dirs.append(d)
-                    jvs.append(_DOT[d[1]](d[0], v))
+                dirs += stops
+                jvs += rates
         friction = ()
         if self.body.enabled and q[1] < self._body_reach:
             body, rates, friction = body_contact_directions(
@@ -416,7 +412,7 @@ class Simulator:
             keep = []
             keep_jv = []
             for d, jv in zip(dirs[:n_sided], jvs):
-                jvp = _DOT[d[1]](d[0], vp)
+                jvp = dot(d[1])(d[0], vp)
                 if d[2] - theta * dt * d[3] * jvp - d[4] * (jvp - jv) >= 0.0:
                     keep.append(d)
                     keep_jv.append(jv)
