@@ -15,9 +15,10 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
+from rosgraph_msgs.msg import Clock
 
 from biped_bringup import bagio
-from biped_bringup.traffic import JOINTS, TrafficNode, expected_position
+from biped_bringup.traffic import JOINTS, TrafficNode, expected_position, stamp_of
 from biped_common.dds import allocate_domain_id, isolated_env, release_domain_id
 
 TICKS = 2000       # 2 s at 1 kHz, 5 messages per tick
@@ -207,11 +208,42 @@ def test_sigkill_then_recover_keeps_all_but_the_tail(ros, tmp_path):
     assert len(stamps) >= 1500 - 400
 
 
+def test_message_without_stamp_is_logged_at_the_clock_published_before_it(ros, tmp_path):
+    """The recorder takes its readers' messages in batches (``--poll-period``); a batch is
+    written in publication order, so a stampless message published right after tick k's
+    ``/clock`` gets tick k's time, not the batch's last clock (topics taken one by one) nor an
+    older one."""
+    from std_msgs.msg import String
+    env, ctx = ros
+    bag, ready = tmp_path / 'notes', tmp_path / 'ready'
+    node = TrafficNode(context=ctx, name='traffic_notes')
+    notes = node.create_publisher(String, '/note', node.pubs['/clock'].qos_profile)
+    proc = subprocess.Popen(
+        RECORD + ['--output', str(bag), '--topics', '/note', '/clock', '--poll-period', '0.05',
+                  '--ready-file', str(ready)], env=env, stderr=subprocess.PIPE, text=True)
+    ticks = 400
+    try:
+        _wait_ready(ready, proc)
+        for k in range(ticks):
+            node.pubs['/clock'].publish(Clock(clock=stamp_of(k, DT_NS)))
+            notes.publish(String(data=str(k)))
+            time.sleep(0.001)
+        time.sleep(0.3)
+        _stop(proc, signal.SIGTERM)
+        assert proc.returncode == 0, proc.stderr.read()
+    finally:
+        _stop(proc, signal.SIGKILL)
+        node.destroy_node()
+    logged = {int(msg.data): t_ns for _, t_ns, msg in bagio.read_messages(bag, ['/note'])}
+    assert logged == {k: (k + 1) * DT_NS for k in range(ticks)}
+
+
 BAD_OPTIONS = {
     # beyond what rclpy's timers / QoS take: died after the bag was created (43-byte stub)
     'chunk interval': (['--chunk-interval', '1e12'], '--chunk-interval 1000000000000.0'),
     'discovery interval': (['--discovery-interval', '1e12'],
                            '--discovery-interval 1000000000000.0'),
+    'poll period': (['--poll-period', '0.5'], '--poll-period 0.5: must be in [0.001, 0.1]'),
     'depth': (['--depth', '99999999999'], '--depth 99999999999: must be in [1, 2147483647]'),
     'ready file': (['--ready-file', '{tmp}/gone/ready'], '--ready-file {tmp}/gone/ready'),
     'ready file in /proc': (['--ready-file', '/proc/x/ready'], '--ready-file /proc/x/ready'),

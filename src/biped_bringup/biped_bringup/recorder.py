@@ -5,6 +5,12 @@ topics that appear later are recorded too), subscribes to each with ``raw=True``
 serialized bytes unchanged. Log time of a message = its ``header.stamp`` if the type starts with
 a ``std_msgs/Header``, the clock value for ``rosgraph_msgs/Clock``, else the latest ``/clock``.
 
+The readers are polled, not dispatched: every ``--poll-period`` a timer takes what each DDS
+reader holds and writes the batch in publication order (the publishers' source timestamps).
+A callback per message woke the recorder's executor thread for each of the 8-11 messages of a
+1 kHz tick; on a VM every such wake-up costs the publisher a cross-CPU interrupt. The readers'
+queues (``--depth``, 1 s at 1 kHz) hold far more than one period.
+
 SIGINT/SIGTERM: stop subscribing new topics, drain what DDS still holds, close the bag (summary
 + metadata.yaml) and write the stats. SIGKILL: every chunk closed so far is on disk (chunks are
 closed at ``--chunk-size`` bytes or every ``--chunk-interval`` seconds, then flushed); rebuild the
@@ -19,7 +25,9 @@ import re
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +47,11 @@ from .cli import (
     MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, description, dir_location_error,
     file_location_error, finite_float, range_error, regex, topic_name,
 )
+
+#: default ``--poll-period`` [s]: 10 ticks of the 1 kHz loop in a batch, 1 % of a queue
+POLL_PERIOD_S = 0.01
+#: largest ``--poll-period`` [s]: a tenth of what the default queues hold at 1 kHz
+MAX_POLL_PERIOD_S = 0.1
 
 #: ROS infrastructure topics left out unless asked for (not the system's data).
 DEFAULT_EXCLUDE = r'^/(rosout|parameter_events)$'
@@ -63,6 +76,19 @@ class _LocalTap:
         return 1
 
 
+@dataclass(frozen=True)
+class _PolledTopic:
+    """One recorded topic read over DDS by :meth:`Recorder.poll`."""
+
+    topic: str
+    source: str          #: :func:`bagio.stamp_source` of its type
+    sub: Any             #: rclpy Subscription (raw) on the recorder's readers node
+
+
+def _never_called(_msg: Any) -> None:
+    """Callback of the polled subscriptions: their node is never spun."""
+
+
 class Recorder(Node):
     """Subscribe to topics as they appear and write every message to a :class:`BagWriter`.
 
@@ -84,6 +110,13 @@ class Recorder(Node):
             raise bagio.BagError(f'{out}: {err.strerror or err}') from None
         self._stamper = bagio.SimTimeStamper()
         self._subs: dict[str, Any] = {}
+        # The DDS readers live on a node no executor spins (rclpy dispatches every subscription
+        # of a spun node); the poll timer takes their messages. No global arguments: a
+        # `__node:=` remap meant for the recorder must not give both nodes one name.
+        self._readers = Node(f'{self.get_name()}_readers', context=self.context,
+                             use_global_arguments=False, start_parameter_services=False,
+                             enable_rosout=False)
+        self._polled: list[_PolledTopic] = []
         self._skipped: set[str] = set()
         self.stopping = False
         self.received = 0
@@ -96,12 +129,14 @@ class Recorder(Node):
         try:
             self._discover()
             self.create_timer(args.discovery_interval, self._discover)
+            self.create_timer(args.poll_period, self.poll)
             self.create_timer(args.chunk_interval, self.writer.close_chunk)
             self.create_timer(0.05, self._check_stop)
         except BaseException:
             # The bag exists already: close it (summary + metadata.yaml) rather than leave a
             # 43-byte file that nothing can read and that blocks reusing its name.
             self.writer.close()
+            self._destroy_readers()
             raise
         self.get_logger().info(f'recording to {out}')
 
@@ -142,13 +177,14 @@ class Recorder(Node):
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if dur == 'transient_local'
                         else DurabilityPolicy.VOLATILE))
         source = bagio.stamp_source(msgtype)
-        write, stamp = self.writer.write, self._stamper
-
-        def on_message(data: bytes) -> None:
-            write(topic, stamp(source, data), data)
-            self.received += 1
 
         if self._intra is not None and topic in self._intra.published:
+            write, stamp = self.writer.write, self._stamper
+
+            def on_message(data: bytes) -> None:
+                write(topic, stamp(source, data), data)
+                self.received += 1
+
             self._intra.tap(topic, on_message)
             self._subs[topic] = _LocalTap()
             self.get_logger().info(f'recording {topic} [{msgtype}] intra-process')
@@ -159,10 +195,37 @@ class Recorder(Node):
             self.get_logger().warning(f'DDS reports {info.total_count_change} message(s) '
                                       f'lost on {topic}')
 
-        self._subs[topic] = self.create_subscription(
-            self._msg_class(msgtype), topic, on_message, qos, raw=True,
+        sub = self._readers.create_subscription(
+            self._msg_class(msgtype), topic, _never_called, qos, raw=True,
             event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
+        # the loss events stay dispatched: they are rare, and the executor spins this node
+        for handler in sub.event_handlers:
+            self._readers.remove_waitable(handler)
+            self.add_waitable(handler)
+        self._polled.append(_PolledTopic(topic, source, sub))
+        self._subs[topic] = sub
         self.get_logger().info(f'recording {topic} [{msgtype}] {rel}/{dur}')
+
+    def poll(self) -> int:
+        """Write every message the DDS readers hold, in publication order; how many.
+
+        Sorted by the publishers' source timestamps (one wall clock on one machine, and
+        monotonic per publisher), so that a message without a stamp of its own is logged at
+        the ``/clock`` published before it, as when every message was a callback.
+        """
+        batch: list[tuple[int, int, _PolledTopic, bytes]] = []
+        for polled in self._polled:
+            handle, msg_type = polled.sub.handle, polled.sub.msg_type
+            with handle:
+                while (taken := handle.take_message(msg_type, True)) is not None:
+                    data, info = taken
+                    batch.append((info['source_timestamp'], len(batch), polled, data))
+        batch.sort(key=itemgetter(0, 1))
+        write, stamp = self.writer.write, self._stamper
+        for _t, _i, polled, data in batch:
+            write(polled.topic, stamp(polled.source, data), data)
+        self.received += len(batch)
+        return len(batch)
 
     @staticmethod
     def _msg_class(msgtype: str) -> type:
@@ -193,6 +256,8 @@ class Recorder(Node):
 
         A ``stats`` file that cannot be written sets :attr:`error` (the bag is complete).
         """
+        if self.context.ok():
+            self.poll()   # what arrived since the last poll
         counts = self.writer.close()
         total = sum(counts.values())
         for topic in sorted(t for t in self._requested if not counts.get(t)):
@@ -210,6 +275,19 @@ class Recorder(Node):
         return (f'biped-record: wrote {total} messages on {len(counts)} topics to {out} '
                 f'in {wall_s:.1f} s ({summary})'
                 + (f'; DDS reported lost: {self.lost}' if self.lost else ''))
+
+    def destroy_node(self) -> None:
+        self._destroy_readers()
+        super().destroy_node()
+
+    def _destroy_readers(self) -> None:
+        # rclpy destroys a subscription's event handlers with it, on the subscription's node
+        for polled in self._polled:
+            for handler in polled.sub.event_handlers:
+                self.remove_waitable(handler)
+                self._readers.add_waitable(handler)
+        self._polled.clear()
+        self._readers.destroy_node()
 
     def _check_stop(self) -> None:
         self._maybe_ready()
@@ -268,6 +346,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'SIGKILL loses (default 1.0)')
     p.add_argument('--discovery-interval', type=finite_float, default=0.2,
                    help='how often to look for new topics [s] (default 0.2)')
+    p.add_argument('--poll-period', type=finite_float, default=POLL_PERIOD_S,
+                   help='how often to take the messages DDS holds for the recorder [s] '
+                        f'(default {POLL_PERIOD_S}, at most {MAX_POLL_PERIOD_S})')
     p.add_argument('--executor', choices=('events', 'single'), default='events',
                    help='rclpy executor (events: rclpy.experimental.EventsExecutor, faster)')
     return p
@@ -293,6 +374,9 @@ def check_args(args: argparse.Namespace, out: Path,
     checks = [range_error('--depth', args.depth, 1, QOS_DEPTH_MAX)]
     checks += [range_error(flag(name), getattr(args, name), MIN_PERIOD_S, MAX_WAIT_S)
                for name in ('chunk_interval', 'discovery_interval')]
+    # a longer period would let the 1 kHz topics overrun the default queues (1 s)
+    checks.append(range_error('--poll-period', args.poll_period, MIN_PERIOD_S,
+                              MAX_POLL_PERIOD_S))
     if args.duration < 0:
         checks.append(f'--duration {args.duration}: must be >= 0 (0: until SIGINT/SIGTERM)')
     checks.append(dir_location_error(flag('output'), out))
