@@ -17,8 +17,11 @@ bytes, ``biped_common.fastcdr``). ``--composed-dds`` adds the composed layout wi
 DDS (``--no-intra-process``) beside the default direct delivery (``biped_common.intra_ros``).
 ``--cpu-latency off,on`` runs every configuration without and with ``biped-walk
 --low-latency`` (the simulator holds a CPU wake-up latency bound of 0 us: idle cores poll;
-needs root). ``--repeats N`` runs every configuration N times, round after round, and the
-table gives medians (the machine is noisy: single runs vary by +-15 %).
+needs root). ``--placement auto,pair,none`` runs the 3-process layout with each
+``biped-walk --placement`` (default ``auto``: the simulator, controller and recorder on one
+CPU and the gait-phase node on the other on a 2-core machine without the latency bound; the
+table says what each run used). ``--repeats N`` runs every configuration N times, round after
+round, and the table gives medians (the machine is noisy: single runs vary by +-15 %).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ import tempfile
 from pathlib import Path
 
 from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
-from biped_bringup.walk import WalkError, check_cpu_latency
+from biped_bringup.walk import PLACEMENTS, WalkError, check_cpu_latency
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
@@ -55,6 +58,8 @@ def main() -> int:
                    help='also run the composed layout with --no-intra-process (loop over DDS)')
     p.add_argument('--cpu-latency', default='off',
                    help='comma list of off,on: on = biped-walk --low-latency (needs root)')
+    p.add_argument('--placement', default='auto',
+                   help='comma list of biped-walk --placement values (auto, pair, none)')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
     args = p.parse_args()
@@ -77,28 +82,36 @@ def main() -> int:
             check_cpu_latency()
         except WalkError as exc:
             p.error(str(exc))
-    configs = []   # (layout, variant, intra_process, record, low_latency)
+    placements = [c for c in args.placement.split(',') if c]
+    if not placements or set(placements) - set(PLACEMENTS):
+        p.error(f'--placement {args.placement!r}: expected a comma list of '
+                f'{",".join(PLACEMENTS)}')
+    configs = []   # (layout, variant, intra_process, record, low_latency, placement)
     for layout in layouts:
         intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
+        # one process: nothing to place
+        places = placements if layout == 'processes' else placements[:1]
         for variant in variants:
             for intra in intras:
-                configs += [(layout, variant, intra, record, low) for low in latencies
-                            for record in records]
+                configs += [(layout, variant, intra, record, low, place) for low in latencies
+                            for place in places for record in records]
     runs = []
     for rnd in range(args.repeats):
-        for layout, variant, intra, record, low in configs:
+        for layout, variant, intra, record, low, place in configs:
             tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
-                   f"{'' if intra else '_dds'}{'_lowlat' if low else ''}")
+                   f"{'' if intra else '_dds'}{'_lowlat' if low else ''}"
+                   f"{'' if place == 'auto' else '_' + place}")
             rec = ['--bag', str(tmp / f'{tag}_{rnd}_bag')] if record else ['--no-record']
             extra = ([] if intra else ['--no-intra-process']) + (['--low-latency'] if low
                                                                  else [])
             r = run_walk([*base, *sets[variant], *extra, '--duration', str(args.duration),
-                          *rec], layout)
-            r.update(messages=variant, intra_process=intra, round=rnd, low_latency=low)
+                          '--placement', place, *rec], layout)
+            r.update(messages=variant, intra_process=intra, round=rnd, low_latency=low,
+                     placement_option=place)
             runs.append(r)
-            print(f"{tag:21s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
-                  f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s", file=sys.stderr,
-                  flush=True)
+            print(f"{tag:26s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
+                  f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s, {r['placement']}",
+                  file=sys.stderr, flush=True)
     breakdowns = {}
     if args.breakdown_duration > 0:
         for layout in layouts:
@@ -119,17 +132,22 @@ def main() -> int:
                          f'python {platform.python_version()}',
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
-    lines = ['| layout | loop in process | messages | recorder | CPU latency bound | runs '
-             '| rtf (wall) | steady rtf | steady rtf, each run | child CPU [s] |',
-             '|---|---|---|---|---|---|---|---|---|---|']
-    for layout, variant, intra, record, low in configs:
+    lines = ['| layout | loop in process | messages | recorder | CPU latency bound '
+             '| placement | runs | rtf (wall) | steady rtf | steady rtf, each run '
+             '| child CPU [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
+    for config in configs:
+        layout, variant, intra, record, low, place = config
         rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'], r['recorded'],
-                                  r['low_latency']) == (layout, variant, intra, record, low)]
+                                  r['low_latency'], r['placement_option']) == config]
         steady = [r['steady_rtf'] for r in rs if r['steady_rtf'] is not None]
         med = f'{statistics.median(steady):.3f}' if steady else '-'
         loop = '-' if layout == 'processes' else ('direct' if intra else 'DDS')
+        used = '/'.join(sorted({r['placement'] for r in rs}))
+        placed = '-' if layout != 'processes' else (
+            used if place == used else f'{place}: {used}')
         lines.append(f"| {layout} | {loop} | {variant} | {'on' if record else 'off'} "
-                     f"| {'0 us' if low else 'none'} | {len(rs)} "
+                     f"| {'0 us' if low else 'none'} | {placed} | {len(rs)} "
                      f"| {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
                      f"| {', '.join(f'{x:.2f}' for x in steady)} "
                      f"| {statistics.median(r['cpu_s'] for r in rs):.1f} |")

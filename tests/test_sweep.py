@@ -96,8 +96,11 @@ def test_pinned_sweep_gives_every_running_walk_a_cpu_of_its_own(tmp_path, monkey
         with lock:
             spans.append((cpu, t0, time.monotonic()))
         return sweep.summarize_metrics(cell, None, 'fake')
-    monkeypatch.setattr(sweep, 'run_cell',
-                        lambda cell, sc, d, out, x, sets, env, cpu: fake_cell(cell, cpu=cpu))
+
+    def fake_run_cell(cell, _scenario, _duration, _out, _x, _sets, _env, cpu, alone):
+        assert not alone   # two workers
+        return fake_cell(cell, cpu=cpu)
+    monkeypatch.setattr(sweep, 'run_cell', fake_run_cell)
     monkeypatch.setattr(sweep, 'write_outputs', lambda *_a: None)
     cells = grid(['impedance', 'computed_torque'], [-0.01, 0.0, 0.01], [2e4], [0.5])
     summary = sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[4, 7])
@@ -119,8 +122,15 @@ def test_walk_argv_pins_a_cell_to_its_cpu(tmp_path):
     argv = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b', 0.18,
                      cpu=1)
     assert argv[argv.index('--cpus') + 1] == '1'
-    assert '--cpus' not in walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0,
-                                     tmp_path / 'b', 0.18)
+    side_by_side = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b',
+                             0.18)
+    assert '--cpus' not in side_by_side
+    # unpinned walks running side by side must not all pair onto the same two CPUs
+    assert side_by_side[side_by_side.index('--placement') + 1] == 'none'
+    alone = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b', 0.18,
+                      alone=True)
+    assert '--placement' not in alone and '--cpus' not in alone
+    assert '--placement' not in argv   # one CPU: nothing to place
 
 
 @pytest.fixture

@@ -155,8 +155,13 @@ def default_step_x(scenario: str) -> float:
 
 
 def walk_argv(cell: Cell, scenario: str, duration: float, bag: Path, step_x: float,
-              extra_sets: Sequence[str] = (), cpu: int | None = None) -> list[str]:
-    """``biped-walk`` command line of one cell (on CPU ``cpu`` only, if given)."""
+              extra_sets: Sequence[str] = (), cpu: int | None = None,
+              alone: bool = False) -> list[str]:
+    """``biped-walk`` command line of one cell (on CPU ``cpu`` only, if given).
+
+    ``alone``: no other walk runs beside it (one worker); otherwise the walks are not paired
+    onto CPUs (``--placement none``), which would put every walk's simulator on one CPU.
+    """
     exe = Path(sys.executable).parent / 'biped-walk'
     sets = [f'sim:pad.k_v:={cell.pad_k_v!r}', f'sim:pad.alpha:={cell.pad_alpha!r}',
             f'sim:ground_step_x:=[{step_x!r}]',
@@ -165,6 +170,8 @@ def walk_argv(cell: Cell, scenario: str, duration: float, bag: Path, step_x: flo
             '--duration', repr(float(duration)), '--bag', str(bag), '--json', '--quiet']
     if cpu is not None:
         argv += ['--cpus', str(cpu)]
+    elif not alone:
+        argv += ['--placement', 'none']
     for s in sets:
         argv += ['--set', s]
     return argv
@@ -217,14 +224,15 @@ _WALKS = _Walks()
 
 def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: float,
              extra_sets: Sequence[str] = (), env: dict[str, str] | None = None,
-             cpu: int | None = None) -> dict:
-    """Run one cell with ``biped-walk`` (on CPU ``cpu`` only, if given) and return its summary
-    row (never raises)."""
+             cpu: int | None = None, alone: bool = False) -> dict:
+    """Run one cell with ``biped-walk`` (on CPU ``cpu`` only, if given; ``alone``: no other
+    cell runs beside it) and return its summary row (never raises)."""
     if _WALKS.stopped is not None:
         return summarize_metrics(cell, None, 'not run: the sweep was stopped')
     cell_dir = out / 'cells' / cell.name
     cell_dir.mkdir(parents=True, exist_ok=True)
-    argv = walk_argv(cell, scenario, duration, cell_dir / 'bag', step_x, extra_sets, cpu)
+    argv = walk_argv(cell, scenario, duration, cell_dir / 'bag', step_x, extra_sets, cpu,
+                     alone)
     log = cell_dir / 'walk.log'
     with open(log, 'w') as fh:
         fh.write(' '.join(argv) + '\n')
@@ -273,7 +281,8 @@ def run_sweep(cells: Sequence[Cell], scenario: str, duration: float, out: Path,
     def job(i: int) -> None:
         cpu = free.get() if cpus else None
         try:
-            rows[i] = run_cell(cells[i], scenario, duration, out, x, extra_sets, env, cpu)
+            rows[i] = run_cell(cells[i], scenario, duration, out, x, extra_sets, env, cpu,
+                               alone=workers == 1)
         finally:
             if cpu is not None:
                 free.put(cpu)

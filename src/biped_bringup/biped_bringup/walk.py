@@ -25,7 +25,7 @@ import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, Iterable, NoReturn
 
 import yaml
 
@@ -119,6 +119,12 @@ def build_parser() -> argparse.ArgumentParser:
                         'inherited CPU affinity): to keep a run off cores used otherwise, or '
                         'one walk per core when walks run side by side (biped-sweep --pin); '
                         'a single walk is not faster on one core (docs/performance.md)')
+    p.add_argument('--placement', choices=PLACEMENTS, default='auto',
+                   help='CPUs of the 3-process layout: pair = simulator, controller and '
+                        'recorder on one CPU, gait-phase node on another (hand-overs on one '
+                        'CPU wake no other core: ~25 %% faster on a 2-core VM); none = the '
+                        'kernel places them; auto (default) = pair when the walk may use '
+                        'exactly 2 CPUs and without --low-latency, else none')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -259,6 +265,51 @@ def default_bag(scenario: str, controller: str) -> Path:
     return path
 
 
+#: ``--placement`` choices
+PLACEMENTS = ('auto', 'pair', 'none')
+#: CPU slot of each process under ``--placement pair``: the simulator and the controller hand
+#: the loop to each other and never compute at once, and the recorder takes their messages;
+#: the gait-phase node works while the simulator is still publishing the state.
+PAIR_SLOTS = {'sim': 0, 'controller': 0, 'recorder': 0, 'gait_phase': 1}
+
+
+def node_cpus(placement: str, allowed: Iterable[int], composed: bool,
+              low_latency: bool) -> dict[str, frozenset[int]]:
+    """CPUs of each process of a walk (empty: the kernel places them all).
+
+    ``pair`` puts the :data:`PAIR_SLOTS` on the first two ``allowed`` CPUs (each process once
+    it has started: :meth:`Walk._place`). On a VM a DDS message to a process sleeping on
+    another CPU costs the sender an inter-processor interrupt (~50-90 us here), one on the
+    same CPU does not. ``auto`` pairs when exactly two
+    CPUs are allowed (a 2-core machine, or ``--cpus A,B``): with more, walks started side by
+    side would all be paired onto the same two. With ``low_latency`` the idle cores poll and
+    take wake-ups without an interrupt, and two CPUs working in parallel win (measured:
+    docs/performance.md), so ``auto`` does not pair. One composed process is never split.
+    """
+    cpus = sorted(allowed)
+    if composed or placement == 'none' or len(cpus) < 2:
+        return {}
+    if placement == 'auto' and (len(cpus) != 2 or low_latency):
+        return {}
+    return {key: frozenset({cpus[slot]}) for key, slot in PAIR_SLOTS.items()}
+
+
+def set_process_affinity(pid: int, cpus: frozenset[int]) -> None:
+    """Run every thread of process ``pid`` on ``cpus`` (threads that end meanwhile are
+    skipped; a thread started from an unmoved one during the first pass is moved by the
+    second)."""
+    for _ in range(2):
+        try:
+            tids = os.listdir(f'/proc/{pid}/task')
+        except OSError:
+            return   # the process has ended
+        for tid in tids:
+            try:
+                os.sched_setaffinity(int(tid), cpus)
+            except OSError:   # ProcessLookupError included
+                continue
+
+
 class Walk:
     """Start, watch and stop the processes of one run."""
 
@@ -272,6 +323,9 @@ class Walk:
         self.tmp = Path(tempfile.mkdtemp(prefix='biped_walk_'))
         self.bag = None if args.no_record else (args.bag or default_bag(args.scenario,
                                                                         args.controller))
+        allowed = os.sched_getaffinity(0) if hasattr(os, 'sched_getaffinity') else set()
+        self.cpus = node_cpus(args.placement, allowed, args.composed, args.low_latency)
+        self._placed: set[str] = set()
 
     # -------------------------------------------------------------- processes
     def _start(self, key: str, argv: list[str]) -> None:
@@ -281,6 +335,25 @@ class Walk:
             self.procs[key] = subprocess.Popen(argv, env=self.env, stdout=fh,
                                                stderr=subprocess.STDOUT,
                                                start_new_session=True)
+
+    def _place(self) -> None:
+        """Move each process to its :attr:`cpus` once it has started (its first log line).
+
+        Not at its start: the imports, the gait planning and the simulator's set-up would run
+        one after another on one CPU, which made a 2 s walk ~2 s longer. Every thread is moved,
+        the DDS threads the node created included.
+        """
+        for key, cpus in self.cpus.items():
+            proc = self.procs.get(key)
+            if key in self._placed or proc is None or proc.poll() is not None:
+                continue
+            try:
+                started = self.logs[key].stat().st_size > 0
+            except OSError:
+                started = False
+            if started:
+                set_process_affinity(proc.pid, cpus)
+                self._placed.add(key)
 
     def _tail(self, key: str, lines: int = 5) -> str:
         try:
@@ -366,6 +439,8 @@ class Walk:
         sim = self.procs['sim']
         while sim.poll() is None:
             now = time.monotonic()
+            if len(self._placed) < len(self.cpus):
+                self._place()
             for key, proc in self.procs.items():
                 if key != 'sim' and proc.poll() is not None:
                     self._raise_exited(key, 'exited early')
@@ -449,6 +524,7 @@ class Walk:
                 'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
                 'composed': bool(self.args.composed),
                 'cpus': sorted(self.args.cpus) if self.args.cpus else None,
+                'node_cpus': {k: sorted(v) for k, v in self.cpus.items()} or None,
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
                 'parameters': self.params}
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))

@@ -1,0 +1,94 @@
+"""biped-walk --placement: which CPU each process of the 3-process layout runs on."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from biped_bringup import walk
+from biped_bringup.walk import PAIR_SLOTS, node_cpus
+
+PAIRED = {'sim': {4}, 'controller': {4}, 'recorder': {4}, 'gait_phase': {6}}
+
+
+def test_pair_puts_the_hand_over_partners_on_one_cpu_and_the_gait_phase_on_another():
+    assert node_cpus('pair', {6, 4}, composed=False, low_latency=False) == PAIRED
+    # the first two allowed CPUs, whatever else is allowed; and also with the latency bound
+    assert node_cpus('pair', {9, 6, 4}, composed=False, low_latency=True) == PAIRED
+
+
+@pytest.mark.parametrize('allowed, low_latency, paired', [
+    ({0, 1}, False, True),        # a 2-core machine, or --cpus 0,1
+    ({0, 1}, True, False),        # idle cores poll: two CPUs in parallel are faster
+    ({0, 1, 2, 3}, False, False),  # walks side by side would all pair onto CPUs 0 and 1
+    ({3}, False, False),          # --cpus 3: one CPU, nothing to place
+])
+def test_auto_pairs_only_on_exactly_two_cpus_without_the_latency_bound(
+        allowed, low_latency, paired):
+    got = node_cpus('auto', allowed, composed=False, low_latency=low_latency)
+    assert bool(got) == paired
+    if paired:
+        assert set(got) == set(PAIR_SLOTS)
+
+
+def test_none_one_cpu_and_composed_place_nothing():
+    assert node_cpus('none', {0, 1}, composed=False, low_latency=False) == {}
+    assert node_cpus('pair', {2}, composed=False, low_latency=False) == {}
+    assert node_cpus('pair', {0, 1}, composed=True, low_latency=False) == {}
+
+
+def test_bad_placement_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        walk.build_parser().parse_args(['--placement', 'spread'])
+    assert exc.value.code == 2
+    assert "--placement: invalid choice: 'spread'" in capsys.readouterr().err
+
+
+def _thread_cpus(pid: int) -> dict[str, set[int]]:
+    """CPU affinity of every thread of ``pid`` (name -> CPUs), from /proc."""
+    out = {}
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        try:
+            name = (task / 'comm').read_text().strip()
+            out[f'{name}/{task.name}'] = os.sched_getaffinity(int(task.name))
+        except (OSError, ProcessLookupError):
+            continue   # a thread that ended meanwhile
+    return out
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason='needs two CPUs')
+def test_a_paired_walk_runs_every_thread_of_each_node_on_its_cpu(tmp_path):
+    """Walk.wait moves each process to its CPU once it has started, every thread of it (the
+    DDS threads the node created included). Checked on every thread once the loop runs."""
+    cpus = sorted(os.sched_getaffinity(0))[:2]
+    args = walk.build_parser().parse_args(
+        ['--placement', 'pair', '--duration', '30', '--bag', str(tmp_path / 'bag'), '--quiet'])
+    w = walk.Walk(args)
+    assert w.cpus == {k: {cpus[slot]} for k, slot in PAIR_SLOTS.items()}
+
+    def wait() -> None:   # returns when the simulator exits
+        try:
+            w.wait()
+        except walk.WalkError:
+            pass   # stopped by the test
+    waiting = threading.Thread(target=wait, daemon=True)
+    try:
+        w.start()
+        waiting.start()
+        t_end = time.monotonic() + 60.0
+        while (w._sim_time() or 0.0) < 1.0:   # the loop is running: every node is up
+            assert time.monotonic() < t_end, 'the walk did not start'
+            assert all(p.poll() is None for p in w.procs.values()), 'a node exited'
+            time.sleep(0.1)
+        assert set(w.procs) == set(PAIR_SLOTS)
+        for key, proc in w.procs.items():
+            threads = _thread_cpus(proc.pid)
+            assert len(threads) > 3, (key, threads)   # the DDS threads are there
+            assert all(c == {cpus[PAIR_SLOTS[key]]} for c in threads.values()), (key, threads)
+    finally:
+        w.stop()
+        waiting.join(30.0)
