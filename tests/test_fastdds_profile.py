@@ -9,8 +9,9 @@ import time
 import zipfile
 from pathlib import Path
 
-from biped_common.dds import (FASTDDS_CWD_PROFILES, FASTDDS_PROFILES_ENV, fastdds_profiles,
-                              use_fastdds_profiles, with_fastdds_profiles)
+from biped_common.dds import (FASTDDS_CWD_PROFILES, FASTDDS_PROFILES_ENV, allocate_domain_id,
+                              fastdds_profiles, isolated_env, use_fastdds_profiles,
+                              with_fastdds_profiles)
 from ros_helpers import NodeProcess, ros_args
 
 SRC = Path(__file__).resolve().parent.parent / 'src'
@@ -113,3 +114,45 @@ def test_the_profile_ships_in_the_biped_common_wheel(tmp_path):
     wheel = next(tmp_path.glob('biped_common-*.whl'))
     assert 'biped_common/fastdds_profiles.xml' in zipfile.ZipFile(wheel).namelist()
     assert fastdds_profiles() == SRC / 'biped_common' / 'biped_common' / 'fastdds_profiles.xml'
+
+
+_PEER = '''
+import sys, time
+import rclpy
+from std_msgs.msg import String
+me, others = sys.argv[1], sys.argv[2:]
+rclpy.init()
+node = rclpy.create_node('peer_' + me)
+t0 = time.monotonic()
+pub = node.create_publisher(String, '/' + me, 10)
+subs = [node.create_subscription(String, '/' + o, lambda _m: None, 10) for o in others]
+while (any(s.get_publisher_count() == 0 for s in subs)
+       or pub.get_subscription_count() < len(others)) and time.monotonic() - t0 < 20.0:
+    time.sleep(0.01)
+print(f'{time.monotonic() - t0:.3f}', flush=True)
+time.sleep(1.0)   # stay matched while the others finish
+'''
+
+
+def test_three_nodes_started_as_biped_walk_starts_them_match_within_a_second():
+    """Two participants at once and a third 0.5 s later (biped-walk: gait phase and controller,
+    then the simulator) all match each other's endpoints. With Fast DDS's default 3 s
+    announcement period some starts took 3.5 s, or more than 20 s (3 of 6 tries, 14 Dec);
+    the profile's 200 ms period matched every try within 0.75 s."""
+    waits = []
+    for attempt in range(4):
+        env = {**isolated_env(allocate_domain_id()),
+               FASTDDS_PROFILES_ENV: str(fastdds_profiles())}
+        peers = [subprocess.Popen([sys.executable, '-c', _PEER, me, *others], env=env,
+                                  stdout=subprocess.PIPE, text=True)
+                 for me, others in (('a', ('b', 'c')), ('b', ('a', 'c')))]
+        time.sleep(0.5)
+        peers.append(subprocess.Popen([sys.executable, '-c', _PEER, 'c', 'a', 'b'], env=env,
+                                      stdout=subprocess.PIPE, text=True))
+        try:
+            waits.append([float(p.communicate(timeout=60)[0].strip()) for p in peers])
+        finally:
+            for p in peers:
+                p.kill()
+                p.wait()
+    assert max(max(w) for w in waits) < 2.0, waits

@@ -253,6 +253,8 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
             return super()._start(key, node_argv)
 
     args = walk_mod.build_parser().parse_args(argv)
+    if layout == 'composed':
+        args.placement = 'none'   # one process (started under the simulator's key)
     return BenchWalk(args)
 
 

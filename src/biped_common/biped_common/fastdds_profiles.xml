@@ -13,9 +13,30 @@
   of 2000 lost; the last few hundred messages of some topics missing). 100 ms is well inside
   that second.
   Only the timing of the reliability protocol changes; the ROS QoS of every topic stays.
+
+  Participants re-announce themselves every 200 ms instead of Fast DDS's default 3 s. After
+  its first few quick announcements a participant announces itself only once a period, and
+  an announcement missed at start-up waited for the next one: with two nodes started at once
+  and a third 0.5 s later (as biped-walk starts them), 3 of 6 tries matched after 3.5 s or
+  more than 20 s, and 5 of 8 walks took 3.2 s longer to start (2.3-2.5 s against 5.5-5.8 s
+  for a 1 s walk; recording, 3.0-3.1 s against 3.3-6.1 s). With 200 ms every try matched
+  within 0.75 s (tests/test_fastdds_profile.py). A DATA(p) is a few hundred bytes on the
+  loopback interface: five a second per participant cost nothing next to the loop's 1 kHz.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <participant profile_name="biped_default_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>200000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
     <data_writer profile_name="biped_default_writer" is_default_profile="true">
       <times>
         <heartbeatPeriod>
