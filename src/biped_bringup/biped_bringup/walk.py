@@ -122,7 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--placement', choices=PLACEMENTS, default='auto',
                    help='CPUs of the 3-process layout: pair = simulator, controller and '
                         'recorder on one CPU, gait-phase node on another (hand-overs on one '
-                        'CPU wake no other core: ~25 %% faster on a 2-core VM); none = the '
+                        'CPU wake no other core: up to 25 %% faster on a 2-core VM); none = '
+                        'the '
                         'kernel places them; auto (default) = pair when the walk may use '
                         'exactly 2 CPUs and without --low-latency, else none')
     p.add_argument('--timeout', type=finite_float, default=0.0,
@@ -280,11 +281,11 @@ def node_cpus(placement: str, allowed: Iterable[int], composed: bool,
     ``pair`` puts the :data:`PAIR_SLOTS` on the first two ``allowed`` CPUs (each process once
     it has started: :meth:`Walk._place`). On a VM a DDS message to a process sleeping on
     another CPU costs the sender an inter-processor interrupt (~50-90 us here), one on the
-    same CPU does not. ``auto`` pairs when exactly two
-    CPUs are allowed (a 2-core machine, or ``--cpus A,B``): with more, walks started side by
-    side would all be paired onto the same two. With ``low_latency`` the idle cores poll and
-    take wake-ups without an interrupt, and two CPUs working in parallel win (measured:
-    docs/performance.md), so ``auto`` does not pair. One composed process is never split.
+    same CPU does not. ``auto`` pairs when exactly two CPUs are allowed (a 2-core machine, or
+    ``--cpus A,B``): with more, walks started side by side would all be paired onto the same
+    two. With ``low_latency`` the idle cores poll and take wake-ups without an interrupt, and
+    two CPUs working in parallel win (measured: docs/performance.md), so ``auto`` does not
+    pair. One composed process is never split.
     """
     cpus = sorted(allowed)
     if composed or placement == 'none' or len(cpus) < 2:
