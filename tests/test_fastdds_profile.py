@@ -10,8 +10,8 @@ import zipfile
 from pathlib import Path
 
 from biped_common.dds import (FASTDDS_CWD_PROFILES, FASTDDS_PROFILES_ENV, allocate_domain_id,
-                              fastdds_profiles, isolated_env, use_fastdds_profiles,
-                              with_fastdds_profiles)
+                              fastdds_profiles, isolated_env, release_domain_id,
+                              use_fastdds_profiles, with_fastdds_profiles)
 from ros_helpers import NodeProcess, ros_args
 
 SRC = Path(__file__).resolve().parent.parent / 'src'
@@ -123,13 +123,13 @@ from std_msgs.msg import String
 me, others = sys.argv[1], sys.argv[2:]
 rclpy.init()
 node = rclpy.create_node('peer_' + me)
-t0 = time.monotonic()
 pub = node.create_publisher(String, '/' + me, 10)
 subs = [node.create_subscription(String, '/' + o, lambda _m: None, 10) for o in others]
+created = time.time()   # one wall clock for the three processes
 while (any(s.get_publisher_count() == 0 for s in subs)
-       or pub.get_subscription_count() < len(others)) and time.monotonic() - t0 < 20.0:
+       or pub.get_subscription_count() < len(others)) and time.time() - created < 20.0:
     time.sleep(0.01)
-print(f'{time.monotonic() - t0:.3f}', flush=True)
+print(created, time.time(), flush=True)
 time.sleep(1.0)   # stay matched while the others finish
 '''
 
@@ -141,8 +141,8 @@ def test_three_nodes_started_as_biped_walk_starts_them_match_within_a_second():
     the profile's 200 ms period matched every try within 0.75 s."""
     waits = []
     for attempt in range(4):
-        env = {**isolated_env(allocate_domain_id()),
-               FASTDDS_PROFILES_ENV: str(fastdds_profiles())}
+        domain = allocate_domain_id()
+        env = {**isolated_env(domain), FASTDDS_PROFILES_ENV: str(fastdds_profiles())}
         peers = [subprocess.Popen([sys.executable, '-c', _PEER, me, *others], env=env,
                                   stdout=subprocess.PIPE, text=True)
                  for me, others in (('a', ('b', 'c')), ('b', ('a', 'c')))]
@@ -150,9 +150,13 @@ def test_three_nodes_started_as_biped_walk_starts_them_match_within_a_second():
         peers.append(subprocess.Popen([sys.executable, '-c', _PEER, 'c', 'a', 'b'], env=env,
                                       stdout=subprocess.PIPE, text=True))
         try:
-            waits.append([float(p.communicate(timeout=60)[0].strip()) for p in peers])
+            times = [tuple(map(float, p.communicate(timeout=60)[0].split())) for p in peers]
         finally:
             for p in peers:
                 p.kill()
                 p.wait()
-    assert max(max(w) for w in waits) < 2.0, waits
+            release_domain_id(domain)
+        # from the moment the last of the three nodes exists (not counting its start-up)
+        last_created = max(created for created, _ in times)
+        waits.append(round(max(matched for _, matched in times) - last_created, 3))
+    assert max(waits) < 2.0, waits

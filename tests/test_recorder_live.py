@@ -238,6 +238,20 @@ def test_message_without_stamp_is_logged_at_the_clock_published_before_it(ros, t
     assert logged == {k: (k + 1) * DT_NS for k in range(ticks)}
 
 
+def test_queues_short_for_the_poll_period_are_a_warning(ros, tmp_path):
+    env, _ = ros
+    res = subprocess.run(RECORD + ['--output', str(tmp_path / 'short'), '--duration', '0.3',
+                                   '--depth', '50', '--poll-period', '0.01'],
+                         env=env, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert ('--depth 50 holds less than 10 poll periods of a 1000 Hz topic (--poll-period '
+            '0.01 s)') in res.stderr
+    res = subprocess.run(RECORD + ['--output', str(tmp_path / 'enough'), '--duration', '0.3',
+                                   '--depth', '100', '--poll-period', '0.01'],
+                         env=env, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and 'holds less than' not in res.stderr, res.stderr
+
+
 BAD_OPTIONS = {
     # beyond what rclpy's timers / QoS take: died after the bag was created (43-byte stub)
     'chunk interval': (['--chunk-interval', '1e12'], '--chunk-interval 1000000000000.0'),

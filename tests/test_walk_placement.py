@@ -92,3 +92,4 @@ def test_a_paired_walk_runs_every_thread_of_each_node_on_its_cpu(tmp_path):
     finally:
         w.stop()
         waiting.join(30.0)
+        w.remove_logs()

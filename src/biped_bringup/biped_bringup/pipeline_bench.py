@@ -296,7 +296,7 @@ def run_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None 
     w.write_run_yaml()
     result: dict[str, Any] = {
         'layout': layout, 'fast_cdr': fast_cdr_of(w.params), 'recorded': w.bag is not None,
-        'placement': 'pair' if w.cpus else 'none',
+        'placement': 'pair' if w.placed else 'none',
         'duration_s': w.args.duration,
         'wall_s': round(w.wall_s, 3), 'rtf': round(w.args.duration / w.wall_s, 3),
         'steady_rtf': steady_rtf(w.logs['sim']),

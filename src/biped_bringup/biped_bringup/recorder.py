@@ -9,7 +9,10 @@ The readers are polled, not dispatched: every ``--poll-period`` a timer takes wh
 reader holds and writes the batch in publication order (the publishers' source timestamps).
 A callback per message woke the recorder's executor thread for each of the 8-11 messages of a
 1 kHz tick; on a VM every such wake-up costs the publisher a cross-CPU interrupt. The readers'
-queues (``--depth``, 1 s at 1 kHz) hold far more than one period.
+queues (``--depth``, 1 s at 1 kHz) hold far more than one period. In a composed process the
+topics taken intra-process are written at publication and the others at the next poll, so a
+message without a stamp among the latter would get a later ``/clock``; every topic of the
+system has a stamp.
 
 SIGINT/SIGTERM: stop subscribing new topics, drain what DDS still holds, close the bag (summary
 + metadata.yaml) and write the stats. SIGKILL: every chunk closed so far is on disk (chunks are
@@ -52,6 +55,8 @@ from .cli import (
 POLL_PERIOD_S = 0.01
 #: largest ``--poll-period`` [s]: a tenth of what the default queues hold at 1 kHz
 MAX_POLL_PERIOD_S = 0.1
+#: the fastest topic rate the queue-depth warning assumes (the lockstep loop) [Hz]
+SHORTEST_PERIOD_HZ = 1000.0
 
 #: ROS infrastructure topics left out unless asked for (not the system's data).
 DEFAULT_EXCLUDE = r'^/(rosout|parameter_events)$'
@@ -103,20 +108,22 @@ class Recorder(Node):
         self._intra = intra
         self._requested = set(args.topics or ())
         self._exclude = re.compile(args.exclude) if args.exclude else None
-        try:
-            self.writer = bagio.BagWriter(out, chunk_bytes=args.chunk_size,
-                                          compress=args.compress)
-        except OSError as err:   # e.g. mkdir under /proc: no bag was created
-            raise bagio.BagError(f'{out}: {err.strerror or err}') from None
-        self._stamper = bagio.SimTimeStamper()
-        self._subs: dict[str, Any] = {}
         # The DDS readers live on a node no executor spins (rclpy dispatches every subscription
         # of a spun node); the poll timer takes their messages. No global arguments: a
-        # `__node:=` remap meant for the recorder must not give both nodes one name.
+        # `__node:=` remap meant for the recorder must not give both nodes one name. Created
+        # before the bag, so that a failure here leaves no bag behind.
         self._readers = Node(f'{self.get_name()}_readers', context=self.context,
                              use_global_arguments=False, start_parameter_services=False,
                              enable_rosout=False)
         self._polled: list[_PolledTopic] = []
+        try:
+            self.writer = bagio.BagWriter(out, chunk_bytes=args.chunk_size,
+                                          compress=args.compress)
+        except OSError as err:   # e.g. mkdir under /proc: no bag was created
+            self._readers.destroy_node()
+            raise bagio.BagError(f'{out}: {err.strerror or err}') from None
+        self._stamper = bagio.SimTimeStamper()
+        self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.stopping = False
         self.received = 0
@@ -203,6 +210,8 @@ class Recorder(Node):
             self._readers.remove_waitable(handler)
             self.add_waitable(handler)
         self._polled.append(_PolledTopic(topic, source, sub))
+        # clock topics last: see poll()
+        self._polled.sort(key=lambda polled: polled.source == 'clock')
         self._subs[topic] = sub
         self.get_logger().info(f'recording {topic} [{msgtype}] {rel}/{dur}')
 
@@ -211,7 +220,9 @@ class Recorder(Node):
 
         Sorted by the publishers' source timestamps (one wall clock on one machine, and
         monotonic per publisher), so that a message without a stamp of its own is logged at
-        the ``/clock`` published before it, as when every message was a callback.
+        the ``/clock`` published before it, as when every message was a callback. The clock
+        topics are emptied last: a clock that arrives while the others are being taken would
+        otherwise wait for the next batch, after a message published after it.
         """
         batch: list[tuple[int, int, _PolledTopic, bytes]] = []
         for polled in self._polled:
@@ -412,6 +423,11 @@ def main(argv: list[str] | None = None) -> int:
     def on_signal(_signum: int, _frame: Any) -> None:
         node.stopping = True
 
+    if args.depth < 10 * SHORTEST_PERIOD_HZ * args.poll_period:
+        node.get_logger().warning(
+            f'--depth {args.depth} holds less than 10 poll periods of a '
+            f'{SHORTEST_PERIOD_HZ:.0f} Hz topic (--poll-period {args.poll_period} s): such a '
+            'topic can lose messages without DDS reporting it')
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     if args.executor == 'events':

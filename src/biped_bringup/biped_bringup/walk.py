@@ -326,7 +326,7 @@ class Walk:
                                                                         args.controller))
         allowed = os.sched_getaffinity(0) if hasattr(os, 'sched_getaffinity') else set()
         self.cpus = node_cpus(args.placement, allowed, args.composed, args.low_latency)
-        self._placed: set[str] = set()
+        self.placed: set[str] = set()   #: the processes moved to their CPUs so far
 
     # -------------------------------------------------------------- processes
     def _start(self, key: str, argv: list[str]) -> None:
@@ -346,7 +346,7 @@ class Walk:
         """
         for key, cpus in self.cpus.items():
             proc = self.procs.get(key)
-            if key in self._placed or proc is None or proc.poll() is not None:
+            if key in self.placed or proc is None or proc.poll() is not None:
                 continue
             try:
                 started = self.logs[key].stat().st_size > 0
@@ -354,7 +354,7 @@ class Walk:
                 started = False
             if started:
                 set_process_affinity(proc.pid, cpus)
-                self._placed.add(key)
+                self.placed.add(key)
 
     def _tail(self, key: str, lines: int = 5) -> str:
         try:
@@ -440,7 +440,7 @@ class Walk:
         sim = self.procs['sim']
         while sim.poll() is None:
             now = time.monotonic()
-            if len(self._placed) < len(self.cpus):
+            if len(self.placed) < len(self.cpus.keys() & self.procs.keys()):
                 self._place()
             for key, proc in self.procs.items():
                 if key != 'sim' and proc.poll() is not None:
@@ -525,7 +525,7 @@ class Walk:
                 'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
                 'composed': bool(self.args.composed),
                 'cpus': sorted(self.args.cpus) if self.args.cpus else None,
-                'node_cpus': {k: sorted(v) for k, v in self.cpus.items()} or None,
+                'node_cpus': {k: sorted(self.cpus[k]) for k in sorted(self.placed)} or None,
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
                 'parameters': self.params}
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
