@@ -34,7 +34,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_recorder.py
 	$(BIN)/python benchmarks/bench_core_loop.py --duration 8
 	$(BIN)/python benchmarks/bench_pipeline.py --duration 8 --composed-dds --repeats 3
-	$(BIN)/python benchmarks/bench_pipeline.py --duration 8 --repeats 3 --cpu-latency off,on
+	$(BIN)/python benchmarks/bench_pipeline.py --only processes --duration 8 --repeats 3 \
+		--cpu-latency off,on --placement auto,none
 
 clean:
 	rm -rf $(VENV) build install log
