@@ -56,7 +56,7 @@ POLL_PERIOD_S = 0.01
 #: largest ``--poll-period`` [s]: a tenth of what the default queues hold at 1 kHz
 MAX_POLL_PERIOD_S = 0.1
 #: the fastest topic rate the queue-depth warning assumes (the lockstep loop) [Hz]
-SHORTEST_PERIOD_HZ = 1000.0
+FASTEST_TOPIC_HZ = 1000.0
 
 #: ROS infrastructure topics left out unless asked for (not the system's data).
 DEFAULT_EXCLUDE = r'^/(rosout|parameter_events)$'
@@ -420,14 +420,15 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         return _error(str(err))
 
+    if args.depth < 10 * FASTEST_TOPIC_HZ * args.poll_period:
+        node.get_logger().warning(
+            f'--depth {args.depth} holds less than 10 poll periods of a '
+            f'{FASTEST_TOPIC_HZ:.0f} Hz topic (--poll-period {args.poll_period} s): such a '
+            'topic can lose messages without DDS reporting it')
+
     def on_signal(_signum: int, _frame: Any) -> None:
         node.stopping = True
 
-    if args.depth < 10 * SHORTEST_PERIOD_HZ * args.poll_period:
-        node.get_logger().warning(
-            f'--depth {args.depth} holds less than 10 poll periods of a '
-            f'{SHORTEST_PERIOD_HZ:.0f} Hz topic (--poll-period {args.poll_period} s): such a '
-            'topic can lose messages without DDS reporting it')
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     if args.executor == 'events':
