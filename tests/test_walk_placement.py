@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from biped_bringup import walk
-from biped_bringup.walk import PAIR_SLOTS, node_cpus
+from biped_bringup.walk import PAIR_BATCH, PAIR_SLOTS, node_cpus
 
 PAIRED = {'sim': {4}, 'controller': {4}, 'recorder': {4}, 'gait_phase': {6}}
 
@@ -48,13 +48,15 @@ def test_bad_placement_is_a_usage_error(capsys):
     assert "--placement: invalid choice: 'spread'" in capsys.readouterr().err
 
 
-def _thread_cpus(pid: int) -> dict[str, set[int]]:
-    """CPU affinity of every thread of ``pid`` (name -> CPUs), from /proc."""
+def _thread_cpus(pid: int) -> dict[str, tuple[set[int], int]]:
+    """CPU affinity and scheduling policy of every thread of ``pid`` (name -> (CPUs,
+    policy)), from /proc."""
     out = {}
     for task in Path(f'/proc/{pid}/task').iterdir():
         try:
             name = (task / 'comm').read_text().strip()
-            out[f'{name}/{task.name}'] = os.sched_getaffinity(int(task.name))
+            tid = int(task.name)
+            out[f'{name}/{task.name}'] = (os.sched_getaffinity(tid), os.sched_getscheduler(tid))
         except (OSError, ProcessLookupError):
             continue   # a thread that ended meanwhile
     return out
@@ -63,7 +65,8 @@ def _thread_cpus(pid: int) -> dict[str, set[int]]:
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason='needs two CPUs')
 def test_a_paired_walk_runs_every_thread_of_each_node_on_its_cpu(tmp_path):
     """Walk.wait moves each process to its CPU once it has started, every thread of it (the
-    DDS threads the node created included). Checked on every thread once the loop runs."""
+    DDS threads the node created included), and makes the simulator's CPU partners
+    SCHED_BATCH. Checked on every thread once the loop runs."""
     cpus = sorted(os.sched_getaffinity(0))[:2]
     args = walk.build_parser().parse_args(
         ['--placement', 'pair', '--duration', '30', '--bag', str(tmp_path / 'bag'), '--quiet'])
@@ -88,7 +91,9 @@ def test_a_paired_walk_runs_every_thread_of_each_node_on_its_cpu(tmp_path):
         for key, proc in w.procs.items():
             threads = _thread_cpus(proc.pid)
             assert len(threads) > 3, (key, threads)   # the DDS threads are there
-            assert all(c == {cpus[PAIR_SLOTS[key]]} for c in threads.values()), (key, threads)
+            policy = os.SCHED_BATCH if key in PAIR_BATCH else os.SCHED_OTHER
+            assert all(c == ({cpus[PAIR_SLOTS[key]]}, policy) for c in threads.values()), (
+                key, threads)
     finally:
         w.stop()
         waiting.join(30.0)

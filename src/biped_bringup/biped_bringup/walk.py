@@ -121,11 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
                         'a single walk is not faster on one core (docs/performance.md)')
     p.add_argument('--placement', choices=PLACEMENTS, default='auto',
                    help='CPUs of the 3-process layout: pair = simulator, controller and '
-                        'recorder on one CPU, gait-phase node on another (hand-overs on one '
-                        'CPU wake no other core: up to 25 %% faster on a 2-core VM); none = '
-                        'the '
-                        'kernel places them; auto (default) = pair when the walk may use '
-                        'exactly 2 CPUs and without --low-latency, else none')
+                        'recorder on one CPU (the latter two SCHED_BATCH), gait-phase node on '
+                        'another (hand-overs on one CPU wake no other core: up to 25 %% '
+                        'faster on a 2-core VM); none = the kernel places them; auto '
+                        '(default) = pair when the walk may use exactly 2 CPUs and without '
+                        '--low-latency, else none')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -272,6 +272,11 @@ PLACEMENTS = ('auto', 'pair', 'none')
 #: the loop to each other and never compute at once, and the recorder takes their messages;
 #: the gait-phase node works while the simulator is still publishing the state.
 PAIR_SLOTS = {'sim': 0, 'controller': 0, 'recorder': 0, 'gait_phase': 1}
+#: the processes that share the simulator's CPU run SCHED_BATCH under ``--placement pair``: a
+#: batch thread that a message wakes does not preempt the running one, so the simulator
+#: publishes its six state messages in one go and the controller (which needs all of them)
+#: and the recorder run when it waits for the command. Recording: +14 % (docs/performance.md).
+PAIR_BATCH = frozenset({'controller', 'recorder'})
 
 
 def node_cpus(placement: str, allowed: Iterable[int], composed: bool,
@@ -295,10 +300,10 @@ def node_cpus(placement: str, allowed: Iterable[int], composed: bool,
     return {key: frozenset({cpus[slot]}) for key, slot in PAIR_SLOTS.items()}
 
 
-def set_process_affinity(pid: int, cpus: frozenset[int]) -> None:
-    """Run every thread of process ``pid`` on ``cpus`` (threads that end meanwhile are
-    skipped; a thread started from an unmoved one during the first pass is moved by the
-    second)."""
+def set_process_affinity(pid: int, cpus: frozenset[int], batch: bool = False) -> None:
+    """Run every thread of process ``pid`` on ``cpus``, and with ``batch`` as SCHED_BATCH
+    (allowed without privileges). Threads that end meanwhile are skipped; a thread started
+    from an unmoved one during the first pass is moved by the second."""
     for _ in range(2):
         try:
             tids = os.listdir(f'/proc/{pid}/task')
@@ -307,6 +312,8 @@ def set_process_affinity(pid: int, cpus: frozenset[int]) -> None:
         for tid in tids:
             try:
                 os.sched_setaffinity(int(tid), cpus)
+                if batch:
+                    os.sched_setscheduler(int(tid), os.SCHED_BATCH, os.sched_param(0))
             except OSError:   # ProcessLookupError included
                 continue
 
@@ -353,7 +360,7 @@ class Walk:
             except OSError:
                 started = False
             if started:
-                set_process_affinity(proc.pid, cpus)
+                set_process_affinity(proc.pid, cpus, batch=key in PAIR_BATCH)
                 self.placed.add(key)
 
     def _tail(self, key: str, lines: int = 5) -> str:
