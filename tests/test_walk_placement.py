@@ -48,6 +48,36 @@ def test_bad_placement_is_a_usage_error(capsys):
     assert "--placement: invalid choice: 'spread'" in capsys.readouterr().err
 
 
+def test_batch_leaves_a_policy_the_user_chose_alone():
+    """A thread already SCHED_IDLE (or real-time) is moved but keeps its policy; the others of
+    the process become SCHED_BATCH. A child process, so that this test's own threads are
+    left alone."""
+    import subprocess
+    import sys
+    code = ('import os, threading, time\n'
+            'os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))\n'
+            'ev = threading.Event()\n'
+            'def other():\n'
+            '    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))\n'
+            '    ev.wait()\n'
+            't = threading.Thread(target=other); t.start(); print("up", flush=True)\n'
+            'time.sleep(30)\n')
+    proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'up'
+        time.sleep(0.2)   # the second thread has set its policy
+        cpu = min(os.sched_getaffinity(0))
+        walk.set_process_affinity(proc.pid, frozenset({cpu}), batch=True)
+        threads = _thread_cpus(proc.pid)
+        (main,) = [k for k in threads if k.endswith(f'/{proc.pid}')]
+        assert threads[main] == ({cpu}, os.SCHED_IDLE), threads
+        others = [v for k, v in threads.items() if k != main]
+        assert others and all(v == ({cpu}, os.SCHED_BATCH) for v in others), threads
+    finally:
+        proc.kill()
+        proc.wait()
+
+
 def _thread_cpus(pid: int) -> dict[str, tuple[set[int], int]]:
     """CPU affinity and scheduling policy of every thread of ``pid`` (name -> (CPUs,
     policy)), from /proc."""

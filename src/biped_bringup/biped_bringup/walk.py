@@ -302,7 +302,8 @@ def node_cpus(placement: str, allowed: Iterable[int], composed: bool,
 
 def set_process_affinity(pid: int, cpus: frozenset[int], batch: bool = False) -> None:
     """Run every thread of process ``pid`` on ``cpus``, and with ``batch`` as SCHED_BATCH
-    (allowed without privileges). Threads that end meanwhile are skipped; a thread started
+    (allowed without privileges; a thread the user gave another policy than SCHED_OTHER, a
+    real-time one say, keeps it). Threads that end meanwhile are skipped; a thread started
     from an unmoved one during the first pass is moved by the second."""
     for _ in range(2):
         try:
@@ -312,7 +313,7 @@ def set_process_affinity(pid: int, cpus: frozenset[int], batch: bool = False) ->
         for tid in tids:
             try:
                 os.sched_setaffinity(int(tid), cpus)
-                if batch:
+                if batch and os.sched_getscheduler(int(tid)) == os.SCHED_OTHER:
                     os.sched_setscheduler(int(tid), os.SCHED_BATCH, os.sched_param(0))
             except OSError:   # ProcessLookupError included
                 continue
