@@ -30,6 +30,7 @@ Dynamics Algorithms*).
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Sequence
 
 
@@ -207,26 +208,16 @@ def make_dot(cols: Sequence[int]):
                             '    return ' + ' + '.join(f'row[{c}] * v[{c}]' for c in cols)])
 
 
-_UPDATES: dict = {}
-
-
+@cache
 def rank_one_update(cols: tuple[int, ...]):
-    """Cached :func:`make_rank_one_update` for ``cols``."""
-    fn = _UPDATES.get(cols)
-    if fn is None:
-        fn = _UPDATES[cols] = make_rank_one_update(cols)
-    return fn
+    """Cached :func:`make_rank_one_update` for ``cols`` (a tuple: the cache key)."""
+    return make_rank_one_update(cols)
 
 
-_DOTS: dict = {}
-
-
+@cache
 def dot(cols: tuple[int, ...]):
-    """Cached :func:`make_dot` for ``cols``."""
-    fn = _DOTS.get(cols)
-    if fn is None:
-        fn = _DOTS[cols] = make_dot(cols)
-    return fn
+    """Cached :func:`make_dot` for ``cols`` (a tuple: the cache key)."""
+    return make_dot(cols)
 
 
 def implicit_velocity(mass_matrix: list[list[float]], generalized_force: Sequence[float],
@@ -259,8 +250,7 @@ def implicit_velocity(mass_matrix: list[list[float]], generalized_force: Sequenc
     h = mass_matrix
     b = tree.matvec(h, v, generalized_force, dt)
     tdt2 = theta * dt * dt
-    get = _UPDATES.get
     for row, cols, force, stiffness, damping in directions:
-        update = get(cols) or rank_one_update(cols)
-        update(h, b, row, v, tdt2 * stiffness + dt * damping, dt * force, dt * damping)
+        rank_one_update(cols)(h, b, row, v, tdt2 * stiffness + dt * damping, dt * force,
+                              dt * damping)
     return tree.solve(h, b)
