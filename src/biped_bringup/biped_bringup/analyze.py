@@ -97,8 +97,6 @@ def checked_strikes(msg: Any) -> list[tuple[str, float, float]]:
 
 SERIES_TOPICS = (topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM, topics.GAIT_PHASE,
                  topics.HEEL_STRIKE, topics.JOINT_COMMANDS)
-#: the controller's default torque_limit [N m] (ControllerParams), for a run.yaml without one
-DEFAULT_TORQUE_LIMIT_NM = 300.0
 
 
 def _load_series(bag: Path) -> dict[str, Any]:
@@ -371,7 +369,8 @@ def _torque_at_limit(series: dict[str, Any], info: dict[str, Any],
         return None
     limit = run_params(info, 'biped_impedance_controller').get('torque_limit')
     if not (_number(limit) and math.isfinite(limit) and limit > 0):
-        limit = DEFAULT_TORQUE_LIMIT_NM
+        from biped_impedance_controller.controller import ControllerParams
+        limit = ControllerParams.torque_limit   # the default: a run.yaml without one
     return round(float(np.mean(peak >= 0.999 * limit)), 4)
 
 

@@ -224,16 +224,16 @@ class Recorder(Node):
         topics are emptied last: a clock that arrives while the others are being taken would
         otherwise wait for the next batch, after a message published after it.
         """
-        batch: list[tuple[int, int, _PolledTopic, bytes]] = []
+        batch: list[tuple[int, _PolledTopic, bytes]] = []
         for polled in self._polled:
             handle, msg_type = polled.sub.handle, polled.sub.msg_type
             with handle:
                 while (taken := handle.take_message(msg_type, True)) is not None:
                     data, info = taken
-                    batch.append((info['source_timestamp'], len(batch), polled, data))
-        batch.sort(key=itemgetter(0, 1))
+                    batch.append((info['source_timestamp'], polled, data))
+        batch.sort(key=itemgetter(0))   # stable: equal stamps keep the order they were taken
         write, stamp = self.writer.write, self._stamper
-        for _t, _i, polled, data in batch:
+        for _t, polled, data in batch:
             write(polled.topic, stamp(polled.source, data), data)
         self.received += len(batch)
         return len(batch)
