@@ -20,7 +20,9 @@ DDS (``--no-intra-process``) beside the default direct delivery (``biped_common.
 needs root). ``--placement auto,pair,none`` runs the 3-process layout with each
 ``biped-walk --placement`` (default ``auto``: the simulator, controller and recorder on one
 CPU and the gait-phase node on the other on a 2-core machine without the latency bound; the
-table says what each run used). ``--repeats N`` runs every configuration N times, round after
+table says what each run used). ``--loop-qos best_effort,reliable`` runs the 3-process
+layout with each ``biped-walk --loop-qos`` (the loop nodes' subscriptions; default
+``best_effort``, biped-walk's). ``--repeats N`` runs every configuration N times, round after
 round, and the table gives medians (the machine is noisy: single runs vary by +-15 %).
 """
 
@@ -36,7 +38,7 @@ import tempfile
 from pathlib import Path
 
 from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
-from biped_bringup.walk import PLACEMENTS, WalkError, check_cpu_latency
+from biped_bringup.walk import LOOP_QOS_CHOICES, PLACEMENTS, WalkError, check_cpu_latency
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
@@ -60,6 +62,8 @@ def main() -> int:
                    help='comma list of off,on: on = biped-walk --low-latency (needs root)')
     p.add_argument('--placement', default='auto',
                    help='comma list of biped-walk --placement values (auto, pair, none)')
+    p.add_argument('--loop-qos', default='best_effort',
+                   help='comma list of biped-walk --loop-qos values (best_effort, reliable)')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
     args = p.parse_args()
@@ -86,28 +90,35 @@ def main() -> int:
     if not placements or set(placements) - set(PLACEMENTS):
         p.error(f'--placement {args.placement!r}: expected a comma list of '
                 f'{",".join(PLACEMENTS)}')
-    configs = []   # (layout, variant, intra_process, record, low_latency, placement)
+    qoses = [c for c in args.loop_qos.split(',') if c]
+    if not qoses or set(qoses) - set(LOOP_QOS_CHOICES):
+        p.error(f'--loop-qos {args.loop_qos!r}: expected a comma list of '
+                f'{",".join(LOOP_QOS_CHOICES)}')
+    configs = []   # (layout, variant, intra_process, record, low_latency, placement, loop_qos)
     for layout in layouts:
         intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
-        # one process: nothing to place
+        # one process: nothing to place, and the loop is not on DDS
         places = placements if layout == 'processes' else placements[:1]
+        loop_qoses = qoses if layout == 'processes' else qoses[:1]
         for variant in variants:
             for intra in intras:
-                configs += [(layout, variant, intra, record, low, place) for low in latencies
-                            for place in places for record in records]
+                configs += [(layout, variant, intra, record, low, place, qos)
+                            for low in latencies for place in places for qos in loop_qoses
+                            for record in records]
     runs = []
     for rnd in range(args.repeats):
-        for layout, variant, intra, record, low, place in configs:
+        for layout, variant, intra, record, low, place, qos in configs:
             tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
                    f"{'' if intra else '_dds'}{'_lowlat' if low else ''}"
-                   f"{'' if place == 'auto' else '_' + place}")
+                   f"{'' if place == 'auto' else '_' + place}"
+                   f"{'' if qos == 'best_effort' else '_' + qos}")
             rec = ['--bag', str(tmp / f'{tag}_{rnd}_bag')] if record else ['--no-record']
             extra = ([] if intra else ['--no-intra-process']) + (['--low-latency'] if low
                                                                  else [])
             r = run_walk([*base, *sets[variant], *extra, '--duration', str(args.duration),
-                          '--placement', place, *rec], layout)
+                          '--placement', place, '--loop-qos', qos, *rec], layout)
             r.update(messages=variant, intra_process=intra, round=rnd, low_latency=low,
-                     placement_option=place)
+                     placement_option=place, loop_qos=qos)
             runs.append(r)
             print(f"{tag:26s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
                   f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s, {r['placement']}",
@@ -122,7 +133,8 @@ def main() -> int:
                     probe = tmp / f'probe_{tag}'
                     probe.mkdir()
                     r = run_walk([*base, *sets[variant], *(['--low-latency'] if low else []),
-                                  '--duration', str(args.breakdown_duration), '--no-record'],
+                                  '--duration', str(args.breakdown_duration), '--no-record',
+                                  '--loop-qos', qoses[0]],
                                  layout, probe)
                     breakdowns[tag] = r
                     print(f"{tag:21s} instrumented: steady {r['steady_rtf']}",
@@ -133,13 +145,14 @@ def main() -> int:
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
     lines = ['| layout | loop in process | messages | recorder | CPU latency bound '
-             '| placement | runs | rtf (wall) | steady rtf | steady rtf, each run '
+             '| placement | loop QoS | runs | rtf (wall) | steady rtf | steady rtf, each run '
              '| child CPU [s] |',
-             '|---|---|---|---|---|---|---|---|---|---|---|']
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for config in configs:
-        layout, variant, intra, record, low, place = config
+        layout, variant, intra, record, low, place, qos = config
         rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'], r['recorded'],
-                                  r['low_latency'], r['placement_option']) == config]
+                                  r['low_latency'], r['placement_option'],
+                                  r['loop_qos']) == config]
         steady = [r['steady_rtf'] for r in rs if r['steady_rtf'] is not None]
         med = f'{statistics.median(steady):.3f}' if steady else '-'
         loop = '-' if layout == 'processes' else ('direct' if intra else 'DDS')
@@ -147,7 +160,8 @@ def main() -> int:
         placed = '-' if layout != 'processes' else (
             used if place == used else f'{place}: {used}')
         lines.append(f"| {layout} | {loop} | {variant} | {'on' if record else 'off'} "
-                     f"| {'0 us' if low else 'none'} | {placed} | {len(rs)} "
+                     f"| {'0 us' if low else 'none'} | {placed} "
+                     f"| {qos if layout == 'processes' else '-'} | {len(rs)} "
                      f"| {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
                      f"| {', '.join(f'{x:.2f}' for x in steady)} "
                      f"| {statistics.median(r['cpu_s'] for r in rs):.1f} |")

@@ -126,6 +126,14 @@ def build_parser() -> argparse.ArgumentParser:
                         'faster on a 2-core VM); none = the kernel places them; auto '
                         '(default) = pair when the walk may use exactly 2 CPUs and without '
                         '--low-latency, else none')
+    p.add_argument('--loop-qos', choices=LOOP_QOS_CHOICES, default='best_effort',
+                   help='reliability of the three nodes\' subscriptions to the loop topics '
+                        '(their qos_reliability; publishers and the recorder stay reliable). '
+                        'Default best_effort: every process of the walk runs on this host and '
+                        'lockstep has one sample per topic in flight, so nothing can overflow, '
+                        'and a reliable reader costs each publish wake-ups of the writer\'s '
+                        'event thread (about 10 %% slower in 3 processes); reliable: a lost '
+                        'sample is sent again (docs/performance.md)')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -163,6 +171,14 @@ def _yaml12_floats(value: Any) -> Any:
     if isinstance(value, str) and _FLOAT_1_2.fullmatch(value):
         return float(value)
     return value
+
+
+#: the nodes of the lockstep loop (their parameter-file names), whose subscriptions
+#: ``--loop-qos`` sets
+LOOP_NODES = ('biped_sim', 'biped_gait_phase', 'biped_impedance_controller')
+#: ``--loop-qos`` choices: the nodes' ``qos_reliability`` values (biped_common.qos_ros, which
+#: imports rclpy; this driver does not)
+LOOP_QOS_CHOICES = ('best_effort', 'reliable')
 
 
 def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
@@ -212,6 +228,9 @@ def walk_params(args: argparse.Namespace) -> dict[str, Any]:
                              args.sim_mode)
     if args.low_latency:   # before the --set items: an explicit sim:cpu_latency_us wins
         params['biped_sim']['ros__parameters']['cpu_latency_us'] = 0
+    for node in LOOP_NODES:   # before the --set items too
+        params.setdefault(node, {}).setdefault('ros__parameters', {})['qos_reliability'] = (
+            args.loop_qos)
     apply_sets(params, args.set)
     _follow_control_period(params)
     return params
