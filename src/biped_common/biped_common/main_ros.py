@@ -8,7 +8,8 @@ A node that finishes by itself (e.g. the simulator after ``duration``) exposes a
 whose result is the exit code.
 
 Measured here (rclpy 7.1.6): ``EventsExecutor.spin()`` keeps a core ~35 % busy while idle and
-ignores SIGTERM, so the loop below calls ``spin_once(timeout_sec=0.1)`` instead.
+ignores SIGTERM, so the loop below calls ``spin_until_future_complete(done, timeout_sec=0.1)``
+instead.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from biped_common.dds import use_fastdds_profiles
@@ -211,14 +213,15 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         stop: list[int] = []
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda signum, _frame: stop.append(signum))
-        # spin_once in a loop, not spin(): in rclpy 7.1 EventsExecutor.spin() burns ~35 % of a
-        # core while idle and does not return on SIGTERM; spin_once(timeout) is idle-quiet and
-        # lets the signal flag be checked every 0.1 s. One event per turn, several per tick:
-        # the loop's own checks are bound once.
-        ok, spin_once = node.context.ok, ex.spin_once
-        finished = done.done if done is not None else (lambda: False)
+        # spin_until_future_complete with a timeout in a loop, not spin(): in rclpy 7.1
+        # EventsExecutor.spin() burns ~35 % of a core while idle and does not return on
+        # SIGTERM. This is idle-quiet and lets the signal flag be checked every 0.1 s, and it
+        # dispatches the events of those 0.1 s in C++: 16 us of CPU per message against 22 us
+        # for a Python loop of spin_once (5 raw topics at 1 kHz, benchmarks/RESULTS_pipeline.md).
+        until = done if done is not None else Future()
+        ok, finished, spin = node.context.ok, until.done, ex.spin_until_future_complete
         while not stop and ok() and not finished():
-            spin_once(timeout_sec=0.1)
+            spin(until, timeout_sec=0.1)
         if done is not None and done.done():
             result = done.result()
             code = int(result) if result is not None else 0
