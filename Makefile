@@ -32,10 +32,13 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_controller.py --duration 4 --repeats 5
 	$(BIN)/python benchmarks/bench_messages.py
 	$(BIN)/python benchmarks/bench_recorder.py
+	$(BIN)/python benchmarks/bench_executor.py --rounds 3
 	$(BIN)/python benchmarks/bench_core_loop.py --duration 8
 	$(BIN)/python benchmarks/bench_pipeline.py --duration 8 --composed-dds --repeats 3
 	$(BIN)/python benchmarks/bench_pipeline.py --only processes --duration 8 --repeats 3 \
 		--cpu-latency off,on --placement auto,none
+	$(BIN)/python benchmarks/bench_pipeline.py --only processes --recorder on --duration 8 \
+		--repeats 3 --loop-qos best_effort,reliable --breakdown-duration 0
 
 clean:
 	rm -rf $(VENV) build install log
