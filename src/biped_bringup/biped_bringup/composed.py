@@ -156,8 +156,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
     The run ends on SIGINT / SIGTERM, on context shutdown, or when a node's ``done`` future
     completes (its result is the exit code); in that last case the process first waits for
     every reliable subscriber to acknowledge what was published (:func:`wait_for_acks`). The
-    same pattern as :func:`biped_common.main_ros.run_node` (``spin_once`` with a timeout, own
-    signal handlers), which it generalises to several nodes. With ``intra_process`` the loop
+    same pattern as :func:`biped_common.main_ros.run_node` (a spin loop with a timeout, own
+    signal handlers), which it generalises to several nodes; it spins ``spin_once`` because
+    the intra-process queue is drained between executor turns. With ``intra_process`` the loop
     topics' intra-process queue is drained between executor turns (see :func:`_spin`).
     ``record`` (``biped-record`` options): a recorder node in the same process, its bag closed
     whatever ends the run.

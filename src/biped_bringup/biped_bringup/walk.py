@@ -131,9 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
                         '(their qos_reliability; publishers and the recorder stay reliable). '
                         'Default best_effort: every process of the walk runs on this host and '
                         'lockstep has one sample per topic in flight, so nothing can overflow, '
-                        'and a reliable reader costs each publish wake-ups of the writer\'s '
-                        'event thread (about 10 %% slower in 3 processes); reliable: a lost '
-                        'sample is sent again (docs/performance.md)')
+                        'and the reliability protocol (heartbeats, acknowledgements) cost 7-12 '
+                        '%% of the speed in 3 processes; reliable: a lost sample is sent again, '
+                        'the nodes\' own default (docs/performance.md)')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',

@@ -216,8 +216,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         # spin_until_future_complete with a timeout in a loop, not spin(): in rclpy 7.1
         # EventsExecutor.spin() burns ~35 % of a core while idle and does not return on
         # SIGTERM. This is idle-quiet and lets the signal flag be checked every 0.1 s, and it
-        # dispatches the events of those 0.1 s in C++: 16 us of CPU per message against 22 us
-        # for a Python loop of spin_once (5 raw topics at 1 kHz, benchmarks/RESULTS_pipeline.md).
+        # dispatches the events of those 0.1 s in C++: 15.5 us of CPU per message against 21
+        # for a Python loop of spin_once (benchmarks/bench_executor.py: 5 raw topics, 1 kHz).
         until = done if done is not None else Future()
         ok, finished, spin = node.context.ok, until.done, ex.spin_until_future_complete
         while not stop and ok() and not finished():

@@ -3,8 +3,8 @@
 Lockstep needs every state and every command delivered, so the publishers are reliable and so
 are the nodes' subscriptions by default. On one host ``biped-walk --loop-qos best_effort`` (its
 default) subscribes the loop best effort: lockstep has one sample per topic in flight, so
-nothing overflows, and a reliable reader would cost each publish a wake-up of the writer's
-event thread (docs/performance.md). Depth 1000 (1 s at 1 kHz) absorbs a burst while a
+nothing overflows, and the reliability protocol (heartbeats, acknowledgements) cost 7-12 % of
+the speed in 3 processes (docs/performance.md). Depth 1000 (1 s at 1 kHz) absorbs a burst while a
 subscriber (the recorder) is busy: with 100, a loaded machine was seen to lose blocks of
 samples to a slow reliable reader.
 """
