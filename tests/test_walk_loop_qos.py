@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import threading
 import time
 
 import pytest
 from rclpy.qos import ReliabilityPolicy
 
-from biped_bringup import walk
 from biped_bringup.walk import LOOP_NODES, LOOP_QOS_CHOICES, build_parser, walk_params
 from biped_common import topics
 from biped_common.qos_ros import RELIABILITY_CHOICES
 from ros_helpers import RosProbe
+from walk_helpers import running_walk
 
 
 def _loop_qos(argv: list[str]) -> dict[str, str]:
@@ -47,44 +46,23 @@ LOOP_READERS = [(topics.JOINT_COMMANDS, 'biped_sim'), (topics.FOOT_CONTACTS, 'bi
 def test_a_walk_has_best_effort_loop_readers_and_reliable_publishers_and_recorder(tmp_path):
     """In the running system: the loop nodes' readers are best effort, every publisher of a
     loop topic and every reader of the recorder reliable (a complete bag)."""
-    args = build_parser().parse_args(['--duration', '30', '--bag', str(tmp_path / 'bag'),
-                                      '--placement', 'none', '--quiet'])
-    w = walk.Walk(args)
-
-    def wait() -> None:   # returns when the simulator exits
-        try:
-            w.wait()
-        except walk.WalkError:
-            pass   # stopped by the test
-    waiting = threading.Thread(target=wait, daemon=True)
-    try:
-        w.start()
-        waiting.start()
-        t_end = time.monotonic() + 60.0
-        while (w._sim_time() or 0.0) < 1.0:   # the loop runs: every node is matched
-            assert time.monotonic() < t_end, 'the walk did not start'
-            assert all(p.poll() is None for p in w.procs.values()), 'a node exited'
+    argv = ['--duration', '30', '--bag', str(tmp_path / 'bag'), '--placement', 'none', '--quiet']
+    with running_walk(argv) as w, RosProbe(w.env) as probe:   # the loop runs
+        graph = probe.node
+        t_end = time.monotonic() + 10.0
+        while True:   # the probe's own discovery of the graph
+            subs = {t: graph.get_subscriptions_info_by_topic(t) for t, _ in LOOP_READERS}
+            pubs = {t: graph.get_publishers_info_by_topic(t) for t, _ in LOOP_READERS}
+            recorder = [s for info in subs.values() for s in info
+                        if s.node_name == 'biped_recorder_readers']
+            if (len(recorder) == len(LOOP_READERS) and all(pubs.values())
+                    or time.monotonic() > t_end):
+                break
             time.sleep(0.1)
-        with RosProbe(w.env) as probe:
-            graph = probe.node
-            t_end = time.monotonic() + 10.0
-            while True:   # the probe's own discovery of the graph
-                subs = {t: graph.get_subscriptions_info_by_topic(t) for t, _ in LOOP_READERS}
-                pubs = {t: graph.get_publishers_info_by_topic(t) for t, _ in LOOP_READERS}
-                recorder = [s for info in subs.values() for s in info
-                            if s.node_name == 'biped_recorder_readers']
-                if (len(recorder) == len(LOOP_READERS) and all(pubs.values())
-                        or time.monotonic() > t_end):
-                    break
-                time.sleep(0.1)
-        for topic, node in LOOP_READERS:
-            mine = [s.qos_profile.reliability for s in subs[topic] if s.node_name == node]
-            assert mine == [ReliabilityPolicy.BEST_EFFORT], (topic, node, mine)
-            assert [p.qos_profile.reliability for p in pubs[topic]] == [
-                ReliabilityPolicy.RELIABLE], topic
-        assert len(recorder) == len(LOOP_READERS)
-        assert all(s.qos_profile.reliability == ReliabilityPolicy.RELIABLE for s in recorder)
-    finally:
-        w.stop()
-        waiting.join(30.0)
-        w.remove_logs()
+    for topic, node in LOOP_READERS:
+        mine = [s.qos_profile.reliability for s in subs[topic] if s.node_name == node]
+        assert mine == [ReliabilityPolicy.BEST_EFFORT], (topic, node, mine)
+        assert [p.qos_profile.reliability for p in pubs[topic]] == [
+            ReliabilityPolicy.RELIABLE], topic
+    assert len(recorder) == len(LOOP_READERS)
+    assert all(s.qos_profile.reliability == ReliabilityPolicy.RELIABLE for s in recorder)

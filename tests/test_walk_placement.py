@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import threading
 import time
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import pytest
 
 from biped_bringup import walk
 from biped_bringup.walk import PAIR_BATCH, PAIR_SLOTS, node_cpus
+from walk_helpers import running_walk
 
 PAIRED = {'sim': {4}, 'controller': {4}, 'recorder': {4}, 'gait_phase': {6}}
 
@@ -98,25 +98,9 @@ def test_a_paired_walk_runs_every_thread_of_each_node_on_its_cpu(tmp_path):
     DDS threads the node created included), and makes the simulator's CPU partners
     SCHED_BATCH. Checked on every thread once the loop runs."""
     cpus = sorted(os.sched_getaffinity(0))[:2]
-    args = walk.build_parser().parse_args(
-        ['--placement', 'pair', '--duration', '30', '--bag', str(tmp_path / 'bag'), '--quiet'])
-    w = walk.Walk(args)
-    assert w.cpus == {k: {cpus[slot]} for k, slot in PAIR_SLOTS.items()}
-
-    def wait() -> None:   # returns when the simulator exits
-        try:
-            w.wait()
-        except walk.WalkError:
-            pass   # stopped by the test
-    waiting = threading.Thread(target=wait, daemon=True)
-    try:
-        w.start()
-        waiting.start()
-        t_end = time.monotonic() + 60.0
-        while (w._sim_time() or 0.0) < 1.0:   # the loop is running: every node is up
-            assert time.monotonic() < t_end, 'the walk did not start'
-            assert all(p.poll() is None for p in w.procs.values()), 'a node exited'
-            time.sleep(0.1)
+    argv = ['--placement', 'pair', '--duration', '30', '--bag', str(tmp_path / 'bag'), '--quiet']
+    with running_walk(argv) as w:   # the loop runs: every node is up
+        assert w.cpus == {k: {cpus[slot]} for k, slot in PAIR_SLOTS.items()}
         assert set(w.procs) == set(PAIR_SLOTS)
         for key, proc in w.procs.items():
             threads = _thread_cpus(proc.pid)
@@ -124,7 +108,3 @@ def test_a_paired_walk_runs_every_thread_of_each_node_on_its_cpu(tmp_path):
             policy = os.SCHED_BATCH if key in PAIR_BATCH else os.SCHED_OTHER
             assert all(c == ({cpus[PAIR_SLOTS[key]]}, policy) for c in threads.values()), (
                 key, threads)
-    finally:
-        w.stop()
-        waiting.join(30.0)
-        w.remove_logs()
