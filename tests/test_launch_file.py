@@ -113,6 +113,18 @@ def test_nodes_wait_for_the_recorder_only_when_recording(description):
     assert duration.kwargs['value_type'] is float
 
 
+def test_loop_qos_is_every_loop_nodes_subscription_reliability(description):
+    """loop_qos:= (default best_effort, as biped-walk's --loop-qos) goes to each node's
+    qos_reliability."""
+    desc, _ = description
+    nodes = {n.kwargs['executable']: n for n in _items(desc, 'Node')}
+    for exe in ('biped_sim_node', 'biped_gait_phase_node', 'biped_impedance_controller_node'):
+        value = _params(nodes[exe])['qos_reliability']
+        assert type(value).__name__ == 'LaunchConfiguration' and value.args == ('loop_qos',)
+    declared = {a.args[0]: a.kwargs for a in _items(desc, 'DeclareLaunchArgument')}
+    assert declared['loop_qos']['default_value'] == 'best_effort'
+
+
 def test_any_process_exiting_ends_the_launch(description):
     desc, _ = description
     handlers = _items(desc, 'RegisterEventHandler')

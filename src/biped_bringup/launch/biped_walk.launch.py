@@ -1,13 +1,15 @@
 """Launch the walking system on a ROS 2 Jazzy install (the same processes biped-walk starts).
 
     ros2 launch biped_bringup biped_walk.launch.py scenario:=flat controller:=impedance \
-        duration:=12.0 record:=true [robot_state_publisher:=true]
+        duration:=12.0 record:=true [robot_state_publisher:=true] [loop_qos:=reliable]
 
 Parameters: share/biped_bringup/config/<node>.yaml, then config/scenarios/<scenario>.yaml (the
 scenario's ground and gait, generated from biped_bringup.scenarios), then the arguments. With
 record:=true a `ros2 bag record` of every topic runs beside it (storage mcap, into bag:=, by
 default bags/launch_<time>), and the nodes hold their first state, command and phase until it
-listens, so the bag starts at t = 0 as biped-walk's do. The nodes load
+listens, so the bag starts at t = 0 as biped-walk's do. loop_qos (default best_effort, as
+biped-walk --loop-qos: every process runs on this host) is the nodes' qos_reliability, the
+reliability of their loop subscriptions (docs/interfaces.md). The nodes load
 the system's Fast DDS profile themselves (biped_common/fastdds_profiles.xml); the launch sets it
 for `ros2 bag record` too, unless FASTRTPS_DEFAULT_PROFILES_FILE is set.
 """
@@ -39,6 +41,7 @@ def readers(without_recorder: int) -> ParameterValue:
 
 def generate_launch_description():
     config = os.path.join(get_package_share_directory('biped_bringup'), 'config')
+    loop_qos = LaunchConfiguration('loop_qos')
     scenario = PathJoinSubstitution([config, 'scenarios',
                                      [LaunchConfiguration('scenario'), '.yaml']])
     sim = Node(package='biped_sim', executable='biped_sim_node', name='biped_sim',
@@ -46,17 +49,19 @@ def generate_launch_description():
                parameters=[os.path.join(config, 'biped_sim.yaml'), scenario,
                            {'duration': ParameterValue(LaunchConfiguration('duration'),
                                                        value_type=float),
-                            'min_subscribers': readers(0)}])
+                            'min_subscribers': readers(0), 'qos_reliability': loop_qos}])
     gait_phase = Node(package='biped_gait_phase', executable='biped_gait_phase_node',
                       name='biped_gait_phase', output='screen',
                       parameters=[os.path.join(config, 'biped_gait_phase.yaml'),
-                                  {'min_phase_readers': readers(1)}])
+                                  {'min_phase_readers': readers(1),
+                                   'qos_reliability': loop_qos}])
     controller = Node(package='biped_impedance_controller',
                       executable='biped_impedance_controller_node',
                       name='biped_impedance_controller', output='screen',
                       parameters=[os.path.join(config, 'biped_impedance_controller.yaml'),
                                   scenario, {'mode': LaunchConfiguration('controller'),
-                                             'min_command_readers': readers(1)}])
+                                             'min_command_readers': readers(1),
+                                             'qos_reliability': loop_qos}])
     # opt-in: TF of the legs (base_link -> ... -> l_sole, r_sole) for RViz's RobotModel with
     # fixed frame base_link; a 4th reader of /joint_states at 1 kHz, so it slows the lockstep
     urdf = os.path.join(get_package_share_directory('biped_model'), 'urdf', 'biped.urdf')
@@ -86,6 +91,9 @@ def generate_launch_description():
         DeclareLaunchArgument('robot_state_publisher', default_value='false',
                               description='also run robot_state_publisher on the URDF (TF of '
                                           'the legs; slows the lockstep loop)'),
+        DeclareLaunchArgument('loop_qos', default_value='best_effort',
+                              description='best_effort | reliable: the nodes\' loop '
+                                          'subscriptions (biped-walk --loop-qos)'),
         DeclareLaunchArgument('bag', default_value=time.strftime('bags/launch_%Y%m%d_%H%M%S'),
                               description='bag directory of record:=true (must not exist)'),
         record, state_publisher, gait_phase, controller, sim,
