@@ -16,13 +16,14 @@ from walk_helpers import running_walk
 
 def _loop_qos(argv: list[str]) -> dict[str, str]:
     params = walk_params(build_parser().parse_args(argv))
-    return {node: params[node]['ros__parameters']['qos_reliability'] for node in LOOP_NODES}
+    return {node: params[node]['ros__parameters']['qos_reliability']
+            for node in LOOP_NODES.values()}
 
 
 def test_the_walk_subscribes_the_loop_best_effort_unless_asked_otherwise():
     assert set(LOOP_QOS_CHOICES) == set(RELIABILITY_CHOICES)
-    assert _loop_qos([]) == dict.fromkeys(LOOP_NODES, 'best_effort')
-    assert _loop_qos(['--loop-qos', 'reliable']) == dict.fromkeys(LOOP_NODES, 'reliable')
+    assert _loop_qos([]) == dict.fromkeys(LOOP_NODES.values(), 'best_effort')
+    assert _loop_qos(['--loop-qos', 'reliable']) == dict.fromkeys(LOOP_NODES.values(), 'reliable')
     # an explicit --set wins, for its node only
     assert _loop_qos(['--set', 'controller:qos_reliability:=reliable']) == {
         'biped_sim': 'best_effort', 'biped_gait_phase': 'best_effort',
@@ -55,7 +56,9 @@ def test_a_walk_has_best_effort_loop_readers_and_reliable_publishers_and_recorde
             pubs = {t: graph.get_publishers_info_by_topic(t) for t, _ in LOOP_READERS}
             recorder = [s for info in subs.values() for s in info
                         if s.node_name == 'biped_recorder_readers']
-            if (len(recorder) == len(LOOP_READERS) and all(pubs.values())
+            seen = all(any(s.node_name == node for s in subs[topic])
+                       for topic, node in LOOP_READERS)
+            if (seen and len(recorder) == len(LOOP_READERS) and all(pubs.values())
                     or time.monotonic() > t_end):
                 break
             time.sleep(0.1)
