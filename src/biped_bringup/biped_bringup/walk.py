@@ -173,9 +173,10 @@ def _yaml12_floats(value: Any) -> Any:
     return value
 
 
-#: the nodes of the lockstep loop (their parameter-file names), whose subscriptions
-#: ``--loop-qos`` sets
-LOOP_NODES = ('biped_sim', 'biped_gait_phase', 'biped_impedance_controller')
+#: the nodes of the lockstep loop: walk key (``--set`` prefix) -> node name, which is also
+#: the name of its parameter file in config/ and of its section there
+LOOP_NODES = {'sim': 'biped_sim', 'controller': 'biped_impedance_controller',
+              'gait_phase': 'biped_gait_phase'}
 #: ``--loop-qos`` choices: the nodes' ``qos_reliability`` values (biped_common.qos_ros, which
 #: imports rclpy; this driver does not)
 LOOP_QOS_CHOICES = ('best_effort', 'reliable')
@@ -184,21 +185,19 @@ LOOP_QOS_CHOICES = ('best_effort', 'reliable')
 def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
     """Merge ``--set node:param:=value`` items into ``params`` (WalkError on bad syntax, or on
     a name that is a group in ``params`` where a value is set, or the other way round)."""
-    nodes = {'sim': 'biped_sim', 'controller': 'biped_impedance_controller',
-             'gait_phase': 'biped_gait_phase'}
     for item in sets:
         try:
             node, rest = item.split(':', 1)
             name, value = rest.split(':=', 1)
         except ValueError:
             raise WalkError(f"--set {item!r}: expected NODE:PARAM:=VALUE") from None
-        if node not in nodes:
+        if node not in LOOP_NODES:
             raise WalkError(f"--set {item!r}: unknown node '{node}' (expected "
-                            f"{', '.join(nodes)})")
+                            f"{', '.join(LOOP_NODES)})")
         *groups, leaf = name.split('.')
         if not all((*groups, leaf)):
             raise WalkError(f'--set {item!r}: empty name in {name!r}')
-        block = params.setdefault(nodes[node], {'ros__parameters': {}})['ros__parameters']
+        block = params.setdefault(LOOP_NODES[node], {'ros__parameters': {}})['ros__parameters']
         for depth, g in enumerate(groups):
             block = block.setdefault(g, {})
             if not isinstance(block, dict):
@@ -228,7 +227,7 @@ def walk_params(args: argparse.Namespace) -> dict[str, Any]:
                              args.sim_mode)
     if args.low_latency:   # before the --set items: an explicit sim:cpu_latency_us wins
         params['biped_sim']['ros__parameters']['cpu_latency_us'] = 0
-    for node in LOOP_NODES:   # before the --set items too
+    for node in LOOP_NODES.values():   # before the --set items too
         params.setdefault(node, {}).setdefault('ros__parameters', {})['qos_reliability'] = (
             args.loop_qos)
     apply_sets(params, args.set)
@@ -405,9 +404,9 @@ class Walk:
         path.write_text(yaml.safe_dump(merged, sort_keys=False))
         return path
 
-    def _node_argv(self, key: str, node_yaml: str) -> list[str]:
+    def _node_argv(self, key: str) -> list[str]:
         return [find_executable(key), '--ros-args', '--params-file',
-                str(self._params_file(node_yaml))]
+                str(self._params_file(f'{LOOP_NODES[key]}.yaml'))]
 
     def start(self) -> None:
         if self.bag is not None:
@@ -433,20 +432,18 @@ class Walk:
             # One process, one executor; the key 'sim' keeps progress and exit handling. With
             # the loop handed over in the process, the recorder runs there too: it takes the
             # loop topics as they are published instead of being a remote DDS reader of each.
-            files = [self._params_file(f'{name}.yaml') for name in
-                     ('biped_sim', 'biped_gait_phase', 'biped_impedance_controller')]
+            files = [self._params_file(f'{name}.yaml') for name in LOOP_NODES.values()]
             self._start('sim', [find_executable('composed'),
                                 *([] if self.args.intra_process else ['--no-intra-process']),
                                 *(self.record_options() if record_in_process else []),
                                 '--ros-args',
                                 *(arg for f in files for arg in ('--params-file', str(f)))])
             return
-        self._start('gait_phase', self._node_argv('gait_phase', 'biped_gait_phase.yaml'))
-        self._start('controller', self._node_argv('controller',
-                                                  'biped_impedance_controller.yaml'))
+        self._start('gait_phase', self._node_argv('gait_phase'))
+        self._start('controller', self._node_argv('controller'))
         # The recorder subscribes to topics as they appear; give it the subscribers' head start.
         time.sleep(0.5)
-        self._start('sim', self._node_argv('sim', 'biped_sim.yaml'))
+        self._start('sim', self._node_argv('sim'))
 
     def records_in_process(self, composed: bool) -> bool:
         """Whether this walk's bag is recorded inside a composed process (``--composed``
