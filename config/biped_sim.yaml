@@ -46,6 +46,7 @@ biped_sim:
     # realtime mode
     real_time_factor: 1.0       # simulated s per wall s
     realtime_wait_for_command: true
+    clock_period: 0.01          # /clock at 100 Hz of sim time (and the last state); 0 = every state
     status_period: 0.5          # /sim/status period [s wall]
     min_subscribers: 0          # hold the first state until each state topic has this many
     progress_period: 1.0        # log "t_sim=..." every this many simulated seconds

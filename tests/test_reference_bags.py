@@ -55,10 +55,18 @@ def test_reference_bag_is_valid_rosbag2_mcap(name):
     meta = yaml.safe_load((bag(name) / 'metadata.yaml').read_text())
     assert meta['rosbag2_bagfile_information']['storage_identifier'] == 'mcap'
     counts = {t: i.count for t, i in info.topics.items()}
-    n = counts[topics.CLOCK]
-    for t in (topics.JOINT_STATES, topics.FOOT_CONTACTS, topics.GAIT_PHASE,
-              topics.JOINT_COMMANDS):
-        assert counts[t] == n, f'{t}: {counts[t]} messages for {n} clock ticks'
+    n = counts[topics.JOINT_STATES]
+    for t in (topics.FOOT_CONTACTS, topics.GAIT_PHASE, topics.JOINT_COMMANDS):
+        assert counts[t] == n, f'{t}: {counts[t]} messages for {n} states'
+    # /clock: state 0, then one per clock_period of simulated time (every state in the bags
+    # made before the simulator had the parameter), and the last state
+    clock = sorted({stamp_to_ns(m.clock) for _, _, m in read_messages(bag(name),
+                                                                       [topics.CLOCK])})
+    states = sorted({stamp_to_ns(m.header.stamp) for _, _, m in read_messages(
+        bag(name), [topics.JOINT_STATES])})
+    assert clock[0] == 0 and clock[-1] == states[-1] and set(clock) <= set(states)
+    gaps = set(np.diff(clock[:-1]))
+    assert len(gaps) == 1 and 0 < clock[-1] - clock[-2] <= gaps.pop()
 
 
 @pytest.mark.parametrize('name', RUNS)

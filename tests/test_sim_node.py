@@ -21,6 +21,7 @@ from biped_model.params import JOINT_NAMES, RobotParams
 from ros_helpers import CONFIG, NodeProcess, RosProbe, reliable, ros_args, stamp_ns
 
 PERIOD_NS = 1_000_000  # default control period 1 ms
+CLOCK_PERIOD_NS = 10_000_000  # default clock_period 10 ms
 WEIGHT = RobotParams().total_mass * 9.81
 STATE_TOPICS = {
     topics.CLOCK: 'rosgraph_msgs/msg/Clock',
@@ -116,8 +117,10 @@ def test_topics_stamps_and_commands_applied_in_lockstep(ros_env, tmp_path):
     stamps = sorted(states)
     # Time advances exactly one control period per answered command, from 0.
     assert stamps[:steps + 1] == [k * PERIOD_NS for k in range(steps + 1)]
+    # /clock every clock_period (10 ms, config/biped_sim.yaml) of those stamps, from state 0
     clock_ns = sorted({c.clock.sec * 1_000_000_000 + c.clock.nanosec for c in clocks})
-    assert clock_ns[:steps + 1] == stamps[:steps + 1]
+    every = [s for s in stamps[:steps + 1] if s % CLOCK_PERIOD_NS == 0]
+    assert len(every) == steps // 10 + 1 and clock_ns[:len(every)] == every
     # Every state topic carries every stamp, with the contract's frames and names.
     for msgs in (wrl, wrr, contacts, odom):
         assert set(stamps[:steps + 1]) <= set(by_stamp(msgs))

@@ -83,7 +83,8 @@ def test_peak_impact_force_lower_with_impedance(runs):
 
 @pytest.mark.parametrize('name', ['flat_impedance', 'uneven_impedance'])
 def test_recorder_lost_nothing_of_the_whole_system(runs, name):
-    """Every lockstep topic holds one message per simulated step (published == recorded).
+    """Every lockstep topic holds one message per simulated step (published == recorded),
+    ``/clock`` one per ``clock_period`` of simulated time and one for the last step.
 
     Until the first command answers it, the simulator re-publishes state 0 every
     ``startup_republish_period`` (a loaded machine can take a second to start the controller):
@@ -104,9 +105,11 @@ def test_recorder_lost_nothing_of_the_whole_system(runs, name):
     for topic in state_topics:
         got = stamps[topic]
         assert rec['topics'][topic]['count'] == len(got), topic
-        assert sorted(set(got)) == [k * 10**6 for k in range(steps)], topic
-        repeats = len(got) - steps
-        assert repeats == got.count(0) - 1, topic     # only state 0 ever repeats
+        # /clock every clock_period (10 ms) and with the last state, the rest every state
+        every = 10 if topic == '/clock' else 1
+        expected = [k * 10**6 for k in range(steps) if k % every == 0 or k == steps - 1]
+        assert sorted(set(got)) == expected, topic
+        assert len(got) - len(expected) == got.count(0) - 1, topic  # only state 0 repeats
     # commands answer states 0..N-1, and usually the last state N too before the nodes stop
     assert rec['topics']['/joint_commands']['count'] in (steps - 1, steps)
 

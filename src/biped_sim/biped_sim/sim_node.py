@@ -1,8 +1,10 @@
 """Simulator node: the pure :class:`biped_sim.simulator.Simulator` behind the lockstep protocol.
 
 Publishes (docs/interfaces.md; all stamped with the simulation time of state k, ``/clock`` last)
-``/clock``, ``/joint_states``, ``/l_foot/wrench``, ``/r_foot/wrench``, ``/foot_contacts``,
-``/ground_truth/odom`` after every control period, and ``/sim/status`` (~2 Hz wall and on change).
+``/joint_states``, ``/l_foot/wrench``, ``/r_foot/wrench``, ``/foot_contacts``,
+``/ground_truth/odom`` after every control period, ``/clock`` every ``clock_period`` of simulated
+time (100 Hz by default, as gazebo_ros's ``publish_rate``: no loop node reads it, and each
+sample is one more wake-up of every observer), and ``/sim/status`` (~2 Hz wall and on change).
 Subscribes ``/joint_commands`` (sensor_msgs/JointState: name + effort, header.stamp = the stamp of
 the state it answers).
 
@@ -84,6 +86,7 @@ from biped_common.params_ros import ParameterError, build_dataclass, declare_par
 from biped_common.qos_ros import CLOCK_QOS, LOCKSTEP_QOS, STATUS_QOS, loop_subscription_qos
 from biped_model.dynamics import BipedModel
 from biped_model.params import JOINT_NAMES, NJ
+from biped_sim.clock_rate import ClockSchedule
 from biped_sim.commands import CommandLoss, Verdict, judge_command
 from biped_sim.contact import PadParams
 from biped_sim.fallback import fallback_damping, fallback_torque
@@ -162,6 +165,9 @@ class SimNode(Node):
         self._last_command_wall = -math.inf
         self._finish_wall = math.inf
         self._pacer = WallPacer(values['real_time_factor'] / period)
+        self._clock_schedule = ClockSchedule(int(round(values['clock_period'] * 1e9)),
+                                             None if self.final_k is None
+                                             else self.final_k * self.period_ns)
         self._max_hold_ns = int(values['realtime_max_hold_steps']) * self.period_ns
 
         #: realtime catch-up (several steps in one timer call, the wall clock ran ahead): called
@@ -561,7 +567,8 @@ class SimNode(Node):
         send(self._pub_odom, 'odometry', ns, topics.ODOM_FRAME, topics.BASE_FRAME,
              (x, 0.0, z), pitch_to_quaternion(theta), (vx_b, 0.0, vz_b), (0.0, w, 0.0))
         # last: no loop node reads /clock (they take sim time from the stamps), observers do
-        self._pub_clock.publish(fastcdr.encode_clock(ns))
+        if self._clock_schedule.due(ns):
+            self._pub_clock.publish(fastcdr.encode_clock(ns))
 
     def _publish_state_msgs(self) -> None:
         ns = self.k * self.period_ns
@@ -590,9 +597,10 @@ class SimNode(Node):
         odom = fill_odom(self._msg_odom, ns, topics.ODOM_FRAME, topics.BASE_FRAME, q[:3], v[:3])
         self._pub_odom.publish(odom)
 
-        clock = self._msg_clock   # last: see _publish_state_cdr
-        set_stamp(clock.clock, ns)
-        self._pub_clock.publish(clock)
+        if self._clock_schedule.due(ns):
+            clock = self._msg_clock   # last: see _publish_state_cdr
+            set_stamp(clock.clock, ns)
+            self._pub_clock.publish(clock)
 
     def _publish_status(self, force: bool = False) -> None:
         now = time.monotonic()

@@ -88,6 +88,9 @@ NODE_SPECS = [
               'command arrives'),
     ParamSpec('startup_republish_period', 0.5, 're-publish state 0 this often until the first '
               'command [s]', low=0.01, high=60.0),
+    ParamSpec('clock_period', 0.01, 'publish /clock with the first state at or after each '
+              'multiple of this simulated time, and with the last state of a run [s]; '
+              '0 = with every state', low=0.0, high=3600.0),
     ParamSpec('status_period', 0.5, 'period of /sim/status [s]', low=0.05, high=60.0),
     ParamSpec('min_subscribers', 0, 'lockstep: hold the first state until every state topic has '
               'this many subscribers (2 with a recorder, so it misses nothing)', low=0, high=100),
