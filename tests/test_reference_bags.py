@@ -60,8 +60,8 @@ def test_reference_bag_is_valid_rosbag2_mcap(name):
         assert counts[t] == n, f'{t}: {counts[t]} messages for {n} states'
     # /clock: state 0, then one per clock_period of simulated time (every state in the bags
     # made before the simulator had the parameter), and the last state
-    clock = sorted({stamp_to_ns(m.clock) for _, _, m in read_messages(bag(name),
-                                                                       [topics.CLOCK])})
+    clock = sorted({stamp_to_ns(m.clock)
+                    for _, _, m in read_messages(bag(name), [topics.CLOCK])})
     states = sorted({stamp_to_ns(m.header.stamp) for _, _, m in read_messages(
         bag(name), [topics.JOINT_STATES])})
     assert clock[0] == 0 and clock[-1] == states[-1] and set(clock) <= set(states)
