@@ -39,6 +39,8 @@ bench: $(STAMP)
 		--cpu-latency off,on --placement auto,none
 	$(BIN)/python benchmarks/bench_pipeline.py --only processes --recorder on --duration 8 \
 		--repeats 3 --loop-qos best_effort,reliable --breakdown-duration 0
+	$(BIN)/python benchmarks/bench_pipeline.py --only processes --recorder on --duration 8 \
+		--repeats 3 --record-qos best_effort,reliable --breakdown-duration 0
 
 clean:
 	rm -rf $(VENV) build install log

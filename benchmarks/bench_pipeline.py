@@ -22,8 +22,10 @@ needs root). ``--placement auto,pair,none`` runs the 3-process layout with each
 CPU and the gait-phase node on the other on a 2-core machine without the latency bound; the
 table says what each run used). ``--loop-qos best_effort,reliable`` runs the 3-process
 layout with each ``biped-walk --loop-qos`` (the loop nodes' subscriptions; default
-``best_effort``, biped-walk's). ``--repeats N`` runs every configuration N times, round after
-round, and the table gives medians (the machine is noisy: single runs vary by +-15 %).
+``best_effort``, biped-walk's), ``--record-qos best_effort,reliable`` the recording runs
+with each ``biped-walk --record-qos`` (the recorder's readers). ``--repeats N`` runs every
+configuration N times, round after round, and the table gives medians (the machine is noisy:
+single runs vary by +-15 %).
 """
 
 from __future__ import annotations
@@ -38,7 +40,9 @@ import tempfile
 from pathlib import Path
 
 from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
-from biped_bringup.walk import LOOP_QOS_CHOICES, PLACEMENTS, WalkError, check_cpu_latency
+from biped_bringup.walk import (
+    LOOP_QOS_CHOICES, PLACEMENTS, RECORD_QOS_CHOICES, WalkError, check_cpu_latency,
+)
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
@@ -64,6 +68,8 @@ def main() -> int:
                    help='comma list of biped-walk --placement values (auto, pair, none)')
     p.add_argument('--loop-qos', default='best_effort',
                    help='comma list of biped-walk --loop-qos values (best_effort, reliable)')
+    p.add_argument('--record-qos', default='best_effort',
+                   help='comma list of biped-walk --record-qos values (best_effort, reliable)')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
     args = p.parse_args()
@@ -94,7 +100,12 @@ def main() -> int:
     if not qoses or set(qoses) - set(LOOP_QOS_CHOICES):
         p.error(f'--loop-qos {args.loop_qos!r}: expected a comma list of '
                 f'{",".join(LOOP_QOS_CHOICES)}')
-    configs = []   # (layout, variant, intra_process, record, low_latency, placement, loop_qos)
+    record_qoses = [c for c in args.record_qos.split(',') if c]
+    if not record_qoses or set(record_qoses) - set(RECORD_QOS_CHOICES):
+        p.error(f'--record-qos {args.record_qos!r}: expected a comma list of '
+                f'{",".join(RECORD_QOS_CHOICES)}')
+    # (layout, variant, intra_process, record, low_latency, placement, loop_qos, record_qos)
+    configs = []
     for layout in layouts:
         intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
         # one process: nothing to place, and the loop is not on DDS
@@ -102,23 +113,26 @@ def main() -> int:
         loop_qoses = qoses if layout == 'processes' else qoses[:1]
         for variant in variants:
             for intra in intras:
-                configs += [(layout, variant, intra, record, low, place, qos)
+                configs += [(layout, variant, intra, record, low, place, qos, rqos)
                             for low in latencies for place in places for qos in loop_qoses
-                            for record in records]
+                            for record in records
+                            for rqos in (record_qoses if record else record_qoses[:1])]
     runs = []
     for rnd in range(args.repeats):
-        for layout, variant, intra, record, low, place, qos in configs:
+        for layout, variant, intra, record, low, place, qos, rqos in configs:
             tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
                    f"{'' if intra else '_dds'}{'_lowlat' if low else ''}"
                    f"{'' if place == 'auto' else '_' + place}"
-                   f"{'' if qos == 'best_effort' else '_' + qos}")
-            rec = ['--bag', str(tmp / f'{tag}_{rnd}_bag')] if record else ['--no-record']
+                   f"{'' if qos == 'best_effort' else '_' + qos}"
+                   f"{'' if rqos == 'best_effort' or not record else '_rec_' + rqos}")
+            rec = (['--bag', str(tmp / f'{tag}_{rnd}_bag'), '--record-qos', rqos] if record
+                   else ['--no-record'])
             extra = ([] if intra else ['--no-intra-process']) + (['--low-latency'] if low
                                                                  else [])
             r = run_walk([*base, *sets[variant], *extra, '--duration', str(args.duration),
                           '--placement', place, '--loop-qos', qos, *rec], layout)
             r.update(messages=variant, intra_process=intra, round=rnd, low_latency=low,
-                     placement_option=place, loop_qos=qos)
+                     placement_option=place, loop_qos=qos, record_qos=rqos)
             runs.append(r)
             print(f"{tag:26s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
                   f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s, {r['placement']}",
@@ -145,14 +159,14 @@ def main() -> int:
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
     lines = ['| layout | loop in process | messages | recorder | CPU latency bound '
-             '| placement | loop QoS | runs | rtf (wall) | steady rtf | steady rtf, each run '
-             '| child CPU [s] |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|']
+             '| placement | loop QoS | recorder QoS | runs | rtf (wall) | steady rtf '
+             '| steady rtf, each run | child CPU [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for config in configs:
-        layout, variant, intra, record, low, place, qos = config
+        layout, variant, intra, record, low, place, qos, rqos = config
         rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'], r['recorded'],
                                   r['low_latency'], r['placement_option'],
-                                  r['loop_qos']) == config]
+                                  r['loop_qos'], r['record_qos']) == config]
         steady = [r['steady_rtf'] for r in rs if r['steady_rtf'] is not None]
         med = f'{statistics.median(steady):.3f}' if steady else '-'
         loop = '-' if layout == 'processes' else ('direct' if intra else 'DDS')
@@ -161,7 +175,8 @@ def main() -> int:
             used if place == used else f'{place}: {used}')
         lines.append(f"| {layout} | {loop} | {variant} | {'on' if record else 'off'} "
                      f"| {'0 us' if low else 'none'} | {placed} "
-                     f"| {qos if layout == 'processes' else '-'} | {len(rs)} "
+                     f"| {qos if layout == 'processes' else '-'} "
+                     f"| {rqos if record and layout == 'processes' else '-'} | {len(rs)} "
                      f"| {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
                      f"| {', '.join(f'{x:.2f}' for x in steady)} "
                      f"| {statistics.median(r['cpu_s'] for r in rs):.1f} |")

@@ -57,18 +57,22 @@ def _wait_ready(path: Path, proc: subprocess.Popen, timeout: float = 20.0) -> No
         time.sleep(0.05)
 
 
-@pytest.fixture(scope='module')
-def recording(ros, tmp_path_factory):
-    """Record TICKS ticks of 5 topics plus a topic that appears late; stop with SIGTERM."""
+@pytest.fixture(scope='module', params=['auto', 'best_effort'])
+def recording(request, ros, tmp_path_factory):
+    """Record TICKS ticks of 5 topics plus a topic that appears late; stop with SIGTERM.
+    Once with the readers' reliability as offered (reliable), once best effort."""
     env, ctx = ros
     tmp = tmp_path_factory.mktemp('rec')
     bag, stats = tmp / 'run', tmp / 'stats.json'
-    node = TrafficNode(context=ctx, name='traffic_main')
-    proc = subprocess.Popen(RECORD + ['--output', str(bag), '--stats', str(stats)], env=env,
+    node = TrafficNode(context=ctx, name=f'traffic_main_{request.param}')
+    proc = subprocess.Popen(RECORD + ['--output', str(bag), '--stats', str(stats),
+                                      '--reliability', request.param], env=env,
                             stderr=subprocess.PIPE, text=True)
     late = None
     try:
         assert node.wait_for_subscribers(20.0), 'recorder did not subscribe'
+        readers = {s.qos_profile.reliability
+                   for s in node.get_subscriptions_info_by_topic('/joint_states')}
         node.run(TICKS // 2, 1000.0)
         # A topic that appears while recording is discovered and recorded from then on.
         from diagnostic_msgs.msg import DiagnosticArray
@@ -92,7 +96,14 @@ def recording(ros, tmp_path_factory):
         _stop(proc, signal.SIGKILL)
         node.destroy_node()
     return {'bag': bag, 'stats': json.loads(stats.read_text()), 'sent': dict(node.sent),
-            'rc': proc.returncode, 'stderr': err, 'stop_s': stop_s}
+            'rc': proc.returncode, 'stderr': err, 'stop_s': stop_s,
+            'reliability': request.param, 'readers': readers}
+
+
+def test_readers_reliability_as_asked(recording):
+    from rclpy.qos import ReliabilityPolicy
+    expected = {'auto': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}
+    assert recording['readers'] == {expected[recording['reliability']]}
 
 
 def test_sigterm_closes_a_complete_bag(recording):

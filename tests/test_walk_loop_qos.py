@@ -1,4 +1,5 @@
-"""biped-walk --loop-qos: the reliability of the loop nodes' subscriptions in a walk."""
+"""biped-walk --loop-qos and --record-qos: the reliability of the loop nodes' subscriptions
+and of the recorder's readers in a walk."""
 
 from __future__ import annotations
 
@@ -7,7 +8,10 @@ import time
 import pytest
 from rclpy.qos import ReliabilityPolicy
 
-from biped_bringup.walk import LOOP_NODES, LOOP_QOS_CHOICES, build_parser, walk_params
+from biped_bringup.recorder import RELIABILITY_CHOICES as RECORDER_RELIABILITY
+from biped_bringup.walk import (
+    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, main, walk_params,
+)
 from biped_common import topics
 from biped_common.qos_ros import RELIABILITY_CHOICES
 from ros_helpers import RosProbe
@@ -37,6 +41,14 @@ def test_a_bad_loop_qos_is_a_usage_error(capsys):
     assert "--loop-qos: invalid choice: 'sometimes'" in capsys.readouterr().err
 
 
+def test_record_qos_maps_onto_the_recorders_reliability(capsys):
+    assert set(RECORD_QOS.values()) == set(RECORDER_RELIABILITY)
+    assert RECORD_QOS == {'best_effort': 'best_effort', 'reliable': 'auto'}
+    assert main(['--no-record', '--record-qos', 'reliable']) == 2
+    assert capsys.readouterr().err.strip() == (
+        'biped-walk: error: --record-qos has no effect with --no-record')
+
+
 #: (topic, node name) of every loop subscription, and of the recorder's readers
 LOOP_READERS = [(topics.JOINT_COMMANDS, 'biped_sim'), (topics.FOOT_CONTACTS, 'biped_gait_phase'),
                 *((t, 'biped_impedance_controller') for t in (
@@ -44,21 +56,25 @@ LOOP_READERS = [(topics.JOINT_COMMANDS, 'biped_sim'), (topics.FOOT_CONTACTS, 'bi
                     topics.FOOT_WRENCH['right'], topics.GAIT_PHASE))]
 
 
-def test_a_walk_has_best_effort_loop_readers_and_reliable_publishers_and_recorder(tmp_path):
-    """In the running system: the loop nodes' readers are best effort, every publisher of a
-    loop topic and every reader of the recorder reliable (a complete bag)."""
+def test_a_walk_has_best_effort_readers_and_reliable_publishers(tmp_path):
+    """In the running system: the loop nodes' readers and the recorder's readers of the loop
+    topics are best effort, every publisher of a loop topic reliable, and the recorder's reader
+    of the latched (transient-local) /sim/status reliable, so that it gets the history."""
     argv = ['--duration', '30', '--bag', str(tmp_path / 'bag'), '--placement', 'none', '--quiet']
     with running_walk(argv) as w, RosProbe(w.env) as probe:   # the loop runs
         graph = probe.node
         t_end = time.monotonic() + 10.0
         while True:   # the probe's own discovery of the graph
-            subs = {t: graph.get_subscriptions_info_by_topic(t) for t, _ in LOOP_READERS}
+            subs = {t: graph.get_subscriptions_info_by_topic(t)
+                    for t in [*(t for t, _ in LOOP_READERS), topics.SIM_STATUS]}
             pubs = {t: graph.get_publishers_info_by_topic(t) for t, _ in LOOP_READERS}
-            recorder = [s for info in subs.values() for s in info
+            recorder = [s for t, _ in LOOP_READERS for s in subs[t]
                         if s.node_name == 'biped_recorder_readers']
+            status = [s for s in subs[topics.SIM_STATUS]
+                      if s.node_name == 'biped_recorder_readers']
             seen = all(any(s.node_name == node for s in subs[topic])
                        for topic, node in LOOP_READERS)
-            if (seen and len(recorder) == len(LOOP_READERS) and all(pubs.values())
+            if (seen and len(recorder) == len(LOOP_READERS) and status and all(pubs.values())
                     or time.monotonic() > t_end):
                 break
             time.sleep(0.1)
@@ -68,4 +84,5 @@ def test_a_walk_has_best_effort_loop_readers_and_reliable_publishers_and_recorde
         assert [p.qos_profile.reliability for p in pubs[topic]] == [
             ReliabilityPolicy.RELIABLE], topic
     assert len(recorder) == len(LOOP_READERS)
-    assert all(s.qos_profile.reliability == ReliabilityPolicy.RELIABLE for s in recorder)
+    assert all(s.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for s in recorder)
+    assert [s.qos_profile.reliability for s in status] == [ReliabilityPolicy.RELIABLE]

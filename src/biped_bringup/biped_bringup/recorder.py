@@ -55,6 +55,8 @@ from .cli import (
 POLL_PERIOD_S = 0.01
 #: largest ``--poll-period`` [s]: a tenth of what the default queues hold at 1 kHz
 MAX_POLL_PERIOD_S = 0.1
+#: ``--reliability``: auto = as the publishers offer (reliable unless one offers best effort)
+RELIABILITY_CHOICES = ('auto', 'best_effort')
 #: the fastest topic rate the queue-depth warning assumes (the lockstep loop) [Hz]
 FASTEST_TOPIC_HZ = 1000.0
 
@@ -177,6 +179,9 @@ class Recorder(Node):
         offered = [p.qos_profile for p in pubs]
         self.writer.add_topic(topic, msgtype, [qos_to_bag(q) for q in offered])
         rel, dur = bagio.playback_qos(qos_to_bag(q) for q in offered)
+        if self._args.reliability == 'best_effort' and dur != 'transient_local':
+            # latched topics stay reliable: their history goes to reliable late joiners only
+            rel = 'best_effort'
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=self._args.depth,
             reliability=(ReliabilityPolicy.BEST_EFFORT if rel == 'best_effort'
@@ -347,6 +352,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--compress', action='store_true',
                    help='zstd-compress the MCAP chunks (about 5x smaller; every MCAP reader '
                         'decompresses them)')
+    p.add_argument('--reliability', choices=RELIABILITY_CHOICES, default='auto',
+                   help='readers of the volatile topics: auto (default) = reliable unless a '
+                        'publisher offers best effort; best_effort = never acknowledged, for a '
+                        'recorder on the publishers\' host, where a reliable reader makes each '
+                        'write wake the publisher\'s DDS event thread (3 processes in lockstep: '
+                        '~15 %% faster). A lost sample is still counted '
+                        '(lost_reported_by_dds). Transient-local topics stay reliable')
     p.add_argument('--depth', type=int, default=1000,
                    help=f'subscription queue depth per topic, 1..{QOS_DEPTH_MAX} '
                         '(default 1000: 1 s at 1 kHz)')

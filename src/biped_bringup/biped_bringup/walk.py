@@ -128,12 +128,20 @@ def build_parser() -> argparse.ArgumentParser:
                         '--low-latency, else none')
     p.add_argument('--loop-qos', choices=LOOP_QOS_CHOICES, default='best_effort',
                    help='reliability of the three nodes\' subscriptions to the loop topics '
-                        '(their qos_reliability; publishers and the recorder stay reliable). '
+                        '(their qos_reliability; the publishers stay reliable, the recorder: '
+                        '--record-qos). '
                         'Default best_effort: every process of the walk runs on this host and '
                         'lockstep has one sample per topic in flight, so nothing can overflow, '
                         'and the reliability protocol (heartbeats, acknowledgements) cost 7-12 '
                         '%% of the speed in 3 processes; reliable: a lost sample is sent again, '
                         'the nodes\' own default (docs/performance.md)')
+    p.add_argument('--record-qos', choices=RECORD_QOS_CHOICES, default=None,
+                   help='reliability of the recorder\'s readers of the loop topics (biped-record '
+                        '--reliability; latched status topics stay reliable). Default '
+                        'best_effort: on this host a reliable reader makes every write of the '
+                        'loop wake the writer\'s DDS event thread, ~15 %% of the speed in 3 '
+                        'processes; a lost sample is still counted (lost_reported_by_dds); '
+                        'reliable: a lost sample is sent again')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -180,6 +188,9 @@ LOOP_NODES = {'sim': 'biped_sim', 'controller': 'biped_impedance_controller',
 #: ``--loop-qos`` choices: the nodes' ``qos_reliability`` values (biped_common.qos_ros, which
 #: imports rclpy; this driver does not)
 LOOP_QOS_CHOICES = ('best_effort', 'reliable')
+#: ``--record-qos`` -> ``biped-record --reliability``
+RECORD_QOS = {'best_effort': 'best_effort', 'reliable': 'auto'}
+RECORD_QOS_CHOICES = tuple(RECORD_QOS)
 
 
 def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
@@ -426,7 +437,9 @@ class Walk:
             self._start('recorder', [find_executable('recorder'), '--output', str(self.bag),
                                      '--topics', *RECORDED_TOPICS,
                                      '--stats', str(self.tmp / 'recorder_stats.json'),
-                                     '--ready-file', str(self.tmp / 'recorder.ready')]
+                                     '--ready-file', str(self.tmp / 'recorder.ready'),
+                                     '--reliability',
+                                     RECORD_QOS[self.args.record_qos or 'best_effort']]
                         + (['--compress'] if self.args.compress else []))
         if self.args.composed:
             # One process, one executor; the key 'sim' keeps progress and exit handling. With
@@ -578,8 +591,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.intra_process and not args.composed:
         print('biped-walk: error: --no-intra-process needs --composed', file=sys.stderr)
         return 2
-    if args.no_record and (args.bag is not None or args.compress):
-        given = '--bag' if args.bag is not None else '--compress'
+    if args.no_record and (args.bag is not None or args.compress or args.record_qos):
+        given = ('--bag' if args.bag is not None else '--compress' if args.compress
+                 else '--record-qos')
         print(f'biped-walk: error: {given} has no effect with --no-record', file=sys.stderr)
         return 2
     try:   # usage errors, before anything starts
