@@ -180,7 +180,7 @@ class Recorder(Node):
         self.writer.add_topic(topic, msgtype, [qos_to_bag(q) for q in offered])
         rel, dur = bagio.playback_qos(qos_to_bag(q) for q in offered)
         if self._args.reliability == 'best_effort' and dur != 'transient_local':
-            # latched topics stay reliable: their history goes to reliable late joiners only
+            # latched topics stay reliable: their history arrives as guaranteed (and is rare)
             rel = 'best_effort'
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=self._args.depth,

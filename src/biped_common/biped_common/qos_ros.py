@@ -33,7 +33,8 @@ def loop_subscription_qos(reliability: str) -> QoSProfile:
 
     ``best_effort`` (for realtime mode over a lossy link): the reader takes what arrives, with
     no retransmission, so a lost sample is a missed deadline instead of a late one. It matches
-    the reliable publishers, which stay reliable so that a recorder still gets every sample.
+    the reliable publishers, which stay reliable so that a reliable reader (a recorder on
+    another host, say) still gets every sample.
     """
     if reliability == 'reliable':
         return LOCKSTEP_QOS
