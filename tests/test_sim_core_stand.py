@@ -137,6 +137,12 @@ def test_time_torque_saturation_and_guards():
         sim.step([0.0, float('nan'), 0.0, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match='shape'):
         sim.advance(np.zeros(5))
+    with pytest.raises(ValueError, match=r'shape \(6,\), got \(6, 1\)'):
+        sim.advance(np.zeros((6, 1)))
+    with pytest.raises(ValueError, match='tau must be 6 numbers'):
+        sim.advance([None] * 6)
+    with pytest.raises(ValueError, match='got ragged'):
+        sim.advance([[0.0, 0.0], [0.0]])
     assert np.array_equal(sim.q, q_before)
     with pytest.raises(ValueError, match='q must be finite'):
         sim.reset(np.full(9, np.inf), np.zeros(9))
