@@ -10,7 +10,7 @@ from rclpy.qos import ReliabilityPolicy
 
 from biped_bringup.recorder import RELIABILITY_CHOICES as RECORDER_RELIABILITY
 from biped_bringup.walk import (
-    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, main, walk_params,
+    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, lost_warning, main, walk_params,
 )
 from biped_common import topics
 from biped_common.qos_ros import RELIABILITY_CHOICES
@@ -86,3 +86,12 @@ def test_a_walk_has_best_effort_readers_and_reliable_publishers(tmp_path):
     assert len(recorder) == len(LOOP_READERS)
     assert all(s.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for s in recorder)
     assert [s.qos_profile.reliability for s in status] == [ReliabilityPolicy.RELIABLE]
+
+
+def test_a_walk_names_the_samples_dds_reports_lost_to_its_recorder():
+    assert lost_warning(None) is None
+    assert lost_warning({'total': 10, 'lost_reported_by_dds': {}}) is None
+    assert lost_warning({'lost_reported_by_dds': {'/joint_states': 2, '/clock': 1}}) == (
+        'biped-walk: warning: DDS reports 3 message(s) lost to the recorder (/clock 1, '
+        '/joint_states 2): the bag misses them; --record-qos reliable has lost samples sent '
+        'again')

@@ -568,6 +568,17 @@ class Walk:
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
 
 
+def lost_warning(stats: dict[str, Any] | None) -> str | None:
+    """One line on the samples DDS reported lost to the recorder (None if none were)."""
+    lost = (stats or {}).get('lost_reported_by_dds') or {}
+    if not lost:
+        return None
+    total = sum(lost.values())
+    each = ', '.join(f'{topic} {n}' for topic, n in sorted(lost.items()))
+    return (f'biped-walk: warning: DDS reports {total} message(s) lost to the recorder ({each}): '
+            'the bag misses them; --record-qos reliable has lost samples sent again')
+
+
 def _interrupt(signum: int, _frame: Any) -> NoReturn:
     # the first SIGINT or SIGTERM stops the run; a second one (Ctrl-C plus a sweep's SIGTERM)
     # must not cut the nodes' shutdown short
@@ -645,7 +656,10 @@ def _run(args: argparse.Namespace) -> int:
         return 128 + signum
     walk.stop()
     walk.write_run_yaml()
+    warning = lost_warning(walk.recorder_stats()) if walk.bag is not None else None
     walk.remove_logs()
+    if warning:
+        print(warning, file=sys.stderr)
     if walk.bag is None:
         # without a bag there are no gait metrics, only the run's own figures
         if args.json:
