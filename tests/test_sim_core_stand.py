@@ -143,6 +143,8 @@ def test_time_torque_saturation_and_guards():
         sim.advance([None] * 6)
     with pytest.raises(ValueError, match='got ragged'):
         sim.advance([[0.0, 0.0], [0.0]])
+    with pytest.raises(ValueError, match='shape'):
+        sim.advance('123456')
     assert np.array_equal(sim.q, q_before)
     with pytest.raises(ValueError, match='q must be finite'):
         sim.reset(np.full(9, np.inf), np.zeros(9))

@@ -225,11 +225,14 @@ _COLS_Z = ((1, 2, 3, 4, 5), (1, 2, 3, 4, 5), (1, 2, 6, 7, 8), (1, 2, 6, 7, 8))
 def _vector(name: str, value, n: int) -> list[float]:
     """``value`` as ``n`` finite floats (ValueError naming ``name`` otherwise).
 
-    Called with every control period's torques: plain floats, 0.8 against 4.6 µs for the
-    numpy conversion and check (a list of 6), and no numpy call in the live loop's cold caches.
+    Called with every control period's torques: plain floats, 0.6-1.2 against 4.6 µs for the
+    numpy conversion and check (a list or an array of 6), and no numpy call in the live loop's
+    cold caches.
     """
     out = None
-    if not (isinstance(value, np.ndarray) and value.ndim != 1):   # (6, 1) would convert
+    # a (6, 1) array would convert element by element, and so would the string '123456'
+    if not (isinstance(value, np.ndarray) and value.ndim != 1
+            or isinstance(value, (str, bytes))):
         try:
             out = [float(x) for x in value]
         except (TypeError, ValueError):   # not iterable, or elements that are not numbers
