@@ -118,6 +118,7 @@ def test_sigterm_closes_a_complete_bag(recording):
 def test_no_message_lost_at_1khz(recording):
     recorded = {t: v['count'] for t, v in recording['stats']['topics'].items()}
     assert recording['stats']['lost_reported_by_dds'] == {}
+    assert recording['stats']['missed_by_sequence'] == {}
     assert recorded == recording['sent']
     # (at least TICKS: ticks keep flowing while the recorder discovers the late topic, which can
     # take longer than the rest of the run on a loaded machine)
@@ -187,6 +188,38 @@ def test_refuses_to_overwrite_an_existing_bag(tmp_path, ros):
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert res.stderr.count('\n') == 1 and 'refusing to overwrite' in res.stderr
+
+
+def test_a_queue_taken_too_late_is_reported_not_silent(ros, tmp_path):
+    """A keep-last queue of 1 polled every 0.1 s at 1 kHz keeps 1 message in ~100: DDS
+    reports no loss (nothing was lost in transport), the writers' sequence numbers show the
+    rest missing, in the stats, the summary line and a warning."""
+    env, ctx = ros
+    bag, ready, stats = tmp_path / 'shallow', tmp_path / 'ready', tmp_path / 'stats.json'
+    node = TrafficNode(context=ctx, name='traffic_shallow')
+    proc = subprocess.Popen(
+        RECORD + ['--output', str(bag), '--topics', '/joint_states', '--depth', '1',
+                  '--poll-period', '0.1', '--ready-file', str(ready), '--stats', str(stats)],
+        env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_ready(ready, proc)
+        node.run(1, 1000.0)
+        time.sleep(0.3)      # the first message taken: the baseline
+        node.run(1500, 1000.0, start=1)
+        time.sleep(0.5)
+        _stop(proc, signal.SIGTERM)
+        err = proc.stderr.read()
+    finally:
+        _stop(proc, signal.SIGKILL)
+        node.destroy_node()
+    assert proc.returncode == 0, err
+    st = json.loads(stats.read_text())
+    recorded, missed = st['topics']['/joint_states']['count'], st['missed_by_sequence']
+    assert st['lost_reported_by_dds'] == {}
+    # everything after the baseline is either in the bag or counted missed
+    assert recorded + missed['/joint_states'] == node.sent['/joint_states']
+    assert missed['/joint_states'] > 1000
+    assert 'never received so far' in err and 'missed (sequence numbers)' in err
 
 
 def test_sigkill_then_recover_keeps_all_but_the_tail(ros, tmp_path):

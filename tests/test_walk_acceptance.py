@@ -94,7 +94,7 @@ def test_recorder_lost_nothing_of_the_whole_system(runs, name):
     from biped_bringup.bagio import read_messages
     run = runs[name]['_run']
     rec = run['recorder']
-    assert rec['lost_reported_by_dds'] == {}
+    assert rec['lost_reported_by_dds'] == {} and rec['missed_by_sequence'] == {}
     steps = int(round(run['duration_s'] / 0.001)) + 1  # states 0..N
     state_topics = ('/clock', '/joint_states', '/ground_truth/odom', '/foot_contacts',
                     '/l_foot/wrench', '/r_foot/wrench', '/gait_phase')

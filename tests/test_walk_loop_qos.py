@@ -91,7 +91,9 @@ def test_a_walk_has_best_effort_readers_and_reliable_publishers(tmp_path):
 def test_a_walk_names_the_samples_dds_reports_lost_to_its_recorder():
     assert lost_warning(None) is None
     assert lost_warning({'total': 10, 'lost_reported_by_dds': {}}) is None
-    assert lost_warning({'lost_reported_by_dds': {'/joint_states': 2, '/clock': 1}}) == (
-        'biped-walk: warning: DDS reports 3 message(s) lost to the recorder (/clock 1, '
-        '/joint_states 2): the bag misses them; --record-qos reliable has lost samples sent '
-        'again')
+    assert lost_warning({'lost_reported_by_dds': {}, 'missed_by_sequence': {}}) is None
+    assert lost_warning({'lost_reported_by_dds': {'/joint_states': 2, '/clock': 1},
+                         'missed_by_sequence': {'/joint_states': 4}}) == (
+        'biped-walk: warning: the recorder did not get every message: DDS reports 3 lost '
+        '(/clock 1, /joint_states 2); the sequence numbers show 4 missed (/joint_states 4). '
+        'The bag misses them; --record-qos reliable has lost samples sent again')

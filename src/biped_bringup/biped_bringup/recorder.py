@@ -50,6 +50,7 @@ from .cli import (
     MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, description, dir_location_error,
     file_location_error, finite_float, range_error, regex, topic_name,
 )
+from .seq_gaps import SequenceGaps
 
 #: default ``--poll-period`` [s]: 10 ticks of the 1 kHz loop in a batch, 1 % of a queue
 POLL_PERIOD_S = 0.01
@@ -130,6 +131,11 @@ class Recorder(Node):
         self.stopping = False
         self.received = 0
         self.lost: dict[str, int] = {}  # messages DDS knows it lost (rmw message_lost event)
+        #: messages the readers never got, from the writers' sequence numbers (also those a
+        #: keep-last queue dropped because they were taken too late, which DDS does not report)
+        self.gaps = SequenceGaps()
+        self._gaps_warned: dict[str, int] = {}
+        self._gaps_warn_wall = -1.0
         self.done = Future()
         #: one-line reason the recording failed at run time (the bag is still closed properly)
         self.error: str | None = None
@@ -230,18 +236,40 @@ class Recorder(Node):
         otherwise wait for the next batch, after a message published after it.
         """
         batch: list[tuple[int, _PolledTopic, bytes]] = []
+        observe = self.gaps.observe
         for polled in self._polled:
             handle, msg_type = polled.sub.handle, polled.sub.msg_type
+            start = len(batch)
+            single = None
             with handle:
                 while (taken := handle.take_message(msg_type, True)) is not None:
                     data, info = taken
                     batch.append((info['source_timestamp'], polled, data))
+                    if single is None:
+                        single = polled.sub.get_publisher_count() == 1
+                    observe(polled.topic, info.get('publication_sequence_number'), single)
+            missed = self.gaps.missed.get(polled.topic, 0)
+            if len(batch) > start and missed > self._gaps_warned.get(polled.topic, 0):
+                self._warn_gaps(polled.topic)
         batch.sort(key=itemgetter(0))   # stable: equal stamps keep the order they were taken
         write, stamp = self.writer.write, self._stamper
         for _t, polled, data in batch:
             write(polled.topic, stamp(polled.source, data), data)
         self.received += len(batch)
         return len(batch)
+
+    def _warn_gaps(self, topic: str) -> None:
+        """Log the messages found missing on ``topic``, at most once a second."""
+        now = time.monotonic()
+        if now - self._gaps_warn_wall < 1.0:
+            return
+        self._gaps_warn_wall = now
+        missed = self.gaps.missed[topic]
+        self._gaps_warned[topic] = missed
+        self.get_logger().warning(
+            f'{topic}: {missed} message(s) never received so far (the publisher\'s sequence '
+            'numbers skip them): lost on the way, or dropped from a --depth queue taken too '
+            'late')
 
     @staticmethod
     def _msg_class(msgtype: str) -> type:
@@ -283,6 +311,7 @@ class Recorder(Node):
                 stats.write_text(json.dumps({
                     'bag': str(out), 'wall_s': round(wall_s, 3), 'total': total,
                     'lost_reported_by_dds': dict(sorted(self.lost.items())),
+                    'missed_by_sequence': dict(sorted(self.gaps.missed.items())),
                     'topics': {t: {'type': self.writer.topics[t], 'count': n}
                                for t, n in sorted(counts.items())}}, indent=1) + '\n')
             except OSError as err:
@@ -290,7 +319,9 @@ class Recorder(Node):
         summary = ', '.join(f'{t} {n}' for t, n in sorted(counts.items()))
         return (f'biped-record: wrote {total} messages on {len(counts)} topics to {out} '
                 f'in {wall_s:.1f} s ({summary})'
-                + (f'; DDS reported lost: {self.lost}' if self.lost else ''))
+                + (f'; DDS reported lost: {self.lost}' if self.lost else '')
+                + (f'; missed (sequence numbers): {self.gaps.missed}' if self.gaps.missed
+                   else ''))
 
     def destroy_node(self) -> None:
         self._destroy_readers()

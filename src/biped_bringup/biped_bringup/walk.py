@@ -569,14 +569,19 @@ class Walk:
 
 
 def lost_warning(stats: dict[str, Any] | None) -> str | None:
-    """One line on the samples DDS reported lost to the recorder (None if none were)."""
-    lost = (stats or {}).get('lost_reported_by_dds') or {}
-    if not lost:
+    """One line on the messages the recorder did not get (None if it got every one): those
+    DDS reported lost, and those the publishers' sequence numbers show missing."""
+    parts = []
+    for key, what in (('lost_reported_by_dds', 'DDS reports {} lost'),
+                      ('missed_by_sequence', 'the sequence numbers show {} missed')):
+        counts = (stats or {}).get(key) or {}
+        if counts:
+            each = ', '.join(f'{topic} {n}' for topic, n in sorted(counts.items()))
+            parts.append(f'{what.format(sum(counts.values()))} ({each})')
+    if not parts:
         return None
-    total = sum(lost.values())
-    each = ', '.join(f'{topic} {n}' for topic, n in sorted(lost.items()))
-    return (f'biped-walk: warning: DDS reports {total} message(s) lost to the recorder ({each}): '
-            'the bag misses them; --record-qos reliable has lost samples sent again')
+    return ('biped-walk: warning: the recorder did not get every message: ' + '; '.join(parts)
+            + '. The bag misses them; --record-qos reliable has lost samples sent again')
 
 
 def _interrupt(signum: int, _frame: Any) -> NoReturn:
