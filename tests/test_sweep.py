@@ -74,6 +74,7 @@ def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
         assert r['success'] == 'True' and r['error'] == ''
         assert int(r['steps']) >= 1 and float(r['peak_force_n']) > 50.0
         assert float(r['clipped_fraction']) == 0.0      # from biped-analyze's metrics
+        assert r['recorder_missed'] == '0'              # a complete bag
     assert (out / 'sweep.png').stat().st_size > 10_000
     assert '| impedance |' in (out / 'summary.md').read_text()
     # the stiffness reached the simulator: doubling k_v halves the static compression

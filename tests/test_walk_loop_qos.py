@@ -10,7 +10,8 @@ from rclpy.qos import ReliabilityPolicy
 
 from biped_bringup.recorder import RELIABILITY_CHOICES as RECORDER_RELIABILITY
 from biped_bringup.walk import (
-    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, lost_warning, main, walk_params,
+    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, lost_warning, main, recorder_missed,
+    walk_params,
 )
 from biped_common import topics
 from biped_common.qos_ros import RELIABILITY_CHOICES
@@ -86,6 +87,14 @@ def test_a_walk_has_best_effort_readers_and_reliable_publishers(tmp_path):
     assert len(recorder) == len(LOOP_READERS)
     assert all(s.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for s in recorder)
     assert [s.qos_profile.reliability for s in status] == [ReliabilityPolicy.RELIABLE]
+
+
+def test_recorder_missed_takes_the_larger_count_per_topic():
+    assert recorder_missed(None) is None
+    assert recorder_missed({'lost_reported_by_dds': {}, 'missed_by_sequence': {}}) == 0
+    # /a: a best-effort loss seen by both; /b: a queue overflow; /c: two publishers
+    assert recorder_missed({'lost_reported_by_dds': {'/a': 3, '/c': 2},
+                            'missed_by_sequence': {'/a': 3, '/b': 5}}) == 3 + 5 + 2
 
 
 def test_a_walk_names_the_samples_dds_reports_lost_to_its_recorder():

@@ -14,7 +14,8 @@ Pad parameters are the simulator's ``pad.k_v`` [N/m] and ``pad.alpha`` [s/m].
 
 Outputs in ``OUT``: ``summary.csv`` and ``summary.md`` (one row per cell: success, steps,
 liftoffs during weight acceptance, peak pad force, share of commands clipped at the torque
-limit, wall time), ``sweep.json`` (the same plus the sweep's wall time and workers) and
+limit, messages the recorder missed (``biped-walk``'s ``recorder_missed``: 0 for a complete
+bag), wall time), ``sweep.json`` (the same plus the sweep's wall time and workers) and
 ``sweep.png`` (success, liftoffs, peak force per cell).
 
 Example::
@@ -49,7 +50,7 @@ from biped_model.params import RobotParams
 
 COLUMNS = ('cell', 'controller', 'ground_offset_m', 'pad_k_v', 'pad_alpha', 'success', 'fallen',
            'steps', 'liftoffs', 'max_liftoffs', 'peak_force_n', 'impact_peak_force_n',
-           'clipped_fraction', 'wall_s', 'rtf', 'error')
+           'clipped_fraction', 'recorder_missed', 'wall_s', 'rtf', 'error')
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,7 @@ def summarize_metrics(cell: Cell, metrics: dict[str, Any] | None, error: str = '
     if metrics is None:
         row.update(success=False, fallen=None, steps=0, liftoffs=None, max_liftoffs=None,
                    peak_force_n=None, impact_peak_force_n=None, clipped_fraction=None,
-                   wall_s=None, rtf=None, error=error)
+                   recorder_missed=None, wall_s=None, rtf=None, error=error)
         return row
     strikes = metrics.get('strikes', [])
     lift = [int(s.get('liftoffs', 0)) for s in strikes]
@@ -197,7 +198,8 @@ def summarize_metrics(cell: Cell, metrics: dict[str, Any] | None, error: str = '
                peak_force_n=round(max(peaks), 2) if peaks else None,
                impact_peak_force_n=round(max(impacts), 2) if impacts else None,
                clipped_fraction=metrics.get('torque_at_limit_fraction'),
-               wall_s=metrics.get('wall_s'), rtf=metrics.get('real_time_factor'), error=error)
+               recorder_missed=metrics.get('recorder_missed'), wall_s=metrics.get('wall_s'),
+               rtf=metrics.get('real_time_factor'), error=error)
     return row
 
 

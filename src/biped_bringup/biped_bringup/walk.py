@@ -568,6 +568,17 @@ class Walk:
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
 
 
+def recorder_missed(stats: dict[str, Any] | None) -> int | None:
+    """Messages the recorder did not get (None: no stats). Per topic the larger of the two
+    counts: a best-effort reader's loss shows in both, a queue overflow only in the sequence
+    numbers, a loss on a topic with two publishers only in DDS's."""
+    if stats is None:
+        return None
+    lost = stats.get('lost_reported_by_dds') or {}
+    missed = stats.get('missed_by_sequence') or {}
+    return sum(max(lost.get(t, 0), missed.get(t, 0)) for t in set(lost) | set(missed))
+
+
 def lost_warning(stats: dict[str, Any] | None) -> str | None:
     """One line on the messages the recorder did not get (None if it got every one): those
     DDS reported lost, and those the publishers' sequence numbers show missing."""
@@ -661,7 +672,8 @@ def _run(args: argparse.Namespace) -> int:
         return 128 + signum
     walk.stop()
     walk.write_run_yaml()
-    warning = lost_warning(walk.recorder_stats()) if walk.bag is not None else None
+    stats = walk.recorder_stats() if walk.bag is not None else None
+    warning = lost_warning(stats)
     walk.remove_logs()
     if warning:
         print(warning, file=sys.stderr)
@@ -686,6 +698,7 @@ def _run(args: argparse.Namespace) -> int:
         return 1
     metrics['wall_s'] = round(walk.wall_s, 2)
     metrics['real_time_factor'] = round(args.duration / walk.wall_s, 3)
+    metrics['recorder_missed'] = recorder_missed(stats)
     text = (json.dumps(metrics, indent=2) if args.json
             else f'{format_table(metrics)}\nbag: {walk.bag}')
     return 0 if print_stdout(text) else EXIT_BROKEN_PIPE
