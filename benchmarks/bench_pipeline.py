@@ -23,7 +23,8 @@ CPU and the gait-phase node on the other on a 2-core machine without the latency
 table says what each run used). ``--loop-qos best_effort,reliable`` runs the 3-process
 layout with each ``biped-walk --loop-qos`` (the loop nodes' subscriptions; default
 ``best_effort``, biped-walk's), ``--record-qos best_effort,reliable`` the recording runs
-with each ``biped-walk --record-qos`` (the recorder's readers). ``--repeats N`` runs every
+with each ``biped-walk --record-qos`` (the recorder's readers; default ``reliable``,
+biped-walk's). ``--repeats N`` runs every
 configuration N times, round after round, and the table gives medians (the machine is noisy:
 single runs vary by +-15 %).
 """
@@ -68,7 +69,7 @@ def main() -> int:
                    help='comma list of biped-walk --placement values (auto, pair, none)')
     p.add_argument('--loop-qos', default='best_effort',
                    help='comma list of biped-walk --loop-qos values (best_effort, reliable)')
-    p.add_argument('--record-qos', default='best_effort',
+    p.add_argument('--record-qos', default='reliable',
                    help='comma list of biped-walk --record-qos values (best_effort, reliable)')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
@@ -124,7 +125,7 @@ def main() -> int:
                    f"{'' if intra else '_dds'}{'_lowlat' if low else ''}"
                    f"{'' if place == 'auto' else '_' + place}"
                    f"{'' if qos == 'best_effort' else '_' + qos}"
-                   f"{'' if rqos == 'best_effort' or not record else '_rec_' + rqos}")
+                   f"{'' if rqos == 'reliable' or not record else '_rec_' + rqos}")
             rec = (['--bag', str(tmp / f'{tag}_{rnd}_bag'), '--record-qos', rqos] if record
                    else ['--no-record'])
             extra = ([] if intra else ['--no-intra-process']) + (['--low-latency'] if low

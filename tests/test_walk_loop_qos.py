@@ -10,8 +10,8 @@ from rclpy.qos import ReliabilityPolicy
 
 from biped_bringup.recorder import RELIABILITY_CHOICES as RECORDER_RELIABILITY
 from biped_bringup.walk import (
-    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, lost_warning, main, recorder_missed,
-    walk_params,
+    LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, lost_warning, main, record_qos,
+    recorder_missed, walk_params,
 )
 from biped_common import topics
 from biped_common.qos_ros import RELIABILITY_CHOICES
@@ -45,6 +45,10 @@ def test_a_bad_loop_qos_is_a_usage_error(capsys):
 def test_record_qos_maps_onto_the_recorders_reliability(capsys):
     assert set(RECORD_QOS.values()) == set(RECORDER_RELIABILITY)
     assert RECORD_QOS == {'best_effort': 'best_effort', 'reliable': 'auto'}
+    # reliable unless asked: a best-effort recorder loses samples when it is starved
+    assert record_qos(build_parser().parse_args([])) == 'reliable'
+    assert record_qos(build_parser().parse_args(['--record-qos', 'best_effort'])) == (
+        'best_effort')
     assert main(['--no-record', '--record-qos', 'reliable']) == 2
     assert capsys.readouterr().err.strip() == (
         'biped-walk: error: --record-qos has no effect with --no-record')
@@ -58,10 +62,12 @@ LOOP_READERS = [(topics.JOINT_COMMANDS, 'biped_sim'), (topics.FOOT_CONTACTS, 'bi
 
 
 def test_a_walk_has_best_effort_readers_and_reliable_publishers(tmp_path):
-    """In the running system: the loop nodes' readers and the recorder's readers of the loop
-    topics are best effort, every publisher of a loop topic reliable, and the recorder's reader
-    of the latched (transient-local) /sim/status reliable, so that it gets the history."""
-    argv = ['--duration', '30', '--bag', str(tmp_path / 'bag'), '--placement', 'none', '--quiet']
+    """In the running system with ``--record-qos best_effort``: the loop nodes' readers and
+    the recorder's readers of the loop topics are best effort, every publisher of a loop topic
+    reliable, and the recorder's reader of the latched (transient-local) /sim/status reliable,
+    so that it gets the history."""
+    argv = ['--duration', '30', '--bag', str(tmp_path / 'bag'), '--placement', 'none', '--quiet',
+            '--record-qos', 'best_effort']
     with running_walk(argv) as w, RosProbe(w.env) as probe:   # the loop runs
         graph = probe.node
         t_end = time.monotonic() + 10.0

@@ -138,10 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--record-qos', choices=RECORD_QOS_CHOICES, default=None,
                    help='reliability of the recorder\'s readers of the loop topics (biped-record '
                         '--reliability; latched status topics stay reliable). Default '
-                        'best_effort: on this host a reliable reader makes every write of the '
-                        'loop wake the writer\'s DDS event thread, ~15 %% of the speed in 3 '
-                        'processes; a lost sample is still counted (lost_reported_by_dds); '
-                        'reliable: a lost sample is sent again')
+                        'reliable: a sample the recorder could not take in time is sent again. '
+                        'best_effort: 5-18 %% faster in 3 processes (a reliable reader makes '
+                        'every write of the loop wake the writer\'s DDS event thread), but a '
+                        'recorder starved for more than ~60 ms (walks side by side, a loaded '
+                        'machine) loses samples; they are counted and reported '
+                        '(docs/performance.md)')
     p.add_argument('--timeout', type=finite_float, default=0.0,
                    help='wall-clock limit [s] (default 60 + 30 x duration)')
     p.add_argument('--json', action='store_true',
@@ -191,6 +193,14 @@ LOOP_QOS_CHOICES = ('best_effort', 'reliable')
 #: ``--record-qos`` -> ``biped-record --reliability``
 RECORD_QOS = {'best_effort': 'best_effort', 'reliable': 'auto'}
 RECORD_QOS_CHOICES = tuple(RECORD_QOS)
+#: ``--record-qos`` when not given: a best-effort recorder lost 21 % of a sweep cell's
+#: messages while two walks ran side by side (docs/performance.md)
+DEFAULT_RECORD_QOS = 'reliable'
+
+
+def record_qos(args: argparse.Namespace) -> str:
+    """The walk's ``--record-qos``, :data:`DEFAULT_RECORD_QOS` when not given."""
+    return args.record_qos or DEFAULT_RECORD_QOS
 
 
 def apply_sets(params: dict[str, Any], sets: list[str]) -> None:
@@ -439,7 +449,7 @@ class Walk:
                                      '--stats', str(self.tmp / 'recorder_stats.json'),
                                      '--ready-file', str(self.tmp / 'recorder.ready'),
                                      '--reliability',
-                                     RECORD_QOS[self.args.record_qos or 'best_effort']]
+                                     RECORD_QOS[record_qos(self.args)]]
                         + (['--compress'] if self.args.compress else []))
         if self.args.composed:
             # One process, one executor; the key 'sim' keeps progress and exit handling. With
