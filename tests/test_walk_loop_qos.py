@@ -111,4 +111,4 @@ def test_a_walk_names_the_samples_dds_reports_lost_to_its_recorder():
                          'missed_by_sequence': {'/joint_states': 4}}) == (
         'biped-walk: warning: the recorder did not get every message: DDS reports 3 lost '
         '(/clock 1, /joint_states 2); the sequence numbers show 4 missed (/joint_states 4). '
-        'The bag misses them; --record-qos reliable has lost samples sent again')
+        'The bag misses them')

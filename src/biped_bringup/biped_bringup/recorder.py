@@ -388,8 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'publisher offers best effort; best_effort = never acknowledged, for a '
                         'recorder on the publishers\' host, where a reliable reader makes each '
                         'write wake the publisher\'s DDS event thread (3 processes in lockstep: '
-                        '~15 %% faster). A lost sample is still counted '
-                        '(lost_reported_by_dds). Transient-local topics stay reliable')
+                        '5-18 %% faster); but a recorder starved for more than ~60 ms loses '
+                        'samples, which are counted (lost_reported_by_dds, missed_by_sequence). '
+                        'Transient-local topics stay reliable')
     p.add_argument('--depth', type=int, default=1000,
                    help=f'subscription queue depth per topic, 1..{QOS_DEPTH_MAX} '
                         '(default 1000: 1 s at 1 kHz)')

@@ -602,7 +602,7 @@ def lost_warning(stats: dict[str, Any] | None) -> str | None:
     if not parts:
         return None
     return ('biped-walk: warning: the recorder did not get every message: ' + '; '.join(parts)
-            + '. The bag misses them; --record-qos reliable has lost samples sent again')
+            + '. The bag misses them')
 
 
 def _interrupt(signum: int, _frame: Any) -> NoReturn:
