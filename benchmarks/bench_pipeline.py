@@ -38,6 +38,7 @@ import platform
 import statistics
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
@@ -77,34 +78,29 @@ def main() -> int:
     layouts = [s for s in args.only.split(',') if s]
     tmp = Path(tempfile.mkdtemp(prefix='bench_pipeline_'))
     base = ['--scenario', 'flat', '--controller', args.controller, '--quiet']
-    variants = [v for v in args.variants.split(',') if v]
-    unknown = sorted(set(variants) - {'cdr', 'rclpy'})
-    if unknown:
-        p.error(f'--variants: unknown {unknown} (expected cdr, rclpy)')
+
+    def comma_list(flag: str, choices: Sequence[str]) -> list[str]:
+        """The option's comma list, each item one of ``choices`` (else a usage error)."""
+        value = getattr(args, flag[2:].replace('-', '_'))
+        items = [c for c in value.split(',') if c]
+        if not items or set(items) - set(choices):
+            p.error(f'{flag} {value!r}: expected a comma list of {",".join(choices)}')
+        return items
+
+    variants = comma_list('--variants', ('cdr', 'rclpy'))
     sets = {'cdr': [], 'rclpy': RCLPY_MESSAGES}
-    records = [r == 'on' for r in args.recorder.split(',') if r]
+    records = [r == 'on' for r in comma_list('--recorder', ('off', 'on'))]
     if args.repeats < 1:
         p.error(f'--repeats {args.repeats}: must be >= 1')
-    latencies = [c == 'on' for c in args.cpu_latency.split(',') if c]
-    if set(args.cpu_latency.split(',')) - {'off', 'on'}:
-        p.error(f'--cpu-latency {args.cpu_latency!r}: expected a comma list of off,on')
+    latencies = [c == 'on' for c in comma_list('--cpu-latency', ('off', 'on'))]
     if any(latencies):
         try:
             check_cpu_latency()
         except WalkError as exc:
             p.error(str(exc))
-    placements = [c for c in args.placement.split(',') if c]
-    if not placements or set(placements) - set(PLACEMENTS):
-        p.error(f'--placement {args.placement!r}: expected a comma list of '
-                f'{",".join(PLACEMENTS)}')
-    qoses = [c for c in args.loop_qos.split(',') if c]
-    if not qoses or set(qoses) - set(LOOP_QOS_CHOICES):
-        p.error(f'--loop-qos {args.loop_qos!r}: expected a comma list of '
-                f'{",".join(LOOP_QOS_CHOICES)}')
-    record_qoses = [c for c in args.record_qos.split(',') if c]
-    if not record_qoses or set(record_qoses) - set(RECORD_QOS_CHOICES):
-        p.error(f'--record-qos {args.record_qos!r}: expected a comma list of '
-                f'{",".join(RECORD_QOS_CHOICES)}')
+    placements = comma_list('--placement', PLACEMENTS)
+    qoses = comma_list('--loop-qos', LOOP_QOS_CHOICES)
+    record_qoses = comma_list('--record-qos', RECORD_QOS_CHOICES)
     # (layout, variant, intra_process, record, low_latency, placement, loop_qos, record_qos)
     configs = []
     for layout in layouts:
