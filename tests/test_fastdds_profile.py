@@ -3,6 +3,7 @@ process loads it by itself unless the user chose a profile."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -160,3 +161,78 @@ def test_three_nodes_started_as_biped_walk_starts_them_match_within_a_second():
         last_created = max(created for created, _ in times)
         waits.append(round(max(matched for _, matched in times) - last_created, 3))
     assert max(waits) < 2.0, waits
+
+
+_RELIABLE_PAIR = '''
+import os, sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+role, count = sys.argv[1], int(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('wake_' + role)
+qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def event_thread_switches():
+    total = 0
+    for tid in os.listdir('/proc/self/task'):
+        with open(f'/proc/self/task/{tid}/comm') as f:
+            if not f.read().startswith('dds.ev'):
+                continue
+        with open(f'/proc/self/task/{tid}/status') as f:
+            total += sum(int(line.split()[1]) for line in f if 'ctxt_switches' in line)
+    return total
+
+
+if role == 'sub':
+    got = []
+    node.create_subscription(JointState, '/wake', got.append, qos)
+    deadline = time.monotonic() + 60.0
+    while len(got) < count and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(len(got), flush=True)
+else:
+    pub = node.create_publisher(JointState, '/wake', qos)
+    deadline = time.monotonic() + 30.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.3)   # past the matching's own timer traffic
+    msg = JointState(name=['a', 'b', 'c'], position=[0.0, 0.0, 0.0])
+    before = event_thread_switches()
+    for _ in range(count):
+        pub.publish(msg)
+        time.sleep(0.001)   # the loop's 1 kHz
+    print((event_thread_switches() - before) / count, flush=True)
+'''
+
+
+def _event_thread_wakes_per_sample(env: dict[str, str], profile: Path, count: int) -> float:
+    env = {**env, FASTDDS_PROFILES_ENV: str(profile)}
+    sub = subprocess.Popen([sys.executable, '-c', _RELIABLE_PAIR, 'sub', str(count)], env=env,
+                           stdout=subprocess.PIPE, text=True)
+    try:
+        pub = subprocess.run([sys.executable, '-c', _RELIABLE_PAIR, 'pub', str(count)],
+                             env=env, capture_output=True, text=True, timeout=90)
+        assert pub.returncode == 0, pub.stderr
+        received = int(sub.communicate(timeout=90)[0])
+    finally:
+        sub.kill()
+        sub.wait()
+    assert received == count          # reliable either way: nothing lost
+    return float(pub.stdout)
+
+
+def test_a_reliable_writer_does_not_wake_its_event_thread_per_sample(ros_env, tmp_path):
+    """The profile's nackSupressionDuration (50 ms): a sample sent to a reliable reader in
+    another process restarts a timer, and with Fast DDS's default 0 ms each restart wakes the
+    writer's event thread. 20 Dec: 2.5 wake-ups a sample with 0 ms, 0.09 with 50 ms."""
+    without = tmp_path / 'without_nack_suppression.xml'
+    without.write_text(re.sub(r'\s*<nackSupressionDuration>.*?</nackSupressionDuration>', '',
+                              fastdds_profiles().read_text(), flags=re.DOTALL))
+    assert 'nackSupressionDuration' in fastdds_profiles().read_text()
+    assert 'nackSupressionDuration>' not in without.read_text()
+    count = 1000
+    assert _event_thread_wakes_per_sample(ros_env, fastdds_profiles(), count) < 0.5
+    # (and the check can fail: the same profile without it wakes the thread per sample)
+    assert _event_thread_wakes_per_sample(ros_env, without, count) > 1.0

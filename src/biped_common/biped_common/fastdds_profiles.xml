@@ -12,6 +12,16 @@
   quiet) before the repair (seen in the recorder's own test under load: one /gait_phase sample
   of 2000 lost; the last few hundred messages of some topics missing). 100 ms is well inside
   that second.
+  Reliable writers hold a sample sent as "underway" for 50 ms (nackSupressionDuration) instead
+  of Fast DDS's default 0. After each send to a reliable reader in another process the writer
+  restarts that reader's suppression timer, and a timer that is not running wakes the
+  participant's event thread: with 0 ms it expires at once, so every sample cost ~2.5 wake-ups
+  of that thread and its mutex, which made a reliable recorder cost the 3-process walk ~17 % of
+  its speed (docs/performance.md). With 50 ms the timer is still running for the samples that
+  follow and the thread wakes ~0.1 times a sample (tests/test_fastdds_profile.py). Its only
+  other effect: a NACK for a sample sent less than 50 ms ago is ignored, so a lost sample is
+  repaired after the next heartbeat instead of this one, within 200 ms instead of 100, far
+  inside the writers' 1 s of history.
   Only the timing of the reliability protocol changes; the ROS QoS of every topic stays.
 
   Participants re-announce themselves every 200 ms instead of Fast DDS's default 3 s. After
@@ -43,6 +53,10 @@
           <sec>0</sec>
           <nanosec>100000000</nanosec>
         </heartbeatPeriod>
+        <nackSupressionDuration>
+          <sec>0</sec>
+          <nanosec>50000000</nanosec>
+        </nackSupressionDuration>
       </times>
     </data_writer>
     <publisher profile_name="biped_default_publisher" is_default_profile="true">
@@ -51,6 +65,10 @@
           <sec>0</sec>
           <nanosec>100000000</nanosec>
         </heartbeatPeriod>
+        <nackSupressionDuration>
+          <sec>0</sec>
+          <nanosec>50000000</nanosec>
+        </nackSupressionDuration>
       </times>
     </publisher>
   </profiles>
