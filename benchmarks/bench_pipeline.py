@@ -10,7 +10,8 @@ the other so that the ratios come from one session. Reported per run: ``rtf`` = 
 wall s of the simulator process (start-up included), ``steady_rtf`` = between the simulator's
 first and last progress lines (start-up excluded), ``cpu_s`` = CPU seconds of all child
 processes (a load-independent cost). The breakdown runs are instrumented
-(``pipeline_bench.instrument``) and not recorded. Goals (issue 6): 3 processes >= 1.0,
+(``pipeline_bench.instrument``), one per ``--recorder`` and ``--record-qos`` value (tags
+``_rec``, ``_rec_best_effort``). Goals (issue 6): 3 processes >= 1.0,
 composed >= 2.0. ``--variants cdr,rclpy`` also runs every configuration with the nodes on rclpy
 message objects (``fast_cdr: false``; ``cdr``, the nodes' default, is raw subscriptions and CDR
 bytes, ``biped_common.fastcdr``). ``--composed-dds`` adds the composed layout with its loop over
@@ -138,13 +139,19 @@ def main() -> int:
     if args.breakdown_duration > 0:
         for layout in layouts:
             for variant in variants:
-                for low in latencies:
+                # recording too: what the recorder's readers cost the loop shows per hop
+                for low, record, rqos in [(low, record, rqos) for low in latencies
+                                          for record in records
+                                          for rqos in (record_qoses if record else [None])]:
                     tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
-                           f"{'_lowlat' if low else ''}")
+                           f"{'_lowlat' if low else ''}{'_rec' if record else ''}"
+                           f"{'_' + rqos if record and rqos != 'reliable' else ''}")
                     probe = tmp / f'probe_{tag}'
                     probe.mkdir()
+                    rec = (['--bag', str(tmp / f'probe_{tag}_bag'), '--record-qos', rqos]
+                           if record else ['--no-record'])
                     r = run_walk([*base, *sets[variant], *(['--low-latency'] if low else []),
-                                  '--duration', str(args.breakdown_duration), '--no-record',
+                                  '--duration', str(args.breakdown_duration), *rec,
                                   '--loop-qos', qoses[0]],
                                  layout, probe)
                     breakdowns[tag] = r
