@@ -385,11 +385,11 @@ def build_parser() -> argparse.ArgumentParser:
                         'decompresses them)')
     p.add_argument('--reliability', choices=RELIABILITY_CHOICES, default='auto',
                    help='readers of the volatile topics: auto (default) = reliable unless a '
-                        'publisher offers best effort; best_effort = never acknowledged, for a '
-                        'recorder on the publishers\' host, where a reliable reader makes each '
-                        'write wake the publisher\'s DDS event thread (3 processes in lockstep: '
-                        '5-18 %% faster); but a recorder starved for more than ~60 ms loses '
-                        'samples, which are counted (lost_reported_by_dds, missed_by_sequence). '
+                        'publisher offers best effort; best_effort = never acknowledged: a '
+                        'little cheaper for the publishers (3 processes in lockstep: ~2 %% '
+                        'faster with the system\'s Fast DDS profile), but a recorder starved '
+                        'for more than ~60 ms loses samples, which are counted '
+                        '(lost_reported_by_dds, missed_by_sequence). '
                         'Transient-local topics stay reliable')
     p.add_argument('--depth', type=int, default=1000,
                    help=f'subscription queue depth per topic, 1..{QOS_DEPTH_MAX} '

@@ -139,9 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help='reliability of the recorder\'s readers of the loop topics (biped-record '
                         '--reliability; latched status topics stay reliable). Default '
                         'reliable: a sample the recorder could not take in time is sent again. '
-                        'best_effort: 5-18 %% faster in 3 processes (a reliable reader makes '
-                        'every write of the loop wake the writer\'s DDS event thread), but a '
-                        'recorder starved for more than ~60 ms (walks side by side, a loaded '
+                        'best_effort: ~2 %% faster in 3 processes (5-18 %% before the Fast '
+                        'DDS profile stopped a reliable reader from waking the writer\'s event '
+                        'thread per sample), but a recorder starved for more than ~60 ms (walks '
+                        'side by side, a loaded '
                         'machine) loses samples; they are counted and reported '
                         '(docs/performance.md)')
     p.add_argument('--timeout', type=finite_float, default=0.0,
