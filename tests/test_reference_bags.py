@@ -2,8 +2,9 @@
 
 The recorded sensor data of each run are fed, message by message, through today's gait-phase
 detector and controller (the very functions the nodes call, through the same message
-conversion). They must reproduce the recorded /gait_phase and /joint_commands exactly, since the
-loop is deterministic. The bags' metrics must keep the paper's result.
+conversion). They must reproduce the recorded /gait_phase exactly and /joint_commands to within
+COMMAND_TOLERANCE_NM, since the loop is deterministic. The bags' metrics must keep the paper's
+result.
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ from biped_model.params import JOINT_NAMES
 
 REFERENCE = Path(__file__).resolve().parent.parent / 'bags' / 'reference'
 RUNS = ('flat_impedance', 'flat_computed_torque', 'uneven_impedance')
+#: Bit for bit on the CPU that recorded the bags, not across CPUs: numpy and its OpenBLAS pick
+#: their kernels by the CPU's instruction sets, which round differently (bags of an Intel Xeon
+#: replayed on an AMD EPYC:
+#: up to 1.5e-10 N m off with impedance control, 2.7e-9 with computed torque, every phase
+#: equal). A change to the control law moves the commands by orders of magnitude more.
+COMMAND_TOLERANCE_NM = 1e-6
 
 
 def bag(name: str) -> Path:
@@ -79,6 +86,7 @@ def test_replay_reproduces_recorded_phases_and_commands(name):
     detector = GaitPhaseDetector()
     steps = by_stamp(path)
     compared = 0
+    worst = 0.0
     for stamp in sorted(steps):
         m = steps[stamp]
         if len(m) < 7:
@@ -95,9 +103,12 @@ def test_replay_reproduces_recorded_phases_and_commands(name):
         tau = controller.update(ControllerInput(stamp * 1e-9, np.concatenate([pose, pos]),
                                                 np.concatenate([twist, vel]), wrench, phase))
         _, _, recorded_tau = joint_state_arrays(m[topics.JOINT_COMMANDS], JOINT_NAMES)
-        assert np.array_equal(tau, recorded_tau), (stamp, tau, recorded_tau)
+        off = float(np.max(np.abs(tau - recorded_tau)))
+        assert off <= COMMAND_TOLERANCE_NM, (stamp, tau, recorded_tau)
+        worst = max(worst, off)
         compared += 1
     assert compared > 1000
+    print(f'{name}: {compared} commands, at most {worst:.3g} N m from the recorded ones')
 
 
 def test_reference_metrics_keep_the_papers_result():
