@@ -32,9 +32,9 @@ REFERENCE = Path(__file__).resolve().parent.parent / 'bags' / 'reference'
 RUNS = ('flat_impedance', 'flat_computed_torque', 'uneven_impedance')
 #: Bit for bit on the CPU that recorded the bags, not across CPUs: numpy and its OpenBLAS pick
 #: their kernels by the CPU's instruction sets, which round differently (bags of an Intel Xeon
-#: replayed on an AMD EPYC:
-#: up to 1.5e-10 N m off with impedance control, 2.7e-9 with computed torque, every phase
-#: equal). A change to the control law moves the commands by orders of magnitude more.
+#: replayed on an AMD EPYC: up to 1.5e-10 N m off with impedance control, 2.7e-9 with computed
+#: torque, every phase equal). A change to the control law moves the commands by orders of
+#: magnitude more.
 COMMAND_TOLERANCE_NM = 1e-6
 
 
