@@ -126,6 +126,7 @@ def test_unrecorded_walk_reports_its_speed_as_json_and_writes_no_bag(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = json.loads(proc.stdout)
     assert out['bag'] is None and out['duration_s'] == 0.3
+    assert 'missed_deadlines' not in out   # realtime runs only
     assert out['wall_s'] > 0 and out['real_time_factor'] == pytest.approx(0.3 / out['wall_s'],
                                                                           rel=0.05)
     assert list(work.iterdir()) == []     # no bags/ directory, nothing half-written

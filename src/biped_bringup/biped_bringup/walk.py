@@ -565,6 +565,16 @@ class Walk:
         except (OSError, ValueError):
             return None
 
+    def realtime_summary(self) -> dict[str, Any] | None:
+        """The simulator's deadline counters of a realtime run (:func:`realtime_summary`);
+        None in lockstep or before the simulator's end-of-run line."""
+        if self.args.sim_mode != 'realtime' or 'sim' not in self.logs:
+            return None
+        try:
+            return realtime_summary(self.logs['sim'].read_text(errors='replace'))
+        except OSError:
+            return None
+
     def write_run_yaml(self) -> None:
         if self.bag is None or not self.bag.is_dir():
             return
@@ -575,8 +585,45 @@ class Walk:
                 'cpus': sorted(self.args.cpus) if self.args.cpus else None,
                 'node_cpus': {k: sorted(self.cpus[k]) for k in sorted(self.placed)} or None,
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
-                'parameters': self.params}
+                'realtime': self.realtime_summary(), 'parameters': self.params}
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
+
+
+#: the realtime part of the simulator's end-of-run line (biped_sim.sim_node, ``_finish``)
+_REALTIME_SUMMARY = re.compile(
+    r'run summary: (?P<steps>\d+) steps .*?; realtime: missed deadlines '
+    r'(?P<missed_deadlines>\d+) \((?P<missed_deadline_percent>[0-9.]+) % of steps\), held '
+    r'(?P<held_steps>\d+), overruns (?P<overruns>\d+)')
+
+
+def realtime_summary(sim_log: str) -> dict[str, Any] | None:
+    """The deadline counters of a realtime simulator's last ``run summary`` line in its log:
+    ``steps``, ``missed_deadlines`` (steps that went without the answer to their state),
+    ``missed_deadline_percent``, ``held_steps`` (of those, steps on the last command held) and
+    ``overruns`` (times the simulator fell more than its catch-up bound behind the wall clock
+    and restarted its pacing). None without such a line."""
+    found = list(_REALTIME_SUMMARY.finditer(sim_log))
+    if not found:
+        return None
+    groups = found[-1].groupdict()
+    return {key: float(value) if key == 'missed_deadline_percent' else int(value)
+            for key, value in groups.items()}
+
+
+#: what ``biped-walk --json`` adds for a realtime run
+REALTIME_JSON_KEYS = ('missed_deadlines', 'missed_deadline_percent', 'held_steps', 'overruns')
+
+
+def realtime_line(summary: dict[str, Any], composed: bool) -> str:
+    """The terminal's line on a realtime run's deadlines."""
+    line = (f"biped-walk: realtime: {summary['missed_deadlines']} of {summary['steps']} steps "
+            f"missed their deadline ({summary['missed_deadline_percent']:.1f} %; "
+            f"{summary['held_steps']} on the last command held), overruns "
+            f"{summary['overruns']}")
+    if summary['missed_deadlines'] and not composed:
+        line += ('. The loop in one process (--composed) is about twice as fast as in 3 '
+                 '(docs/performance.md)')
+    return line
 
 
 def recorder_missed(stats: dict[str, Any] | None) -> int | None:
@@ -685,17 +732,22 @@ def _run(args: argparse.Namespace) -> int:
     walk.write_run_yaml()
     stats = walk.recorder_stats() if walk.bag is not None else None
     warning = lost_warning(stats)
+    realtime = walk.realtime_summary()
     walk.remove_logs()
     if warning:
         print(warning, file=sys.stderr)
+    if realtime is not None:
+        print(realtime_line(realtime, args.composed), file=sys.stderr)
+    # a realtime run's JSON carries its deadline counters
+    deadlines = {key: realtime[key] for key in REALTIME_JSON_KEYS} if realtime else {}
     if walk.bag is None:
         # without a bag there are no gait metrics, only the run's own figures
         if args.json:
             print(json.dumps({'bag': None, 'scenario': args.scenario,
                               'controller': args.controller, 'duration_s': args.duration,
                               'wall_s': round(walk.wall_s, 2),
-                              'real_time_factor': round(args.duration / walk.wall_s, 3)},
-                             indent=2))
+                              'real_time_factor': round(args.duration / walk.wall_s, 3),
+                              **deadlines}, indent=2))
         else:
             print(f'biped-walk: done in {walk.wall_s:.1f} s wall (not recorded)')
         return 0
@@ -710,6 +762,7 @@ def _run(args: argparse.Namespace) -> int:
     metrics['wall_s'] = round(walk.wall_s, 2)
     metrics['real_time_factor'] = round(args.duration / walk.wall_s, 3)
     metrics['recorder_missed'] = recorder_missed(stats)
+    metrics.update(deadlines)
     text = (json.dumps(metrics, indent=2) if args.json
             else f'{format_table(metrics)}\nbag: {walk.bag}')
     return 0 if print_stdout(text) else EXIT_BROKEN_PIPE
