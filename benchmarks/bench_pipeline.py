@@ -25,9 +25,10 @@ table says what each run used). ``--loop-qos best_effort,reliable`` runs the 3-p
 layout with each ``biped-walk --loop-qos`` (the loop nodes' subscriptions; default
 ``best_effort``, biped-walk's), ``--record-qos best_effort,reliable`` the recording runs
 with each ``biped-walk --record-qos`` (the recorder's readers; default ``reliable``,
-biped-walk's). ``--repeats N`` runs every
-configuration N times, round after round, and the table gives medians (the machine is noisy:
-single runs vary by +-15 %).
+biped-walk's). ``--nack-suppression on,off`` runs every configuration with the system's Fast
+DDS profile and with that profile minus its ``nackSupressionDuration``. ``--repeats N`` runs
+every configuration N times, round after round, and the table gives medians (the machine is
+noisy: single runs vary by +-15 %).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import statistics
 import sys
 import tempfile
@@ -46,9 +48,19 @@ from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
 from biped_bringup.walk import (
     LOOP_QOS_CHOICES, PLACEMENTS, RECORD_QOS_CHOICES, WalkError, check_cpu_latency,
 )
+from biped_common.dds import FASTDDS_PROFILES_ENV, fastdds_profiles
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
+
+
+def use_profile(path: Path | str | None) -> None:
+    """The Fast DDS profile of the walks started next: ``path``, or (None) the system's, which
+    every biped process loads by itself when the variable is unset."""
+    if path is None:
+        os.environ.pop(FASTDDS_PROFILES_ENV, None)
+    else:
+        os.environ[FASTDDS_PROFILES_ENV] = str(path)
 
 
 def main() -> int:
@@ -73,6 +85,11 @@ def main() -> int:
                    help='comma list of biped-walk --loop-qos values (best_effort, reliable)')
     p.add_argument('--record-qos', default='reliable',
                    help='comma list of biped-walk --record-qos values (best_effort, reliable)')
+    p.add_argument('--nack-suppression', default='on',
+                   help='comma list of on,off: off = the system\'s Fast DDS profile without its '
+                        'nackSupressionDuration (Fast DDS\'s 0: a wake-up of the writer\'s '
+                        'event thread per sample to each reliable reader), to measure what it '
+                        'buys')
     p.add_argument('--controller', default='impedance')
     p.add_argument('--json', type=Path)
     args = p.parse_args()
@@ -102,7 +119,19 @@ def main() -> int:
     placements = comma_list('--placement', PLACEMENTS)
     qoses = comma_list('--loop-qos', LOOP_QOS_CHOICES)
     record_qoses = comma_list('--record-qos', RECORD_QOS_CHOICES)
-    # (layout, variant, intra_process, record, low_latency, placement, loop_qos, record_qos)
+    nacks = [c == 'on' for c in comma_list('--nack-suppression', ('on', 'off'))]
+    # on: as without the option (the user's profile if the variable names one, else the system's)
+    profiles = {True: os.environ.get(FASTDDS_PROFILES_ENV) or None,
+                False: tmp / 'fastdds_profiles_without_nack_suppression.xml'}
+    if not all(nacks):
+        if os.environ.get(FASTDDS_PROFILES_ENV):
+            p.error(f'--nack-suppression off replaces the Fast DDS profile, and '
+                    f'{FASTDDS_PROFILES_ENV} chooses one already; unset it')
+        profiles[False].write_text(re.sub(
+            r'\s*<nackSupressionDuration>.*?</nackSupressionDuration>', '',
+            fastdds_profiles().read_text(), flags=re.DOTALL))
+    # (layout, variant, intra_process, record, low_latency, placement, loop_qos, record_qos,
+    #  nack_suppression)
     configs = []
     for layout in layouts:
         intras = [True, False] if layout == 'composed' and args.composed_dds else [True]
@@ -111,30 +140,34 @@ def main() -> int:
         loop_qoses = qoses if layout == 'processes' else qoses[:1]
         for variant in variants:
             for intra in intras:
-                configs += [(layout, variant, intra, record, low, place, qos, rqos)
+                configs += [(layout, variant, intra, record, low, place, qos, rqos, nack)
                             for low in latencies for place in places for qos in loop_qoses
-                            for record in records
+                            for nack in nacks for record in records
                             for rqos in (record_qoses if record else record_qoses[:1])]
     runs = []
     for rnd in range(args.repeats):
-        for layout, variant, intra, record, low, place, qos, rqos in configs:
+        for layout, variant, intra, record, low, place, qos, rqos, nack in configs:
             tag = (f"{layout}{'_rclpy' if variant == 'rclpy' else ''}"
                    f"{'' if intra else '_dds'}{'_lowlat' if low else ''}"
                    f"{'' if place == 'auto' else '_' + place}"
                    f"{'' if qos == 'best_effort' else '_' + qos}"
+                   f"{'' if nack else '_no_nack'}"
                    f"{'' if rqos == 'reliable' or not record else '_rec_' + rqos}")
             rec = (['--bag', str(tmp / f'{tag}_{rnd}_bag'), '--record-qos', rqos] if record
                    else ['--no-record'])
             extra = ([] if intra else ['--no-intra-process']) + (['--low-latency'] if low
                                                                  else [])
+            use_profile(profiles[nack])
             r = run_walk([*base, *sets[variant], *extra, '--duration', str(args.duration),
                           '--placement', place, '--loop-qos', qos, *rec], layout)
             r.update(messages=variant, intra_process=intra, round=rnd, low_latency=low,
-                     placement_option=place, loop_qos=qos, record_qos=rqos)
+                     placement_option=place, loop_qos=qos, record_qos=rqos,
+                     nack_suppression=nack)
             runs.append(r)
             print(f"{tag:26s} recorder {'on ' if record else 'off'}: rtf {r['rtf']:.3f}, "
                   f"steady {r['steady_rtf']}, cpu {r['cpu_s']} s, {r['placement']}",
                   file=sys.stderr, flush=True)
+    use_profile(profiles[True])   # the breakdowns: as without the option
     breakdowns = {}
     if args.breakdown_duration > 0:
         for layout in layouts:
@@ -163,14 +196,15 @@ def main() -> int:
               'load_avg_1_5_15': [round(x, 2) for x in load], 'runs': runs,
               'breakdowns': breakdowns}
     lines = ['| layout | loop in process | messages | recorder | CPU latency bound '
-             '| placement | loop QoS | recorder QoS | runs | rtf (wall) | steady rtf '
-             '| steady rtf, each run | child CPU [s] |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+             '| placement | loop QoS | recorder QoS | nack suppression | runs | rtf (wall) '
+             '| steady rtf | steady rtf, each run | child CPU [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for config in configs:
-        layout, variant, intra, record, low, place, qos, rqos = config
+        layout, variant, intra, record, low, place, qos, rqos, nack = config
         rs = [r for r in runs if (r['layout'], r['messages'], r['intra_process'], r['recorded'],
                                   r['low_latency'], r['placement_option'],
-                                  r['loop_qos'], r['record_qos']) == config]
+                                  r['loop_qos'], r['record_qos'],
+                                  r['nack_suppression']) == config]
         steady = [r['steady_rtf'] for r in rs if r['steady_rtf'] is not None]
         med = f'{statistics.median(steady):.3f}' if steady else '-'
         loop = '-' if layout == 'processes' else ('direct' if intra else 'DDS')
@@ -180,7 +214,8 @@ def main() -> int:
         lines.append(f"| {layout} | {loop} | {variant} | {'on' if record else 'off'} "
                      f"| {'0 us' if low else 'none'} | {placed} "
                      f"| {qos if layout == 'processes' else '-'} "
-                     f"| {rqos if record and layout == 'processes' else '-'} | {len(rs)} "
+                     f"| {rqos if record and layout == 'processes' else '-'} "
+                     f"| {'on' if nack else 'off'} | {len(rs)} "
                      f"| {statistics.median(r['rtf'] for r in rs):.3f} | **{med}** "
                      f"| {', '.join(f'{x:.2f}' for x in steady)} "
                      f"| {statistics.median(r['cpu_s'] for r in rs):.1f} |")
