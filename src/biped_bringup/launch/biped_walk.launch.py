@@ -75,7 +75,7 @@ def generate_launch_description():
         cmd=['ros2', 'bag', 'record', '--all', '--storage', 'mcap', '--use-sim-time',
              '--output', LaunchConfiguration('bag')],
         output='screen', condition=IfCondition(LaunchConfiguration('record')))
-    # the system's Fast DDS profile (reliable writers' heartbeat period) for every process,
+    # the system's Fast DDS profile (reliable writers' timing, discovery) for every process,
     # ros2 bag record included (our nodes would set it themselves), unless one is set
     profiles = ([] if os.environ.get(FASTDDS_PROFILES_ENV) else
                 [SetEnvironmentVariable(FASTDDS_PROFILES_ENV, str(fastdds_profiles()))])

@@ -68,7 +68,7 @@ FASTDDS_CWD_PROFILES = 'DEFAULT_FASTRTPS_PROFILES.xml'
 
 def fastdds_profiles() -> Path:
     """The system's Fast DDS profile, shipped inside this package (reliable writers' heartbeat
-    period; the file says why)."""
+    period and nack suppression, participants' announcement period; the file says why)."""
     return Path(__file__).with_name('fastdds_profiles.xml')
 
 
