@@ -37,7 +37,6 @@ import argparse
 import json
 import os
 import platform
-import re
 import statistics
 import sys
 import tempfile
@@ -48,7 +47,7 @@ from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
 from biped_bringup.walk import (
     LOOP_QOS_CHOICES, PLACEMENTS, RECORD_QOS_CHOICES, WalkError, check_cpu_latency,
 )
-from biped_common.dds import FASTDDS_PROFILES_ENV, fastdds_profiles
+from biped_common.dds import FASTDDS_PROFILES_ENV, fastdds_profiles_without
 
 PARTS = ('period', 'physics', 'detector', 'controller', 'sim_publish', 'state_to_gait_phase',
          'state_to_controller', 'controller_node', 'command_transit', 'ros_overhead')
@@ -127,9 +126,7 @@ def main() -> int:
         if os.environ.get(FASTDDS_PROFILES_ENV):
             p.error(f'--nack-suppression off replaces the Fast DDS profile, and '
                     f'{FASTDDS_PROFILES_ENV} chooses one already; unset it')
-        profiles[False].write_text(re.sub(
-            r'\s*<nackSupressionDuration>.*?</nackSupressionDuration>', '',
-            fastdds_profiles().read_text(), flags=re.DOTALL))
+        profiles[False].write_text(fastdds_profiles_without('nackSupressionDuration'))
     # (layout, variant, intra_process, record, low_latency, placement, loop_qos, record_qos,
     #  nack_suppression)
     configs = []

@@ -3,7 +3,6 @@ process loads it by itself unless the user chose a profile."""
 
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
 import time
@@ -11,8 +10,8 @@ import zipfile
 from pathlib import Path
 
 from biped_common.dds import (FASTDDS_CWD_PROFILES, FASTDDS_PROFILES_ENV, allocate_domain_id,
-                              fastdds_profiles, isolated_env, release_domain_id,
-                              use_fastdds_profiles, with_fastdds_profiles)
+                              fastdds_profiles, fastdds_profiles_without, isolated_env,
+                              release_domain_id, use_fastdds_profiles, with_fastdds_profiles)
 from ros_helpers import NodeProcess, ros_args
 
 SRC = Path(__file__).resolve().parent.parent / 'src'
@@ -228,8 +227,7 @@ def test_a_reliable_writer_does_not_wake_its_event_thread_per_sample(ros_env, tm
     another process restarts a timer, and with Fast DDS's default 0 ms each restart wakes the
     writer's event thread. 20 Dec: 2.5 wake-ups a sample with 0 ms, 0.09 with 50 ms."""
     without = tmp_path / 'without_nack_suppression.xml'
-    without.write_text(re.sub(r'\s*<nackSupressionDuration>.*?</nackSupressionDuration>', '',
-                              fastdds_profiles().read_text(), flags=re.DOTALL))
+    without.write_text(fastdds_profiles_without('nackSupressionDuration'))
     assert 'nackSupressionDuration' in fastdds_profiles().read_text()
     assert 'nackSupressionDuration>' not in without.read_text()
     count = 1000

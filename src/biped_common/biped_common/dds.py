@@ -6,6 +6,7 @@ from __future__ import annotations
 import fcntl
 import os
 import random
+import re
 import tempfile
 from pathlib import Path
 from typing import MutableMapping
@@ -70,6 +71,13 @@ def fastdds_profiles() -> Path:
     """The system's Fast DDS profile, shipped inside this package (reliable writers' heartbeat
     period and nack suppression, participants' announcement period; the file says why)."""
     return Path(__file__).with_name('fastdds_profiles.xml')
+
+
+def fastdds_profiles_without(element: str) -> str:
+    """The text of :func:`fastdds_profiles` with every ``<element>...</element>`` removed: the
+    profile as it would be without one of its settings, to measure or test what it does."""
+    return re.sub(rf'\s*<{element}>.*?</{element}>', '', fastdds_profiles().read_text(),
+                  flags=re.DOTALL)
 
 
 def with_fastdds_profiles(env: dict[str, str], cwd: str | None = None) -> dict[str, str]:
