@@ -20,14 +20,46 @@ import time
 from ament_index_python.packages import get_package_share_directory
 from biped_common.dds import FASTDDS_PROFILES_ENV, fastdds_profiles
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
-                            RegisterEventHandler, SetEnvironmentVariable)
+from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo,
+                            OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable)
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.parameter_descriptions import ParameterFile, ParameterValue
+
+
+class ProcessFailed(RuntimeError):
+    """A process of the walk exited with an error: the launch stops and ``ros2 launch`` exits 1."""
+
+
+def _fail(_context, reason: str):
+    # launch returns non-zero only for an exception raised inside the launch (LaunchService.run:
+    # 'Caught exception in launch'); a Shutdown event, whatever its reason, returns 0
+    raise ProcessFailed(reason)
+
+
+def end_the_launch_with(name: str):
+    """``OnProcessExit`` action of process ``name``: any exit of it ends the launch.
+
+    Exit 0 (the simulator after ``duration``) shuts the launch down, exit status 0. Any other
+    code logs ``<name> exited with code <c>: stopping the launch``, shuts the launch down with
+    that reason (the other processes get SIGINT) and raises :class:`ProcessFailed`, so that
+    ``ros2 launch`` exits 1 (docs/interfaces.md). An exit during a shutdown already under way
+    (the processes the launch stopped itself) changes nothing.
+    """
+    def on_exit(event, context):
+        if context.is_shutdown:
+            return None
+        code = event.returncode
+        if code == 0:
+            return [EmitEvent(event=Shutdown(reason=f'{name} finished'))]
+        reason = f'{name} exited with code {code}'
+        return [LogInfo(msg=f'{reason}: stopping the launch'),
+                EmitEvent(event=Shutdown(reason=reason)),
+                OpaqueFunction(function=_fail, args=[reason])]
+    return on_exit
 
 
 def readers(without_recorder: int) -> ParameterValue:
@@ -42,8 +74,10 @@ def readers(without_recorder: int) -> ParameterValue:
 def generate_launch_description():
     config = os.path.join(get_package_share_directory('biped_bringup'), 'config')
     loop_qos = LaunchConfiguration('loop_qos')
-    scenario = PathJoinSubstitution([config, 'scenarios',
-                                     [LaunchConfiguration('scenario'), '.yaml']])
+    # config/scenarios/<scenario>.yaml as one flat list of text and substitutions: launch before
+    # 3.4.5 (every Jazzy release up to 3.4.4) refuses a list nested in a substitution's list
+    scenario = ParameterFile([os.path.join(config, 'scenarios') + os.sep,
+                              LaunchConfiguration('scenario'), '.yaml'])
     sim = Node(package='biped_sim', executable='biped_sim_node', name='biped_sim',
                output='screen',
                parameters=[os.path.join(config, 'biped_sim.yaml'), scenario,
@@ -87,7 +121,9 @@ def generate_launch_description():
                                           'computed_torque'),
         DeclareLaunchArgument('duration', default_value='12.0',
                               description='simulated seconds (0 = forever)'),
-        DeclareLaunchArgument('record', default_value='false'),
+        DeclareLaunchArgument('record', default_value='false',
+                              description='true: ros2 bag record every topic into bag:= '
+                                          '(mcap), the nodes waiting until it listens'),
         DeclareLaunchArgument('robot_state_publisher', default_value='false',
                               description='also run robot_state_publisher on the URDF (TF of '
                                           'the legs; slows the lockstep loop)'),
@@ -100,10 +136,10 @@ def generate_launch_description():
         # the run ends with the simulator (after `duration`); a recorder, gait-phase node or
         # controller that stops early (a bag that exists, a bad parameter) ends it too: the
         # simulator would otherwise wait for its missing reader or command for ever
-        *(RegisterEventHandler(OnProcessExit(
-            target_action=action,
-            on_exit=[EmitEvent(event=Shutdown(reason=f'{name} exited'))]))
+        *(RegisterEventHandler(OnProcessExit(target_action=action,
+                                             on_exit=end_the_launch_with(name)))
           for name, action in (('biped_sim', sim), ('ros2 bag record', record),
                                ('biped_gait_phase', gait_phase),
-                               ('biped_impedance_controller', controller))),
+                               ('biped_impedance_controller', controller),
+                               ('robot_state_publisher', state_publisher))),
     ])
