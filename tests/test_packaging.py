@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import configparser
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -59,3 +60,27 @@ def test_wheel_installs_ament_index_marker_package_xml_and_config(tmp_path):
     entry_points = next(n for n in names if n.endswith('entry_points.txt'))
     assert 'biped_sim_node = biped_sim.sim_node:main' in \
         zipfile.ZipFile(wheel).read(entry_points).decode()
+
+
+@pytest.mark.parametrize('pkg, missing', [
+    ('biped_sim', 'config/biped_sim.yaml'),
+    ('biped_gait_phase', 'config/biped_gait_phase.yaml'),
+    ('biped_impedance_controller', 'config/biped_impedance_controller.yaml'),
+    ('biped_bringup', 'config/*.yaml')])
+def test_a_workspace_without_the_config_directory_fails_to_build_naming_it(
+        tmp_path, pkg, missing):
+    """A workspace of ``src/`` alone (vendored packages): the build stops with one line naming
+    the missing file, instead of installing a package with no parameter files. With the
+    repository's config/ beside src/ the same setup.py runs."""
+    shutil.copytree(SRC / pkg, tmp_path / 'src' / pkg,
+                    ignore=shutil.ignore_patterns('build', '*.egg-info', '__pycache__'))
+    proc = subprocess.run([sys.executable, 'setup.py', '--name'], cwd=tmp_path / 'src' / pkg,
+                          capture_output=True, text=True)
+    assert proc.returncode != 0
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith(f'error: {pkg}: no {tmp_path / missing}: ')
+    assert 'copy config/ next to src/' in line
+    shutil.copytree(SRC.parent / 'config', tmp_path / 'config')
+    proc = subprocess.run([sys.executable, 'setup.py', '--name'], cwd=tmp_path / 'src' / pkg,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.split()[-1] == pkg, proc.stderr

@@ -1,10 +1,31 @@
 """ament_python package biped_gait_phase: colcon build + ros2 run, or pip install into a venv."""
 
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = 'biped_gait_phase'
+
+
+def workspace_config(*patterns: str) -> list:
+    """The files of the workspace-level ``config/`` (beside ``src/``) this package installs.
+
+    A pattern that matches nothing stops the build with one line naming the missing path: a
+    workspace holding only ``src/`` would otherwise build a package without its parameter files.
+    """
+    config = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'config')
+    files = []
+    for pattern in patterns:
+        found = sorted(glob(os.path.join(config, pattern)))
+        if not found:
+            raise SystemExit(
+                f'error: {package_name}: no {os.path.normpath(os.path.join(config, pattern))}: '
+                'the package installs the config/ directory that sits beside src/ in the '
+                'repository; copy config/ next to src/ in the workspace')
+        files += [os.path.relpath(f) for f in found]
+    return files
+
 
 setup(
     name=package_name,
@@ -14,7 +35,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         # the node's parameter file lives in the workspace-level config/
-        ('share/' + package_name + '/config', glob('../../config/biped_gait_phase.yaml')),
+        ('share/' + package_name + '/config', workspace_config('biped_gait_phase.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
