@@ -42,7 +42,8 @@ from biped_bringup.cli import description, topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import (argv_without_ros_args, create_node, exit_on_bad_parameter,
-                                   freeze_heap, make_executor, wait_for_acks)
+                                   freeze_heap, make_executor,
+                                   reject_params_files_that_do_nothing, wait_for_acks)
 from biped_common.params_ros import ParameterError
 
 #: node key -> factory; the simulator comes last so that its first state finds the subscribers
@@ -180,6 +181,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
 
         for factory in factories:
             nodes.append(create_node(factory, bad_parameter))
+        reject_params_files_that_do_nothing(args, nodes)
         if record is not None:
             from biped_bringup.bagio import BagError
             from biped_bringup.recorder import Recorder, drain as drain_recorder

@@ -33,7 +33,8 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from biped_common.dds import use_fastdds_profiles
-from biped_common.params_ros import (EXIT_BAD_PARAMETER, ParameterError,
+from biped_common.params_files import ParamsFileError, check_params_files
+from biped_common.params_ros import (EXIT_BAD_PARAMETER, ParameterError, check_params_files_of,
                                      exit_on_parameter_error)
 
 
@@ -130,16 +131,20 @@ def argv_without_ros_args(prog: str, argv: list[str]) -> list[str]:
     raise SystemExit(2)
 
 
-#: what creating a node raises for a bad parameter: ours, and rclpy's own ``Node`` checks
-#: (``use_sim_time:=1`` is an ``InvalidParameterTypeException``)
-BAD_PARAMETER_ERRORS = (ParameterError, ParameterException)
+#: what creating a node raises for a bad parameter: ours, a params file that sets nothing for it,
+#: and rclpy's own ``Node`` checks (``use_sim_time:=1`` is an ``InvalidParameterTypeException``)
+BAD_PARAMETER_ERRORS = (ParameterError, ParamsFileError, ParameterException)
 
 
-def exit_on_bad_parameter(exc: ParameterError | ParameterException) -> NoReturn:
-    """One line on stderr, exit code 2 (no traceback), for either kind of
+def exit_on_bad_parameter(exc: ParameterError | ParamsFileError | ParameterException
+                          ) -> NoReturn:
+    """One line on stderr, exit code 2 (no traceback), for any kind of
     :data:`BAD_PARAMETER_ERRORS`."""
     if isinstance(exc, ParameterError):
         exit_on_parameter_error(exc)
+    if isinstance(exc, ParamsFileError):
+        print(str(exc), file=sys.stderr, flush=True)
+        raise SystemExit(EXIT_BAD_PARAMETER)
     # rclpy's text is "<what>: <name>"; name first, as in ParameterError's line
     what, _, name = str(exc).rpartition(': ')
     print(f"error: parameter '{name}': {what}", file=sys.stderr, flush=True)
@@ -164,6 +169,17 @@ def create_node(factory: Callable[[], Node],
         if rclpy.ok():
             raise
         raise ExternalShutdownException() from None
+
+
+def reject_params_files_that_do_nothing(argv: Sequence[str], nodes: Sequence[Node]) -> None:
+    """Every ``--params-file`` of ``argv`` must set a parameter of one of ``nodes``
+    (:func:`biped_common.params_files.check_params_files`); else one line on stderr and
+    exit 2 (the caller's ``finally`` destroys the nodes)."""
+    try:
+        check_params_files(argv, [n.get_fully_qualified_name() for n in nodes])
+    except ParamsFileError as exc:
+        print(str(exc), file=sys.stderr, flush=True)
+        raise SystemExit(EXIT_BAD_PARAMETER) from None
 
 
 def _reject_plain_arguments(argv: list[str]) -> None:
@@ -197,6 +213,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     _reject_plain_arguments(argv)
     profile = use_fastdds_profiles()
     rclpy.init(args=argv)
+    check_params_files_of(argv)    # each --params-file must set one of the node's parameters
     if profile is not None:
         get_logger('biped_common').debug(f'Fast DDS profile: {profile}')
     node = None

@@ -14,7 +14,9 @@ parameter the node does not declare (a misspelt name, which rclpy would ignore) 
 
     error: parameter '<name>' = <value>: <reason>
 
-to stderr and exits with code 2 (no traceback).
+to stderr and exits with code 2 (no traceback). So does a ``--params-file`` of the process that
+sets nothing for the node (:mod:`biped_common.params_files`), checked first when the process
+asked for it (:func:`check_params_files_of`).
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+from biped_common.params_files import check_params_files
 
 #: exit code of a node started with invalid parameters (docs/interfaces.md)
 EXIT_BAD_PARAMETER = 2
@@ -203,6 +207,18 @@ def validate_value(spec: ParamSpec, value: Any) -> None:
             raise ParameterError(spec.name, value, reason)
 
 
+#: the process's arguments, whose ``--params-file`` files every node checks as it declares its
+#: parameters (:func:`check_params_files_of`; empty: no check, e.g. nodes a test creates)
+_process_argv: list[str] = []
+
+
+def check_params_files_of(argv: Sequence[str]) -> None:
+    """Make every node of this process check, in :func:`declare_parameters`, that each
+    ``--params-file`` of ``argv`` sets one of its parameters (the one-node processes:
+    :func:`biped_common.main_ros.run_node`)."""
+    _process_argv[:] = list(argv)
+
+
 def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     """Declare every spec on ``node``, read the effective values and validate them.
 
@@ -216,7 +232,11 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
     ------
     ParameterError
         For the first invalid value, with the reason.
+    ParamsFileError
+        For a ``--params-file`` that sets nothing for the node (see :func:`check_params_files_of`).
     """
+    if _process_argv:
+        check_params_files(_process_argv, [node.get_fully_qualified_name()])
     values: dict[str, Any] = {}
     for spec in specs:
         ptype = spec.ros_type()
