@@ -41,6 +41,7 @@ biped_sim:
     lost_step_period: 0.01      # commands lost: wall s between fallback steps
     realtime_max_hold_steps: 0  # realtime: hold a command at most this many periods (0 = off)
     fallback_damping: 5.0       # damped_hold joint damping [N m s/rad]
+    fallback_effort_limit: 40.0  # damped_hold's torque bound [N m] (holds the robot's weight)
     startup_republish_period: 0.5  # re-publish state 0 until the first command [s wall]
     duration: 0.0               # simulated seconds, then exit 0; 0 = run forever
     # realtime mode

@@ -237,26 +237,34 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
             by.setdefault(k, m)
         else:
             cmd.setdefault(k, np.array(m.effort))
-    # damped_hold: applied torque = last command - c_j x joint velocity of the step before,
-    # 0 < c_j <= 5 N m s/rad (capped on the light foot): a pure damper on top of the hold,
-    # which dissipates; 5 N m s/rad exactly on hips and knees
+    # damped_hold: applied torque = the last command clipped to fallback_effort_limit, minus
+    # c_j x joint velocity of the step before, 0 < c_j <= 5 N m s/rad (capped on the light
+    # foot): a pure damper on top of the hold, which dissipates; 5 N m s/rad exactly on hips
+    # and knees; the sum clipped to the limit again (where it is, the damper is not checked;
+    # the joints of a walk are far from the stops, where the hold would fade)
+    from biped_sim.fallback import DEFAULT_EFFORT_LIMIT as LIMIT
     held = np.array(by[waited_ns].effort)
     if last_cmd_ns in cmd:
         np.testing.assert_array_equal(held, np.clip(cmd[last_cmd_ns], -300, 300))
-    hip_knee = [0, 1, 3, 4]
+    held = np.clip(held, -LIMIT, LIMIT)
+    hip_knee = np.array([0, 1, 3, 4])
     missing = []   # stamps neither the probe nor the recorder heard: at most 2 tolerated
     for k in range(last_cmd_ns + 3 * PERIOD_NS, fallback_k, PERIOD_NS):
         if k not in by or k - PERIOD_NS not in by:
             missing.append(k)
             continue
         v_prev = np.array(by[k - PERIOD_NS].velocity)
-        damper = held - np.array(by[k].effort)
-        assert np.all(damper * v_prev >= -1e-9)                        # opposes the motion
-        assert np.all(np.abs(damper) <= 5.0 * np.abs(v_prev) + 1e-9)
-        np.testing.assert_allclose(damper[hip_knee], 5.0 * v_prev[hip_knee], atol=1e-9)
+        effort = np.array(by[k].effort)
+        assert np.all(np.abs(effort) <= LIMIT + 1e-9)
+        free = np.abs(effort) < LIMIT - 1e-9
+        damper = (held - effort)[free]
+        assert np.all(damper * v_prev[free] >= -1e-9)                  # opposes the motion
+        assert np.all(np.abs(damper) <= 5.0 * np.abs(v_prev[free]) + 1e-9)
+        hk = hip_knee[free[hip_knee]]
+        np.testing.assert_allclose((held - effort)[hk], 5.0 * v_prev[hk], atol=1e-9)
     # and the fallback is calm: no torque saturates, the joints slow down
     fb = [by[k] for k in range(last_cmd_ns + 2 * PERIOD_NS, fallback_k, PERIOD_NS) if k in by]
-    assert max(np.max(np.abs(m.effort)) for m in fb) < 300.0
+    assert max(np.max(np.abs(m.effort)) for m in fb) <= LIMIT + 1e-9
     assert np.max(np.abs(fb[-1].velocity)) < np.max(np.abs(fb[0].velocity)) + 0.5
     # take-over: after the recovery every state's applied torque is the new controller's answer
     # to the state before it (lockstep again), and the controller says how it took over

@@ -356,7 +356,8 @@ class SimNode(Node):
             mm = self.model.terms(self.sim.q, self.sim.v).mass_matrix
             damping = fallback_damping(mm, self.period_ns * 1e-9,
                                        self.values['fallback_damping'])
-        return fallback_torque(self.fallback, self.last_tau, self.sim.v[3:], damping)
+        return fallback_torque(self.fallback, self.last_tau, self.sim.v[3:], damping,
+                               self.sim.q[3:], self.values['fallback_effort_limit'])
 
     def _t_now(self) -> float:
         return self.k * self.period_ns / 1e9

@@ -1,8 +1,9 @@
 """The simulator node's parameters: each one's default, range and description.
 
-``SIM_SPECS`` and ``PAD_SPECS`` come from the pure dataclasses (:class:`SimParams`,
-:class:`PadParams`) with the ranges and descriptions of the tables here; ``NODE_SPECS`` are the
-node's own (protocol, pacing, start-up, messages). ``config/biped_sim.yaml`` holds the same
+``SIM_SPECS``, ``PAD_SPECS`` and ``FALLBACK_SPECS`` come from the pure dataclasses
+(:class:`SimParams`, :class:`PadParams`, :class:`FallbackParams`) with the ranges and
+descriptions of the tables here; ``NODE_SPECS`` are the node's own (protocol, pacing, start-up,
+messages). ``config/biped_sim.yaml`` holds the same
 defaults (``tests/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
 """
 
@@ -12,7 +13,7 @@ from biped_common.cpu_latency import MAX_LATENCY_US
 from biped_common.params_ros import ParamSpec, specs_for_dataclass
 from biped_common.qos_ros import RELIABILITY_CHOICES
 from biped_sim.contact import PadParams
-from biped_sim.fallback import FALLBACKS
+from biped_sim.fallback import FALLBACKS, FallbackParams
 from biped_sim.simulator import SimParams
 
 NODE_NAME = 'biped_sim'
@@ -48,6 +49,15 @@ PAD_TABLE = {
     'b_h': dict(description='horizontal pad damping at the toe [N s/m]', low=1.0e-6, high=1.0e7),
     't_pad': dict(description='undeformed pad thickness [m]', low=1.0e-4, high=0.1),
 }
+FALLBACK_TABLE = {
+    'fallback_damping': dict(description='joint damping of damped_hold [N m s/rad]',
+                             low=0.0, high=1.0e3),
+    'fallback_effort_limit': dict(description='bound of the torque damped_hold holds on each '
+                                  'joint [N m]; the default, about twice what holds the '
+                                  "robot's weight on one leg, holds it and no more; the hold "
+                                  'fades out within 0.1 rad of a joint stop',
+                                  low=1.0e-3, high=1.0e4),
+}
 NODE_SPECS = [
     ParamSpec('mode', 'lockstep', 'lockstep: wait for the command answering each state; '
               'realtime: wall-clock paced, latest command held', choices=MODES),
@@ -78,8 +88,6 @@ NODE_SPECS = [
     ParamSpec('realtime_max_hold_steps', 0, 'realtime: hold a command at most this many control '
               'periods past its stamp, then apply the fallback (0 = until command_timeout)',
               low=0, high=10 ** 9),
-    ParamSpec('fallback_damping', 5.0, 'joint damping of damped_hold [N m s/rad]',
-              low=0.0, high=1.0e3),
     ParamSpec('duration', 0.0, 'simulated time after which the node exits 0 [s]; 0 = forever',
               low=0.0, high=1.0e7),
     ParamSpec('real_time_factor', 1.0, 'realtime mode: simulated seconds per wall second',
@@ -109,4 +117,5 @@ NODE_SPECS = [
 ]
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
-ALL_SPECS = SIM_SPECS + PAD_SPECS + NODE_SPECS
+FALLBACK_SPECS = specs_for_dataclass(FallbackParams, FALLBACK_TABLE)
+ALL_SPECS = SIM_SPECS + PAD_SPECS + FALLBACK_SPECS + NODE_SPECS
