@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.bootstrapped
 PKGS := src/biped_model src/biped_common src/biped_sim src/biped_gait_phase src/biped_impedance_controller \
-        src/biped_bringup
+        src/biped_bag src/biped_analysis src/biped_bringup
 DURATION ?= 12
 
 .PHONY: venv walk walk-all test bench clean

@@ -4,7 +4,7 @@ and off, and the per-tick breakdown (physics / detector / controller / DDS hops)
     .venv/bin/python benchmarks/bench_pipeline.py [--duration 8] [--breakdown-duration 4]
         [--only processes,composed] [--json out.json]
 
-Every configuration is one ``biped-walk``-equivalent run (``biped_bringup.pipeline_bench``:
+Every configuration is one ``biped-walk``-equivalent run (``pipeline_bench``:
 the same Walk class, lockstep, own DDS domain), flat ground, impedance controller, run one after
 the other so that the ratios come from one session. Reported per run: ``rtf`` = simulated s /
 wall s of the simulator process (start-up included), ``steady_rtf`` = between the simulator's
@@ -43,7 +43,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from biped_bringup.pipeline_bench import RCLPY_MESSAGES, run_walk
+from pipeline_bench import RCLPY_MESSAGES, run_walk
 from biped_bringup.walk import (
     LOOP_QOS_CHOICES, PLACEMENTS, RECORD_QOS_CHOICES, WalkError, check_cpu_latency,
 )

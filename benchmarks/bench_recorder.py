@@ -31,11 +31,12 @@ import numpy as np
 import rclpy
 from rclpy.context import Context
 
-from biped_bringup import bagio
-from biped_bringup.traffic import TrafficNode
+from biped_bag import bagio
 from biped_common.dds import allocate_domain_id, isolated_env
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / 'tests'))   # the 1 kHz test publisher is test support
+from traffic import TrafficNode  # noqa: E402
 
 
 def bench_write_path(n: int = 50_000) -> float:
@@ -69,7 +70,7 @@ def bench_live(ctx: Context, env: dict[str, str], executor: str, ticks: int, rat
     node = TrafficNode(context=ctx, full=True, name=f'bench_{tag}', depth=depth)
     bag, stats = tmp / tag, tmp / f'{tag}.json'
     cpu0 = _children_cpu()
-    proc = subprocess.Popen([sys.executable, '-m', 'biped_bringup.recorder', '--output',
+    proc = subprocess.Popen([sys.executable, '-m', 'biped_bag.recorder', '--output',
                              str(bag), '--stats', str(stats), '--executor', executor],
                             env=env, stderr=subprocess.DEVNULL)
     try:
@@ -115,7 +116,7 @@ def bench_publish_cost(ctx: Context, env: dict[str, str], ticks: int, tmp: Path
     without = per_tick(alone)
     alone.destroy_node()
     node = TrafficNode(context=ctx, full=True, name='bench_with')
-    proc = subprocess.Popen([sys.executable, '-m', 'biped_bringup.recorder', '--output',
+    proc = subprocess.Popen([sys.executable, '-m', 'biped_bag.recorder', '--output',
                              str(tmp / 'cost')], env=env, stderr=subprocess.DEVNULL)
     try:
         assert node.wait_for_subscribers(20.0)

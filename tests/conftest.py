@@ -21,6 +21,19 @@ os.environ.update(isolated_env(_SESSION_DOMAIN))
 use_fastdds_profiles()
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line('markers', 'unit: pure, in-process test (tests/unit/)')
+    config.addinivalue_line('markers', 'system: starts processes over DDS (tests/system/)')
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark each test by its folder, so that ``-m unit`` / ``-m system`` select the kinds."""
+    for item in items:
+        kind = Path(str(item.fspath)).parent.name
+        if kind in ('unit', 'system'):
+            item.add_marker(getattr(pytest.mark, kind))
+
+
 @pytest.fixture
 def ros_domain() -> int:
     """A fresh domain id for one test's processes (released when the test session ends)."""

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 import yaml
 
-from biped_bringup import analyze, bagio
+from biped_analysis import analyze
+from biped_bag import bagio
 from biped_common import topics
 from biped_model.params import JOINT_NAMES
 
@@ -49,7 +50,7 @@ def _contacts(ns: int, names: list[str] | None = None) -> object:
 
 
 def _odom(ns: int) -> object:
-    from biped_bringup.plot import default_message
+    from biped_analysis.plot import default_message
     msg = default_message(TS, 'nav_msgs/msg/Odometry')
     msg.header = _header(ns)
     msg.pose.pose.position.x = 0.1 * ns * 1e-9
@@ -163,7 +164,7 @@ def test_bad_run_yaml_is_one_line_naming_the_key(tmp_path, capsys, run_yaml, wor
     ({'t_strike': 'abc'}, '/heel_strike'),
 ], ids=['binary-run-yaml', 'hip-abc', 'no-names', 'strike-abc'])
 def test_plot_reports_the_same_defects_and_writes_nothing(tmp_path, capsys, defect, word):
-    from biped_bringup import plot
+    from biped_analysis import plot
     bag = write_bag(tmp_path / 'bad', **defect)
     out = tmp_path / 'figs'
     assert plot.main([str(bag), '--out', str(out)]) == 1
@@ -198,7 +199,7 @@ def test_fall_is_judged_by_the_hip_height_above_the_run_s_ground(tmp_path):
     assert flat['fallen'] is False
     assert high['fallen'] is True and high['fall_time_s'] == pytest.approx(0.01)
     # biped-plot marks the same fall (one rule: analyze.fall_time)
-    from biped_bringup.plot import load_run
+    from biped_analysis.plot import load_run
     assert load_run(tmp_path / 'flat', warn=lambda _m: None).fall_time_s is None
     assert load_run(tmp_path / 'raised', warn=lambda _m: None).fall_time_s == \
         pytest.approx(0.01)

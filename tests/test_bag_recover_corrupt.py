@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from biped_bringup import bag_recover, bagio
+from biped_bag import bag_recover, bagio
 from test_bagio import joint_state, write_bag
 
 
@@ -255,7 +255,7 @@ def test_recover_cli_never_prints_a_traceback_for_a_corrupt_schema(tmp_path):
     mcap = bag / 'b.mcap'
     _zero_crcs(mcap)
     mcap.write_bytes(mcap.read_bytes().replace(b'uint32 nanosec', b'\xff' * 14, 1))
-    res = subprocess.run([sys.executable, '-m', 'biped_bringup.bag_recover', str(bag)],
+    res = subprocess.run([sys.executable, '-m', 'biped_bag.bag_recover', str(bag)],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 1
     assert _one_line(res.stderr).startswith('biped-bag-recover: error: ')

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from biped_bringup import bag_recover, bagio
+from biped_bag import bag_recover, bagio
 
 TS = bagio.jazzy_typestore()
 Time = TS.types['builtin_interfaces/msg/Time']
@@ -55,7 +55,7 @@ def write_bag(path: Path, ticks: int, *, chunk_bytes: int = bagio.ROSBAGS_MAX_CH
 
 
 def test_pure_modules_never_import_rclpy():
-    code = ('import sys; import biped_bringup.bagio, biped_bringup.bag_recover; '
+    code = ('import sys; import biped_bag.bagio, biped_bag.bag_recover; '
             'sys.exit(1 if "rclpy" in sys.modules else 0)')
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 

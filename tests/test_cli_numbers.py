@@ -8,8 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from biped_bringup import player, plot, recorder, sweep, walk
-from biped_bringup.cli import cpu_list, finite_float
+from biped_bag import player, recorder
+from biped_analysis import plot
+from biped_bringup import sweep, walk
+from biped_common.cli import cpu_list, finite_float
 
 REPO = Path(__file__).resolve().parent.parent
 BAG = str(REPO / 'bags' / 'reference' / 'flat_impedance')

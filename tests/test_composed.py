@@ -21,9 +21,12 @@ import pytest
 import yaml
 
 from biped_bringup.composed import NODE_ORDER, parse_nodes
-from biped_bringup.pipeline_bench import RCLPY_MESSAGES
 from ros_helpers import patient_sets
 from test_determinism import bag_records, differences
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / 'benchmarks'
+sys.path.insert(0, str(BENCHMARKS))   # pipeline_bench: the benchmarks' walk driver
+from pipeline_bench import RCLPY_MESSAGES  # noqa: E402
 
 VENV_BIN = Path(sys.executable).parent
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
@@ -103,7 +106,7 @@ def test_composed_run_records_the_same_messages_as_three_processes(tmp_path):
     commands = {
         'processes': [str(VENV_BIN / 'biped-walk'), *common, '--bag', str(tmp_path / 'processes'),
                       '--json'],
-        **{name: [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'walk', '--layout',
+        **{name: [sys.executable, str(BENCHMARKS / 'pipeline_bench.py'), 'walk', '--layout',
                   'composed', '--', *common, *sets, '--bag', str(tmp_path / name)]
            for name, sets in (('composed', []), ('composed_rclpy', RCLPY_MESSAGES),
                               ('composed_dds', ['--no-intra-process']))},

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pytest
 
-from biped_bringup.bagio import jazzy_typestore, read_raw
+from biped_bag.bagio import jazzy_typestore, read_raw
 from biped_common import topics
 from ros_helpers import patient_sets
 

@@ -228,7 +228,7 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert status['command_lost'] == 'false'
     # What the probe heard, completed from the bag: on a loaded 2-core machine a reader in the
     # test process may fall behind and lose samples that the recorder kept (and vice versa)
-    from biped_bringup.bagio import open_bag, read_messages
+    from biped_bag.bagio import open_bag, read_messages
     by = {stamp_ns(m): m for m in states}
     cmd = {stamp_ns(m): np.array(m.effort) for m in commands}
     for topic, _, m in read_messages(sysm.bag, [topics.JOINT_STATES, topics.JOINT_COMMANDS]):

@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from biped_bringup.markers import (MarkerParams, StatePairer, foot_point_heights,
-                                   robot_markers)
+from biped_analysis.markers import (MarkerParams, StatePairer, foot_point_heights,
+                                    robot_markers)
 from biped_model.dynamics import BipedModel
 from biped_model.kinematics import leg_inverse_kinematics
 from biped_model.params import RobotParams
@@ -140,7 +140,7 @@ def test_spec_to_marker_fills_the_message():
     from std_msgs.msg import Header
     from visualization_msgs.msg import Marker
 
-    from biped_bringup.markers_node import spec_to_marker
+    from biped_analysis.markers_node import spec_to_marker
     pts = BipedModel().joint_positions(_q())
     specs = robot_markers(pts, [50.0, 0.0, 0.0, 0.0], [0.003, 0.0, 0.0, 0.0])
     header = Header(frame_id='odom')

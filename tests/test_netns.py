@@ -88,7 +88,7 @@ def _run(env: dict[str, str], tmp: Path, prefix: dict | None = None) -> Path:
 
 
 def _by_stamp(bag: Path, topic: str) -> dict[int, tuple]:
-    from biped_bringup.bagio import read_messages
+    from biped_bag.bagio import read_messages
     out = {}
     for _, t, m in read_messages(bag, [topic]):
         out[t] = tuple(np.concatenate([m.position, m.velocity, m.effort]).tolist())

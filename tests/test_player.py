@@ -19,10 +19,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biped_bringup import bagio
+from biped_bag import bagio
 from test_bagio import RELIABLE, joint_state, write_bag
 
-PLAY = [sys.executable, '-m', 'biped_bringup.player']
+PLAY = [sys.executable, '-m', 'biped_bag.player']
 DT_NS = 1_000_000
 
 

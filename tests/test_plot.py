@@ -21,9 +21,9 @@ from PIL import Image
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from biped_bringup import bagio
-from biped_bringup import figures as F
-from biped_bringup import plot
+from biped_bag import bagio
+from biped_analysis import figures as F
+from biped_analysis import plot
 from biped_common import topics
 from biped_common.conversions import fill_joint_state, fill_odom, set_stamp
 from biped_model.kinematics import leg_inverse_kinematics
@@ -261,7 +261,7 @@ def test_compare_writes_one_png_with_both_runs(flat_bag, tmp_path):
 
 
 def test_animation_is_a_small_gif(flat_run, tmp_path):
-    from biped_bringup.animate import frame_indices, write_gif
+    from biped_analysis.animate import frame_indices, write_gif
     idx = frame_indices(flat_run.t, fps=10.0)
     assert len(idx) == 17 and idx[0] == 0 and idx[-1] == len(flat_run.t) - 1
     path = tmp_path / 'walk.gif'
@@ -320,8 +320,8 @@ def test_run_without_strikes_still_plots_heights(tmp_path):
 
 
 def test_plotting_modules_do_not_import_rclpy_or_pyplot():
-    code = ('import sys; import biped_bringup.plot, biped_bringup.figures, '
-            'biped_bringup.animate, biped_bringup.markers; '
+    code = ('import sys; import biped_analysis.plot, biped_analysis.figures, '
+            'biped_analysis.animate, biped_analysis.markers; '
             'bad = [m for m in ("rclpy", "matplotlib.pyplot") if m in sys.modules]; '
             'print(bad); sys.exit(1 if bad else 0)')
     res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
@@ -373,7 +373,7 @@ def test_gif_rates_out_of_range_are_usage_errors_before_any_png(flat_bag, tmp_pa
 
 
 def test_frame_count_is_bounded_whatever_the_rates():
-    from biped_bringup.animate import frame_indices
+    from biped_analysis.animate import frame_indices
     t = np.linspace(0.0, 10.0, 5001)
     for fps, speed in ((1e300, 1.0), (20.0, 1e-300), (1e-300, 1e-300)):
         idx = frame_indices(t, fps, speed)   # used to raise "Maximum allowed size exceeded"

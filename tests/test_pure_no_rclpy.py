@@ -1,4 +1,8 @@
-"""Pure modules must not import rclpy (each checked in a fresh interpreter)."""
+"""Pure modules must not import rclpy (each checked in a fresh interpreter).
+
+Every package is covered. Only the nodes (``*_node.py``), the rclpy adapters (``*_ros.py``) and
+the ROS executables listed in :data:`ROS_TOOLS` may import it.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-EXCLUDED_PACKAGES = {'biped_bringup'}
+#: executables that are ROS processes themselves (a recorder, a player, the composed system)
+ROS_TOOLS = {'biped_bag.recorder', 'biped_bag.player', 'biped_bringup.composed'}
 
 
 def pure_modules() -> list[str]:
@@ -17,7 +22,7 @@ def pure_modules() -> list[str]:
     for path in sorted(REPO.glob('src/*/*/**/*.py')):
         pkg_dir = path.relative_to(REPO / 'src').parts[0]
         rel = path.relative_to(REPO / 'src' / pkg_dir)
-        if pkg_dir in EXCLUDED_PACKAGES or rel.parts[0] != pkg_dir or 'egg-info' in str(rel):
+        if rel.parts[0] != pkg_dir or 'egg-info' in str(rel):
             continue
         if path.name.endswith(('_node.py', '_ros.py')):   # the nodes and their rclpy helpers
             continue
@@ -26,14 +31,17 @@ def pure_modules() -> list[str]:
         parts = list(rel.with_suffix('').parts)
         if parts[-1] == '__init__':
             parts = parts[:-1]
-        names.append('.'.join(parts))
+        if '.'.join(parts) not in ROS_TOOLS:
+            names.append('.'.join(parts))
     return names
 
 
 def test_there_are_pure_modules():
     mods = pure_modules()
     for expected in ('biped_model.dynamics', 'biped_sim.simulator', 'biped_sim.contact',
-                     'biped_sim.ground', 'biped_sim.integrator', 'biped_model.urdf'):
+                     'biped_sim.ground', 'biped_sim.integrator', 'biped_model.urdf',
+                     'biped_bag.bagio', 'biped_analysis.analyze', 'biped_bringup.walk',
+                     'biped_bringup.sweep', 'biped_bringup.core_loop'):
         assert expected in mods
 
 

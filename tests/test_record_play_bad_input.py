@@ -15,7 +15,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
-from biped_bringup import bagio, cli, recorder
+from biped_bag import bagio, recorder
+from biped_common import cli
 from biped_common import main_ros
 
 SYSTEM = [sys.executable, '-m', 'biped_bringup.composed']

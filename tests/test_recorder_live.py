@@ -17,13 +17,13 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
 from rosgraph_msgs.msg import Clock
 
-from biped_bringup import bagio
-from biped_bringup.traffic import JOINTS, TrafficNode, expected_position, stamp_of
+from biped_bag import bagio
+from traffic import JOINTS, TrafficNode, expected_position, stamp_of
 from biped_common.dds import allocate_domain_id, isolated_env, release_domain_id
 
 TICKS = 2000       # 2 s at 1 kHz, 5 messages per tick
 DT_NS = 1_000_000
-RECORD = [sys.executable, '-m', 'biped_bringup.recorder']
+RECORD = [sys.executable, '-m', 'biped_bag.recorder']
 
 
 def _stop(proc: subprocess.Popen, sig: int = signal.SIGTERM, timeout: float = 20.0) -> None:
@@ -243,7 +243,7 @@ def test_sigkill_then_recover_keeps_all_but_the_tail(ros, tmp_path):
     assert not (bag / 'metadata.yaml').exists()
     with pytest.raises(bagio.BagError, match='biped-bag-recover'):
         bagio.open_bag(bag)
-    res = subprocess.run([sys.executable, '-m', 'biped_bringup.bag_recover', str(bag)],
+    res = subprocess.run([sys.executable, '-m', 'biped_bag.bag_recover', str(bag)],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     stamps = [t for topic, t, _ in bagio.read_messages(bag, ['/joint_states'])]

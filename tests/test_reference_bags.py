@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-from biped_bringup.analyze import analyze_bag
-from biped_bringup.bagio import open_bag, read_messages
+from biped_analysis.analyze import analyze_bag
+from biped_bag.bagio import open_bag, read_messages
 from biped_common import topics
 from biped_common.conversions import (
     foot_loads, gait_phase_from_msg, joint_state_arrays, odom_planar, stamp_to_ns, wrench_planar,

@@ -1,8 +1,8 @@
-"""Samples the recorder never got, from publication sequence numbers (biped_bringup.seq_gaps)."""
+"""Samples the recorder never got, from publication sequence numbers (biped_bag.seq_gaps)."""
 
 from __future__ import annotations
 
-from biped_bringup.seq_gaps import SequenceGaps
+from biped_bag.seq_gaps import SequenceGaps
 
 
 def feed(gaps: SequenceGaps, topic: str, seqs: list[int | None], single: bool = True) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from biped_bringup import sweep
-from biped_bringup.bagio import read_messages
+from biped_bag.bagio import read_messages
 from biped_bringup.sweep import Cell, default_step_x, grid, walk_argv
 from biped_common import topics
 from biped_common.conversions import foot_contact_arrays, stamp_to_ns

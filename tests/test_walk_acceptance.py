@@ -91,7 +91,7 @@ def test_recorder_lost_nothing_of_the_whole_system(runs, name):
     those copies are publications too, so the bag holds each stamp once, and stamp 0 possibly
     more often.
     """
-    from biped_bringup.bagio import read_messages
+    from biped_bag.bagio import read_messages
     run = runs[name]['_run']
     rec = run['recorder']
     assert rec['lost_reported_by_dds'] == {} and rec['missed_by_sequence'] == {}

@@ -8,7 +8,7 @@ import time
 import pytest
 from rclpy.qos import ReliabilityPolicy
 
-from biped_bringup.recorder import RELIABILITY_CHOICES as RECORDER_RELIABILITY
+from biped_bag.recorder import RELIABILITY_CHOICES as RECORDER_RELIABILITY
 from biped_bringup.walk import (
     LOOP_NODES, LOOP_QOS_CHOICES, RECORD_QOS, build_parser, lost_warning, main, record_qos,
     recorder_missed, walk_params,

@@ -3,7 +3,7 @@
 <package format="3">
   <name>biped_bringup</name>
   <version>0.1.0</version>
-  <description>Bringup: walk launcher, MCAP recorder and player, analysis and figures.</description>
+  <description>Bringup: biped-walk, biped-sweep, the composed system, scenarios, launch file.</description>
   <maintainer email="maintainers@biped-impedance.invalid">biped_impedance maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,8 @@
   <exec_depend>biped_sim</exec_depend>
   <exec_depend>biped_gait_phase</exec_depend>
   <exec_depend>biped_impedance_controller</exec_depend>
+  <exec_depend>biped_bag</exec_depend>
+  <exec_depend>biped_analysis</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
@@ -32,11 +34,6 @@
   <!-- and robot_state_publisher:=true the URDF's TF -->
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rosbag2_storage_mcap</exec_depend>
-  <!-- biped-bag-recover reads the chunks itself -->
-  <exec_depend>python3-lz4</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <!-- rosbags, mcap and mcap-ros2-support have no rosdep keys: pip install them on a ROS
-       install (README, "On a ROS 2 Jazzy install"); the venv gets them from requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -23,18 +23,11 @@ setup(
     zip_safe=True,
     maintainer='biped_impedance maintainers',
     maintainer_email='maintainers@biped-impedance.invalid',
-    description=("Bringup: walk launcher, MCAP recorder and player, analysis a"
-                 "nd figures."),
+    description="Bringup: biped-walk, biped-sweep, the composed system, scenarios, launch file.",
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'biped-walk = biped_bringup.walk:main',
-            'biped-analyze = biped_bringup.analyze:main',
-            'biped-record = biped_bringup.recorder:main',
-            'biped-play = biped_bringup.player:main',
-            'biped-bag-recover = biped_bringup.bag_recover:main',
-            'biped-plot = biped_bringup.plot:main',
-            'biped_markers_node = biped_bringup.markers_node:main',
             'biped-system = biped_bringup.composed:main',
             'biped-sweep = biped_bringup.sweep:main',
         ],

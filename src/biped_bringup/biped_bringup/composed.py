@@ -38,7 +38,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from biped_bringup.cli import description, topic_name
+from biped_common.cli import description, topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import (argv_without_ros_args, create_node, exit_on_bad_parameter,
@@ -98,7 +98,7 @@ def recorder_args(ns: argparse.Namespace) -> argparse.Namespace | None:
         return None
     if ns.record.exists():
         raise ValueError(f'--record {ns.record}: exists already, refusing to overwrite it')
-    from biped_bringup.recorder import build_parser as recorder_parser, check_args
+    from biped_bag.recorder import build_parser as recorder_parser, check_args
     argv = ['--output', str(ns.record)]
     argv += ['--topics', *ns.record_topics] if ns.record_topics else []
     argv += ['--stats', str(ns.record_stats)] if ns.record_stats else []
@@ -181,8 +181,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
         for factory in factories:
             nodes.append(create_node(factory, bad_parameter))
         if record is not None:
-            from biped_bringup.bagio import BagError
-            from biped_bringup.recorder import Recorder, drain as drain_recorder
+            from biped_bag.bagio import BagError
+            from biped_bag.recorder import Recorder, drain as drain_recorder
             # after the other nodes, so that it finds their publishers; before connect(), so
             # that it takes what they published while being created
             try:

@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from biped_bringup.cli import description, dir_location_error, finite_float
+from biped_common.cli import description, dir_location_error, finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
 from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams

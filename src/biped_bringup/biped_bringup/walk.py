@@ -29,15 +29,15 @@ from typing import Any, Iterable, NoReturn
 
 import yaml
 
-from biped_bringup.cli import (
-    EXIT_BROKEN_PIPE, cpu_list, description, dir_location_error, finite_float, print_stdout,
+from biped_common.cli import (
+    EXIT_BAD_PARAMETER, EXIT_BROKEN_PIPE, cpu_list, description, dir_location_error, finite_float,
+    print_stdout,
 )
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
 from biped_common import topics
 from biped_common.cpu_latency import CpuLatencyError, CpuLatencyRequest
 from biped_common.dds import allocate_domain_id, isolated_env
-from biped_common.params_ros import EXIT_BAD_PARAMETER
 from biped_impedance_controller.controller import MODES
 from biped_sim.simulator import SimParams
 
@@ -751,8 +751,8 @@ def _run(args: argparse.Namespace) -> int:
         else:
             print(f'biped-walk: done in {walk.wall_s:.1f} s wall (not recorded)')
         return 0
-    from biped_bringup.analyze import analyze_bag, format_table
-    from biped_bringup.bagio import BagError
+    from biped_analysis.analyze import analyze_bag, format_table
+    from biped_bag.bagio import BagError
     try:
         metrics = analyze_bag(walk.bag)
     except BagError as exc:

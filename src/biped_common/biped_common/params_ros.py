@@ -32,8 +32,8 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-#: exit code of a node started with invalid parameters (docs/interfaces.md)
-EXIT_BAD_PARAMETER = 2
+from biped_common.cli import EXIT_BAD_PARAMETER  # noqa: F401  (re-exported for the nodes)
+
 _BIG = 1.0e300
 
 

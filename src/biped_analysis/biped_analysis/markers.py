@@ -27,7 +27,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from biped_bringup.figures import POINTS, ground_polyline
+from biped_analysis.figures import POINTS, ground_polyline
 
 Point3 = tuple[float, float, float]
 RGBA = tuple[float, float, float, float]
@@ -183,7 +183,7 @@ def robot_markers(points: Mapping[str, Sequence[float]], force_n: Sequence[float
 def foot_point_heights(points: Mapping[str, Sequence[float]],
                        ground_steps: Sequence[tuple[float, float]] = ()) -> np.ndarray:
     """Height [m] of l_heel, l_toe, r_heel, r_toe (rigid sole) above the ground below them."""
-    from biped_bringup.figures import ground_height
+    from biped_analysis.figures import ground_height
     xz = np.array([points[name] for name in POINTS], dtype=float)
     return xz[:, 1] - ground_height(ground_steps, xz[:, 0])
 

@@ -37,14 +37,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from biped_bringup.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
-                                   content_error, fall_time, ground_steps_of_run,
-                                   load_run_info, run_params)
-from biped_bringup.bagio import BagError, open_bag, read_messages
-from biped_bringup.cli import description, finite_float
-from biped_bringup.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
-                                   figure_impact, figure_strike_forces, figure_uneven_walk,
-                                   phase_code, save_figure)
+from biped_analysis.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
+                                    content_error, fall_time, ground_steps_of_run,
+                                    load_run_info, run_params)
+from biped_bag.bagio import BagError, open_bag, read_messages
+from biped_common.cli import description, finite_float
+from biped_analysis.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
+                                    figure_impact, figure_strike_forces, figure_uneven_walk,
+                                    phase_code, save_figure)
 from biped_common import topics
 from biped_common.conversions import (foot_contact_arrays, gait_phase_from_msg,
                                       joint_state_arrays, odom_planar, stamp_to_ns)
@@ -191,8 +191,8 @@ def write_markers_bag(run: RunSeries, path: Path, every: int = 20) -> int:
     """Write /robot_markers and /foot_heights of every ``every``-th state of ``run`` into a new
     rosbag2 MCAP bag at ``path`` (what biped_markers_node publishes live); return the number of
     MarkerArrays."""
-    from biped_bringup.bagio import BagWriter, jazzy_typestore, make_qos
-    from biped_bringup.markers import MarkerParams, foot_point_heights, robot_markers
+    from biped_bag.bagio import BagWriter, jazzy_typestore, make_qos
+    from biped_analysis.markers import MarkerParams, foot_point_heights, robot_markers
     ts = jazzy_typestore()
     params = MarkerParams(publish_every=every,
                           ground_step_x=tuple(x for x, _ in run.ground_steps),
@@ -344,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
         for path in write_figures(run, out, args.strike, warn):
             print(path)
         if args.animate:
-            from biped_bringup.animate import write_gif
+            from biped_analysis.animate import write_gif
             path = out / 'walk.gif'
             write_gif(run, path, fps=args.fps, speed=args.speed)
             print(path)

@@ -17,7 +17,7 @@ Metrics (SI units)::
 
 The weight-acceptance window of a strike runs from the strike to the moment the gait-phase node
 reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
-bag; the planned trajectory is rebuilt from the scenario recorded in ``run.yaml``.
+bag; the planned trajectory is rebuilt from the gait parameters recorded in ``run.yaml``.
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from biped_bringup.bagio import BagError, BagInfo, open_bag, read_messages
-from biped_bringup.cli import EXIT_BROKEN_PIPE, description, print_stdout
-from biped_bringup.figures import ground_height
+from biped_bag.bagio import BagError, BagInfo, open_bag, read_messages
+from biped_common.cli import EXIT_BROKEN_PIPE, description, print_stdout
+from biped_analysis.figures import ground_height
 from biped_common import topics
 from biped_common.conversions import (
     foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
@@ -167,22 +167,13 @@ def run_params(info: dict[str, Any], node: str) -> dict[str, Any]:
 def ground_steps_of_run(info: dict[str, Any]) -> tuple[tuple[float, float], ...]:
     """Ground steps ``((x_start, height), ...)`` [m] the simulator of the run used.
 
-    The simulator's own parameters in ``run.yaml`` win (they are what it simulated); without
-    them the named scenario's profile is used; with neither the ground is flat.
+    They are the simulator's own parameters in ``run.yaml`` (what it simulated); without them
+    the ground is flat.
     """
     sim = run_params(info, 'biped_sim')
     xs, zs = sim.get('ground_step_x'), sim.get('ground_step_height')
     if xs and zs and len(xs) == len(zs):
         return tuple((float(x), float(z)) for x, z in zip(xs, zs))
-    if xs == [] and zs == []:
-        return ()
-    name = info.get('scenario')
-    if name:
-        from biped_bringup.scenarios import get_scenario
-        try:
-            return tuple(get_scenario(str(name)).ground.steps)
-        except ValueError:
-            pass
     return ()
 
 
@@ -336,17 +327,12 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
                   until: float | None) -> float | None:
     """RMS hip distance from the planned hip trajectory (x from the plan, z the hip height),
     up to the fall if there is one."""
-    if not len(series['odom_t']) or not info.get('scenario'):
+    gait_values = run_params(info, 'biped_impedance_controller').get('gait')
+    if not len(series['odom_t']) or not gait_values:   # no plan to compare with
         return None
-    from biped_bringup.scenarios import get_scenario
     from biped_impedance_controller.gait import GaitParams, GaitPlan
     from biped_model.dynamics import BipedModel
-    try:
-        scenario = get_scenario(info['scenario'])
-    except ValueError:  # a scenario of another version: no plan to compare with
-        return None
-    gait_values = run_params(info, 'biped_impedance_controller').get('gait')
-    gait = GaitParams(**gait_values) if gait_values else scenario.gait  # checked on loading
+    gait = GaitParams(**gait_values)  # checked on loading
     plan = GaitPlan(gait, BipedModel())
     keep = series['odom_t'] <= (until if until is not None else np.inf)
     t = series['odom_t'][keep]

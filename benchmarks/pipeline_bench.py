@@ -32,7 +32,7 @@ timeline shows which input came last.
 Used by ``benchmarks/bench_pipeline.py`` through the ``node`` sub-command, which runs one node
 executable (or the composed system) instrumented and writes the marks as JSON at exit::
 
-    python -m biped_bringup.pipeline_bench node sim --probe-out sim.json --ros-args ...
+    python -m pipeline_bench node sim --probe-out sim.json --ros-args ...
 
 The nodes' message path is their own parameter ``fast_cdr`` (default true: raw subscriptions and
 CDR bytes, :mod:`biped_common.fastcdr`); :data:`RCLPY_MESSAGES` are the ``biped-walk`` options
@@ -247,7 +247,7 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
                                           record=record)
                 key_run = 'composed'
             if probe_dir is not None:
-                node_argv = [sys.executable, '-m', 'biped_bringup.pipeline_bench', 'node',
+                node_argv = [sys.executable, '-m', 'pipeline_bench', 'node',
                              key_run, '--probe-out', str(Path(probe_dir) / f'{key}.json'),
                              *node_argv[1:]]
             return super()._start(key, node_argv)
@@ -328,7 +328,7 @@ def _node_main(key: str) -> Callable[[list[str]], int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m biped_bringup.pipeline_bench node KEY --probe-out FILE [node args...]``."""
+    """``python -m pipeline_bench node KEY --probe-out FILE [node args...]``."""
     argv = list(sys.argv[1:] if argv is None else argv)
     p = argparse.ArgumentParser(prog='pipeline_bench')
     sub = p.add_subparsers(dest='cmd', required=True)

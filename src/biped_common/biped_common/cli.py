@@ -11,6 +11,8 @@ import tempfile
 from pathlib import Path
 
 
+#: exit code of a tool or node given invalid parameters (docs/interfaces.md)
+EXIT_BAD_PARAMETER = 2
 EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, what a C tool killed by the closed pipe returns
 
 

@@ -1,6 +1,6 @@
 """The paper's figures (Section 4, Figs. 3-6) drawn from arrays: no bag reading, no ROS.
 
-:class:`RunSeries` holds one recorded walk as plain arrays (``biped_bringup.plot`` fills it from a
+:class:`RunSeries` holds one recorded walk as plain arrays (``biped_analysis.plot`` fills it from a
 bag); every ``figure_*`` function turns it into a :class:`matplotlib.figure.Figure` built without
 pyplot, so nothing here needs a display (the Agg canvas renders it on ``savefig``).
 

@@ -1,6 +1,6 @@
 """Marker node: /joint_states + /ground_truth/odom + /foot_contacts -> /robot_markers.
 
-A thin shell around :mod:`biped_bringup.markers`: the three inputs of one simulator step are
+A thin shell around :mod:`biped_analysis.markers`: the three inputs of one simulator step are
 paired by header stamp, every ``publish_every``-th state becomes a visualization_msgs/MarkerArray
 in frame ``odom`` stamped with the state's stamp (links, feet, pad-force arrows, ground), so
 Foxglove and RViz show the robot live or while a bag is replayed (``biped-play``). It also
@@ -26,8 +26,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from biped_bringup.markers import (MarkerParams, MarkerSpec, StatePairer, foot_point_heights,
-                                   robot_markers)
+from biped_analysis.markers import (MarkerParams, MarkerSpec, StatePairer, foot_point_heights,
+                                    robot_markers)
 from biped_common import topics
 from biped_common.conversions import (STATE_LIMITS, MessageError, checked_stamp_ns,
                                       checked_values, fill_joint_state, foot_contact_arrays,
@@ -86,7 +86,7 @@ def spec_to_marker(spec: MarkerSpec, header: Any) -> Marker:
 
 
 class MarkersNode(Node):
-    """ROS shell of :func:`biped_bringup.markers.robot_markers`."""
+    """ROS shell of :func:`biped_analysis.markers.robot_markers`."""
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)

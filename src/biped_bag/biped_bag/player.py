@@ -23,7 +23,7 @@ from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
-from .cli import MAX_WAIT_S, QOS_DEPTH_MAX, description, finite_float, range_error
+from biped_common.cli import MAX_WAIT_S, QOS_DEPTH_MAX, description, finite_float, range_error
 
 CLOCK = '/clock'
 

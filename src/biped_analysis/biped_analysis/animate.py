@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.figure import Figure
 
-from biped_bringup.figures import LEG_COLORS, POINTS, RunSeries, ground_polyline
+from biped_analysis.figures import LEG_COLORS, POINTS, RunSeries, ground_polyline
 
 #: arrow length per newton of pad force [m/N] (the standing load of ~80 N per point -> 4 cm)
 DEFAULT_FORCE_SCALE_M_PER_N = 0.0005

@@ -592,11 +592,11 @@ def _find_mcap(bag: Path) -> Path:
 def check_bag(bag: Path | str) -> BagInfo | None:
     """The summary of ``bag`` if it is intact, None if it needs recovery.
 
-    Intact is more than :func:`~biped_bringup.bagio.open_bag` checks (metadata, magic, footer,
+    Intact is more than :func:`~biped_bag.bagio.open_bag` checks (metadata, magic, footer,
     summary): every chunk of every storage file must check out as in :func:`scan_mcap`, with
     nothing skipped or appended and as many messages as the metadata counts, and reading the
     bag the way the tools do (rosbags, through the summary's chunk index) must give them all.
-    A chunk without CRC (rosbags writes none; :class:`~biped_bringup.bagio.BagWriter` does)
+    A chunk without CRC (rosbags writes none; :class:`~biped_bag.bagio.BagWriter` does)
     whose damaged bytes still decompress and deserialize cannot be told from an intact one.
 
     Raises

@@ -1,6 +1,6 @@
 """``biped-record``: record the system's topics to a rosbag2 MCAP bag (sim-time stamps).
 
-Thin rclpy node over :mod:`biped_bringup.bagio`: it discovers topics (polling the graph, so
+Thin rclpy node over :mod:`biped_bag.bagio`: it discovers topics (polling the graph, so
 topics that appear later are recorded too), subscribes to each with ``raw=True`` and writes the
 serialized bytes unchanged. Log time of a message = its ``header.stamp`` if the type starts with
 a ``std_msgs/Header``, the clock value for ``rosgraph_msgs/Clock``, else the latest ``/clock``.
@@ -46,7 +46,7 @@ from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
-from .cli import (
+from biped_common.cli import (
     MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, description, dir_location_error,
     file_location_error, finite_float, range_error, regex, topic_name,
 )

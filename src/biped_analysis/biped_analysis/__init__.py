@@ -1,0 +1,1 @@
+"""Analysis of recorded walks: metrics, the paper's figures, animation, RViz markers."""

@@ -1,0 +1,33 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>biped_analysis</name>
+  <version>0.1.0</version>
+  <description>Analysis of recorded walks: strike metrics, the paper's figures, animation, RViz markers node.</description>
+  <maintainer email="maintainers@biped-impedance.invalid">biped_impedance maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>biped_model</exec_depend>
+  <exec_depend>biped_common</exec_depend>
+  <exec_depend>biped_bag</exec_depend>
+  <exec_depend>biped_sim</exec_depend>
+  <exec_depend>biped_gait_phase</exec_depend>
+  <exec_depend>biped_impedance_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

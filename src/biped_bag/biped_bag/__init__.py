@@ -1,0 +1,1 @@
+"""Bags: the MCAP recorder and player, bag I/O (rosbag2 layout), recovery, sequence gaps."""
