@@ -1,34 +1,43 @@
 """The packages form layers: each imports only the packages below it, so there is no cycle.
 
-Read from the source (every ``import`` and ``from ... import`` of every module, also the ones
-inside functions), not from what happens to be imported at run time.
+The layers are the arrows of ``docs/diagrams/packages.dot`` (the picture in the docs): a package
+may import the packages its arrows reach, directly or through other packages. Every ``import``
+and ``from ... import`` of every module is read from the source, also the ones inside functions.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
 
-SRC = Path(__file__).resolve().parents[2] / 'src'
-
-#: package -> the project packages it may import (besides itself)
-ALLOWED: dict[str, set[str]] = {
-    'biped_model': set(),
-    'biped_common': {'biped_model'},
-    'biped_sim': {'biped_model', 'biped_common'},
-    'biped_gait_phase': {'biped_model', 'biped_common'},
-    'biped_impedance_controller': {'biped_model', 'biped_common'},
-    'biped_bag': {'biped_common'},
-    'biped_analysis': {'biped_model', 'biped_common', 'biped_sim', 'biped_gait_phase',
-                       'biped_impedance_controller', 'biped_bag'},
-    'biped_bringup': {'biped_model', 'biped_common', 'biped_sim', 'biped_gait_phase',
-                      'biped_impedance_controller', 'biped_bag', 'biped_analysis'},
-}
+REPO = Path(__file__).resolve().parents[2]
+SRC = REPO / 'src'
+DIAGRAM = REPO / 'docs' / 'diagrams' / 'packages.dot'
 
 
-def imported_packages(package: str) -> dict[str, set[str]]:
+def diagram_edges() -> dict[str, set[str]]:
+    """Package -> the packages it points at in the diagram (its nodes are short names)."""
+    text = DIAGRAM.read_text()
+    names = dict(re.findall(r'^\s*(\w+) \[label=<<b>(\w+)</b>', text, flags=re.M))
+    edges: dict[str, set[str]] = {pkg: set() for pkg in names.values()}
+    for a, b in re.findall(r'(\w+) -> (\w+)', text):
+        edges[names[a]].add(names[b])
+    return edges
+
+
+def below(edges: dict[str, set[str]], package: str, stack: tuple[str, ...] = ()) -> set[str]:
+    """Every package reachable from ``package``; AssertionError on a cycle."""
+    assert package not in stack, 'cycle: ' + ' -> '.join((*stack, package))
+    out: set[str] = set()
+    for dep in edges[package]:
+        out |= {dep} | below(edges, dep, (*stack, package))
+    return out
+
+
+def imported_packages(package: str, known: set[str]) -> dict[str, set[str]]:
     """Project package -> the modules of ``package`` importing it."""
     found: dict[str, set[str]] = {}
     for path in sorted((SRC / package / package).rglob('*.py')):
@@ -41,31 +50,26 @@ def imported_packages(package: str) -> dict[str, set[str]]:
                 continue
             for name in names:
                 top = name.split('.')[0]
-                if top in ALLOWED and top != package:
+                if top in known and top != package:
                     found.setdefault(top, set()).add(path.name)
     return found
 
 
-def test_every_package_is_listed():
-    assert {p.name for p in SRC.iterdir() if (p / 'package.xml').exists()} == set(ALLOWED)
+EDGES = diagram_edges()
 
 
-@pytest.mark.parametrize('package', sorted(ALLOWED))
+def test_the_diagram_names_every_package():
+    assert {p.name for p in SRC.iterdir() if (p / 'package.xml').exists()} == set(EDGES)
+
+
+def test_the_layers_have_no_cycle():
+    for package in EDGES:
+        below(EDGES, package)
+
+
+@pytest.mark.parametrize('package', sorted(EDGES))
 def test_package_imports_only_the_layers_below(package):
-    bad = {dep: files for dep, files in imported_packages(package).items()
-           if dep not in ALLOWED[package]}
-    assert not bad, f'{package} imports {bad}'
-
-
-def test_the_allowed_graph_has_no_cycle():
-    seen: set[str] = set()
-
-    def visit(pkg: str, stack: tuple[str, ...]) -> None:
-        assert pkg not in stack, ' -> '.join((*stack, pkg))
-        if pkg not in seen:
-            for dep in ALLOWED[pkg]:
-                visit(dep, (*stack, pkg))
-            seen.add(pkg)
-
-    for pkg in ALLOWED:
-        visit(pkg, ())
+    allowed = below(EDGES, package)
+    bad = {dep: sorted(files) for dep, files in imported_packages(package, set(EDGES)).items()
+           if dep not in allowed}
+    assert not bad, f'{package} imports {bad}, not below it in {DIAGRAM.name}'
