@@ -34,10 +34,9 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from biped_common.cli import EXIT_BAD_PARAMETER  # noqa: F401  (re-exported for the nodes)
 from biped_common.params_files import check_params_files
 
-#: exit code of a node started with invalid parameters (docs/interfaces.md)
-EXIT_BAD_PARAMETER = 2
 _BIG = 1.0e300
 
 
