@@ -1,6 +1,7 @@
 """ament_python package biped_bringup: colcon build + ros2 run, or pip install into a venv."""
 
 import os
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -19,10 +20,13 @@ def workspace_config(*patterns: str) -> list:
     for pattern in patterns:
         found = sorted(glob(os.path.join(config, pattern)))
         if not found:
-            raise SystemExit(
-                f'error: {package_name}: no {os.path.normpath(os.path.join(config, pattern))}: '
-                'the package installs the config/ directory that sits beside src/ in the '
-                'repository; copy config/ next to src/ in the workspace')
+            # printed, not only SystemExit's text: colcon reads setup.py through
+            # distutils' run_setup, which swallows SystemExit and its message
+            print(f'error: {package_name}: no '
+                  f'{os.path.normpath(os.path.join(config, pattern))}: the package installs '
+                  'the config/ directory that sits beside src/ in the repository; copy '
+                  'config/ next to src/ in the workspace', file=sys.stderr, flush=True)
+            raise SystemExit(1)
         files += [os.path.relpath(f) for f in found]
     return files
 
