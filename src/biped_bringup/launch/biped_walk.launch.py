@@ -12,6 +12,10 @@ biped-walk --loop-qos: every process runs on this host) is the nodes' qos_reliab
 reliability of their loop subscriptions (docs/interfaces.md). The nodes load
 the system's Fast DDS profile themselves (biped_common/fastdds_profiles.xml); the launch sets it
 for `ros2 bag record` too, unless FASTRTPS_DEFAULT_PROFILES_FILE is set.
+
+Any of its processes that exits ends the launch; one that fails (a bad parameter: exit 2) is
+named with its code and makes `ros2 launch` exit 1 (docs/interfaces.md). Loads on every Jazzy
+`launch` release: no substitution list holds another list (accepted from launch 3.4.5 only).
 """
 
 import os
