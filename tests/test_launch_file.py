@@ -237,6 +237,30 @@ def test_a_finished_simulator_ends_the_launch_cleanly_and_stopped_nodes_change_n
     assert _on_exit_of(desc, 'biped_gait_phase_node')(_Exited(1), _Context(True)) is None
 
 
+def test_an_unknown_scenario_stops_the_launch_before_any_process(description, monkeypatch):
+    """launch_ros only warns about a parameter file that is not there, and the walk would run
+    on the nodes' defaults; the check comes before every process in the description."""
+    desc, entities = description
+    module = entities['module']
+    entries = list(desc.args[0])
+    check = next(e for e in entries if type(e).__name__ == 'OpaqueFunction')
+    first_process = min(entries.index(e) for e in entries
+                        if type(e).__name__ in ('Node', 'ExecuteProcess'))
+    assert entries.index(check) < first_process
+    function, (scenarios,) = check.kwargs['function'], check.kwargs['args']
+
+    def chosen(name):
+        monkeypatch.setattr(module, 'LaunchConfiguration', lambda _arg: types.SimpleNamespace(
+            perform=lambda _context: name))
+
+    chosen('uneven')
+    assert function(None, scenarios) is None
+    chosen('rough')
+    with pytest.raises(module.ProcessFailed, match=r"scenario:=rough: no .*rough\.yaml "
+                                                   r"\(scenarios: flat, uneven\)"):
+        function(None, scenarios)
+
+
 def test_every_launch_argument_has_a_description(description):
     """``ros2 launch --show-args`` prints 'no description given' for one without."""
     desc, _ = description

@@ -44,6 +44,17 @@ def _fail(_context, reason: str):
     raise ProcessFailed(reason)
 
 
+def check_scenario(context, scenarios: str):
+    """``scenario:=`` must name a file of ``scenarios``: launch_ros would only warn about a
+    missing parameter file and walk on the nodes' own defaults."""
+    name = LaunchConfiguration('scenario').perform(context)
+    if not os.path.isfile(os.path.join(scenarios, name + '.yaml')):
+        known = sorted(f[:-len('.yaml')] for f in os.listdir(scenarios) if f.endswith('.yaml'))
+        raise ProcessFailed(f"scenario:={name}: no {os.path.join(scenarios, name + '.yaml')} "
+                            f"(scenarios: {', '.join(known)})")
+    return None
+
+
 def end_the_launch_with(name: str):
     """``OnProcessExit`` action of process ``name``: any exit of it ends the launch.
 
@@ -136,6 +147,7 @@ def generate_launch_description():
                                           'subscriptions (biped-walk --loop-qos)'),
         DeclareLaunchArgument('bag', default_value=time.strftime('bags/launch_%Y%m%d_%H%M%S'),
                               description='bag directory of record:=true (must not exist)'),
+        OpaqueFunction(function=check_scenario, args=[os.path.join(config, 'scenarios')]),
         record, state_publisher, gait_phase, controller, sim,
         # the run ends with the simulator (after `duration`); a recorder, gait-phase node or
         # controller that stops early (a bag that exists, a bad parameter) ends it too: the
