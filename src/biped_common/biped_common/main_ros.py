@@ -253,4 +253,5 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
             except Exception:  # noqa: BLE001 -- tearing down after a signal must not trace
                 pass
         rclpy.try_shutdown()
+        check_params_files_of([])   # a later node of this interpreter (a test) has other args
     return code
