@@ -215,7 +215,7 @@ class SimNode(Node):
         self.get_logger().info(
             f'{self.mode} simulator: dt {self.sim_params.dt} s x '
             f'{self.sim_params.steps_per_control} = control period {period} s, duration '
-            f"{duration if duration > 0.0 else 'unlimited'} s, fallback {self.fallback}, "
+            f"{f'{duration} s' if duration > 0.0 else 'unlimited'}, fallback {self.fallback}, "
             f'on command loss {self.on_command_loss}, '
             f'ground steps {list(self.ground.steps)}')
         self._subscribers_logged = False
