@@ -8,7 +8,7 @@ PKGS := src/biped_model src/biped_common src/biped_sim src/biped_gait_phase src/
         src/biped_bag src/biped_analysis src/biped_bringup
 DURATION ?= 12
 
-.PHONY: venv walk walk-all test bench clean
+.PHONY: venv walk walk-all test test-fast bench clean
 
 $(STAMP): requirements.txt constraints.txt $(wildcard src/*/setup.py) $(wildcard config/*.yaml)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,8 +22,13 @@ venv: $(STAMP)
 walk: $(STAMP)
 	$(BIN)/biped-walk --scenario flat --controller impedance --duration $(DURATION)
 
+# everything: tests/unit (pure, in process) and tests/system (processes over DDS)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
+
+# the pure tests only, while working (no processes over DDS)
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q tests/unit
 
 # every benchmark of BENCHMARKS.md with the options quoted there (~30 min on 2 cores)
 bench: $(STAMP)

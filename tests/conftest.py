@@ -9,7 +9,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / 'tests'))
+# the support modules (ros_helpers, walk_helpers, traffic) and the test modules that others
+# import helpers from, whichever folder pytest collects first
+for _folder in ('system', 'unit', ''):
+    sys.path.insert(0, str(REPO / 'tests' / _folder))
 
 from biped_common.dds import (allocate_domain_id, isolated_env,  # noqa: E402
                               use_fastdds_profiles)

@@ -24,8 +24,8 @@ Format: ROS 2 CDR = XCDR1 little endian: a 4-byte encapsulation header ``00 01 0
 every primitive aligned to its size relative to the end of that header; strings are
 ``uint32 length (with the NUL) + bytes + NUL``; sequences ``uint32 count + elements`` (an empty
 sequence is not followed by alignment). Encoders write the padding as zeros (Fast CDR leaves it
-uninitialised, so compare messages as canonical bytes, see tests/test_determinism.py).
-``tests/test_fastcdr.py`` checks every encoder and decoder against ``rclpy.serialization``.
+uninitialised, so compare messages as canonical bytes, see tests/system/test_determinism.py).
+``tests/unit/test_fastcdr.py`` checks every encoder and decoder against ``rclpy.serialization``.
 """
 
 from __future__ import annotations
@@ -420,7 +420,7 @@ def encode_diagnostic_array(ns: int, statuses: Sequence[Status], frame_id: str =
 # What the decoders above return, built directly from the values an encoder is given: the
 # message form of intra-process delivery (biped_common.intra_ros), which, like rclcpp's, hands
 # the subscriber a message instead of bytes to decode. ``make_x(*args) == decode_x(encode_x(
-# *args))`` for every ``x`` (tests/test_fastcdr.py); the lists are fresh, never the caller's.
+# *args))`` for every ``x`` (tests/unit/test_fastcdr.py); the lists are fresh, never the caller's.
 
 def _header(ns: int, frame_id: str) -> _NS:
     sec, nanosec = divmod(int(ns), _NS_PER_S)

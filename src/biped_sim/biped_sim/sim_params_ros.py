@@ -3,7 +3,7 @@
 ``SIM_SPECS`` and ``PAD_SPECS`` come from the pure dataclasses (:class:`SimParams`,
 :class:`PadParams`) with the ranges and descriptions of the tables here; ``NODE_SPECS`` are the
 node's own (protocol, pacing, start-up, messages). ``config/biped_sim.yaml`` holds the same
-defaults (``tests/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
+defaults (``tests/unit/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ from biped_impedance_controller.controller import (
 from biped_impedance_controller.gait import GaitParams
 from biped_model.params import JOINT_NAMES
 
-REFERENCE = Path(__file__).resolve().parent.parent / 'bags' / 'reference'
+REFERENCE = Path(__file__).resolve().parents[2] / 'bags' / 'reference'
 RUNS = ('flat_impedance', 'flat_computed_torque', 'uneven_impedance')
 #: Bit for bit on the CPU that recorded the bags, not across CPUs: numpy and its OpenBLAS pick
 #: their kernels by the CPU's instruction sets, which round differently (bags of an Intel Xeon

@@ -3,9 +3,10 @@
 * Every encoder's bytes deserialize with rclpy to the same field values (floats bit for bit), and
   are the canonical bytes of the message (rosbags re-serialization: zero padding).
 * Every decoder reads rclpy-serialized messages to the same values, bit for bit.
-* Property (hypothesis, like tests/test_property_conversions.py): arbitrary bytes, truncated or
-  corrupted messages give either a well-formed result or a ``CdrError`` -- a ``MessageError``
-  with a message, which the node callbacks count as bad input; no other exception escapes.
+* Property (hypothesis, like tests/unit/test_property_conversions.py): arbitrary bytes,
+  truncated or corrupted messages give either a well-formed result or a ``CdrError`` -- a
+  ``MessageError`` with a message, which the node callbacks count as bad input; no other
+  exception escapes.
 """
 
 from __future__ import annotations

@@ -24,12 +24,12 @@ from biped_bringup.composed import NODE_ORDER, parse_nodes
 from ros_helpers import patient_sets
 from test_determinism import bag_records, differences
 
-BENCHMARKS = Path(__file__).resolve().parent.parent / 'benchmarks'
+BENCHMARKS = Path(__file__).resolve().parents[2] / 'benchmarks'
 sys.path.insert(0, str(BENCHMARKS))   # pipeline_bench: the benchmarks' walk driver
 from pipeline_bench import RCLPY_MESSAGES  # noqa: E402
 
 VENV_BIN = Path(sys.executable).parent
-CONFIG = Path(__file__).resolve().parent.parent / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 NODE_FILES = [str(CONFIG / f) for f in ('biped_sim.yaml', 'biped_gait_phase.yaml',
                                         'biped_impedance_controller.yaml')]
 

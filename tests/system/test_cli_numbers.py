@@ -13,7 +13,7 @@ from biped_analysis import plot
 from biped_bringup import sweep, walk
 from biped_common.cli import cpu_list, finite_float
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 BAG = str(REPO / 'bags' / 'reference' / 'flat_impedance')
 
 

@@ -108,5 +108,5 @@ def test_installed_urdf_file_is_the_generated_one():
     ``biped_urdf -o src/biped_model/urdf/biped.urdf``."""
     from pathlib import Path
     from biped_model.urdf import robot_urdf
-    path = Path(__file__).resolve().parent.parent / 'src' / 'biped_model' / 'urdf' / 'biped.urdf'
+    path = Path(__file__).resolve().parents[2] / 'src' / 'biped_model' / 'urdf' / 'biped.urdf'
     assert path.read_text() == robot_urdf(), f'{path} is stale: regenerate it'

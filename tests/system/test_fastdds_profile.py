@@ -14,7 +14,7 @@ from biped_common.dds import (FASTDDS_CWD_PROFILES, FASTDDS_PROFILES_ENV, alloca
                               release_domain_id, use_fastdds_profiles, with_fastdds_profiles)
 from ros_helpers import NodeProcess, ros_args
 
-SRC = Path(__file__).resolve().parent.parent / 'src'
+SRC = Path(__file__).resolve().parents[2] / 'src'
 
 _PUBLISH = '''
 import os, sys

@@ -1,8 +1,8 @@
 """Intra-process delivery (biped_common.intra_ros) and the stamp-driven sim clock, in process.
 
 The behavioural check of the composed system (same recorded messages with and without the
-shortcut, and as three processes) is tests/test_composed.py; these pin the mechanics: routing,
-message forms, queue order, reader counts, and that nothing is delivered twice.
+shortcut, and as three processes) is tests/system/test_composed.py; these pin the mechanics:
+routing, message forms, queue order, reader counts, and that nothing is delivered twice.
 """
 
 from __future__ import annotations

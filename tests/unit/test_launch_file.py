@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 LAUNCH_FILE = REPO / 'src' / 'biped_bringup' / 'launch' / 'biped_walk.launch.py'
 
 

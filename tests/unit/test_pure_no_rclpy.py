@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 #: executables that are ROS processes themselves (a recorder, a player, the composed system)
 ROS_TOOLS = {'biped_bag.recorder', 'biped_bag.player', 'biped_bringup.composed'}
 

@@ -178,7 +178,7 @@ def test_output_into_a_closed_pipe_ends_quietly():
     a C tool killed by SIGPIPE."""
     import subprocess
     import sys
-    repo = Path(__file__).resolve().parent.parent
+    repo = Path(__file__).resolve().parents[2]
     exe = Path(sys.executable).parent / 'biped-analyze'
     proc = subprocess.Popen([str(exe), str(repo / 'bags' / 'reference' / 'flat_impedance'),
                              '--json'], stdout=subprocess.PIPE, stderr=subprocess.PIPE)

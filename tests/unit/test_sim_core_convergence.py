@@ -57,7 +57,7 @@ def test_default_step_agrees_with_a_ten_times_smaller_step():
 
 def _free_flight(gravity: float, duration: float = 0.3) -> tuple[float, float, Simulator]:
     # joint stops off: these fast joint motions leave the joint ranges, and the stops' damping
-    # is not the integrator's energy error under test (tests/test_joint_limits.py tests them)
+    # is not the integrator's energy error under test (tests/unit/test_joint_limits.py tests them)
     sim = Simulator(params=SimParams(gravity=gravity, joint_limit_stiffness=0.0))
     q, _ = standing_state(sim.model, sim.pad, sim.ground, base_x=None)
     q[1] += 1.5
