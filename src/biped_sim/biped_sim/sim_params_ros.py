@@ -1,23 +1,42 @@
 """The simulator node's parameters: each one's default, range and description.
 
-``SIM_SPECS`` and ``PAD_SPECS`` come from the pure dataclasses (:class:`SimParams`,
-:class:`PadParams`) with the ranges and descriptions of the tables here; ``NODE_SPECS`` are the
-node's own (protocol, pacing, start-up, messages). ``config/biped_sim.yaml`` holds the same
+``SIM_SPECS``, ``PAD_SPECS`` and ``SUPERVISOR_SPECS`` come from the pure dataclasses
+(:class:`SimParams`, :class:`PadParams`, :class:`SupervisorParams`) with the ranges and
+descriptions of the tables here; ``NODE_SPECS`` are the shell's own (ground, initial pose,
+start-up, messages, summary file). ``config/biped_sim.yaml`` holds the same
 defaults (``tests/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
 """
 
 from __future__ import annotations
 
+import os
+
+import numpy as np
+
 from biped_common.cpu_latency import MAX_LATENCY_US
-from biped_common.params_ros import ParamSpec, specs_for_dataclass
+from biped_common.params_ros import ParameterError, ParamSpec, specs_for_dataclass
+from biped_model.dynamics import BipedModel
 from biped_common.qos_ros import RELIABILITY_CHOICES
 from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS
-from biped_sim.simulator import SimParams
+from biped_sim.ground import GroundProfile
+from biped_sim.simulator import SimParams, standing_state
+from biped_sim.supervisor import MODES, ON_COMMAND_LOSS, SupervisorParams
 
 NODE_NAME = 'biped_sim'
-MODES = ('lockstep', 'realtime')
-ON_COMMAND_LOSS = ('continue', 'stop')
+
+
+def summary_file_problem(value: str) -> str | None:
+    """Why ``summary_file`` cannot be written (its directory is missing or read-only)."""
+    if not value:
+        return None
+    folder = os.path.dirname(os.path.abspath(value))
+    if not os.path.isdir(folder):
+        return f'directory {folder} does not exist'
+    if not os.access(folder, os.W_OK):
+        return f'directory {folder} is not writable'
+    return None
+
 
 SIM_TABLE = {
     'dt': dict(description='physics step [s]', low=1.0e-6, high=0.01),
@@ -48,9 +67,34 @@ PAD_TABLE = {
     'b_h': dict(description='horizontal pad damping at the toe [N s/m]', low=1.0e-6, high=1.0e7),
     't_pad': dict(description='undeformed pad thickness [m]', low=1.0e-4, high=0.1),
 }
+SUPERVISOR_TABLE = {
+    'mode': dict(description='lockstep: wait for the command answering each state; '
+                 'realtime: wall-clock paced, latest command held', choices=MODES),
+    'command_timeout': dict(description='wall time to wait for a command after the first one '
+                            '[s]', low=1.0e-3, high=3600.0),
+    'timeout_fallback': dict(description='torque applied when a command is missing: '
+                             'zero_torque | hold_last | damped_hold', choices=FALLBACKS),
+    'on_command_loss': dict(description='after command_timeout without a command: continue '
+                            '(simulate on with the fallback) | stop (exit code 3)',
+                            choices=ON_COMMAND_LOSS),
+    'realtime_max_hold_steps': dict(description='realtime: hold a command at most this many '
+                                    'control periods past its stamp, then apply the fallback '
+                                    '(0 = until command_timeout)', low=0, high=10 ** 9),
+    'fallback_damping': dict(description='joint damping of damped_hold [N m s/rad]',
+                             low=0.0, high=1.0e3),
+    'duration': dict(description='simulated time after which the node exits 0 [s]; 0 = '
+                     'unlimited', low=0.0, high=1.0e7),
+    'real_time_factor': dict(description='realtime mode: simulated seconds per wall second',
+                             low=0.01, high=100.0),
+    'realtime_wait_for_command': dict(description='realtime mode: hold state 0 until the first '
+                                      'command arrives'),
+    'startup_republish_period': dict(description='re-publish state 0 this often until the '
+                                     'first command [s]', low=0.01, high=60.0),
+    'status_period': dict(description='period of /sim/status [s]', low=0.05, high=60.0),
+    'progress_period': dict(description='log "t_sim=..." every this many simulated seconds '
+                            '(0 = never)', low=0.0, high=1e6),
+}
 NODE_SPECS = [
-    ParamSpec('mode', 'lockstep', 'lockstep: wait for the command answering each state; '
-              'realtime: wall-clock paced, latest command held', choices=MODES),
     ParamSpec('ground_step_x', (), 'x where each ground step starts [m], strictly increasing',
               low=-1.0e3, high=1.0e3, element=float),
     ParamSpec('ground_step_height', (), 'ground height from the matching ground_step_x on [m]',
@@ -65,37 +109,17 @@ NODE_SPECS = [
               'middle of the feet (static equilibrium)'),
     ParamSpec('initial.drop_height', 0.0, 'lift the standing pose by this much: the robot '
               'drops onto its pads [m]', low=0.0, high=1.0),
-    ParamSpec('command_timeout', 1.0, 'wall time to wait for a command after the first one [s]',
-              low=1.0e-3, high=3600.0),
-    ParamSpec('timeout_fallback', 'damped_hold', 'torque applied when a command is missing: '
-              'zero_torque | hold_last | damped_hold', choices=FALLBACKS),
-    ParamSpec('on_command_loss', 'continue', 'after command_timeout without a command: '
-              'continue (simulate on with the fallback) | stop (exit code 3)',
-              choices=ON_COMMAND_LOSS),
     ParamSpec('lost_step_period', 0.01, 'lockstep, commands lost: wall time between fallback '
               'steps (a returning controller has this long to answer a state) [s]',
               low=1.0e-4, high=60.0),
-    ParamSpec('realtime_max_hold_steps', 0, 'realtime: hold a command at most this many control '
-              'periods past its stamp, then apply the fallback (0 = until command_timeout)',
-              low=0, high=10 ** 9),
-    ParamSpec('fallback_damping', 5.0, 'joint damping of damped_hold [N m s/rad]',
-              low=0.0, high=1.0e3),
-    ParamSpec('duration', 0.0, 'simulated time after which the node exits 0 [s]; 0 = forever',
-              low=0.0, high=1.0e7),
-    ParamSpec('real_time_factor', 1.0, 'realtime mode: simulated seconds per wall second',
-              low=0.01, high=100.0),
-    ParamSpec('realtime_wait_for_command', True, 'realtime mode: hold state 0 until the first '
-              'command arrives'),
-    ParamSpec('startup_republish_period', 0.5, 're-publish state 0 this often until the first '
-              'command [s]', low=0.01, high=60.0),
     ParamSpec('clock_period', 0.01, 'publish /clock with the first state at or after each '
               'multiple of this simulated time, and with the last state of a run [s]; '
               '0 = with every state', low=0.0, high=3600.0),
-    ParamSpec('status_period', 0.5, 'period of /sim/status [s]', low=0.05, high=60.0),
     ParamSpec('min_subscribers', 0, 'lockstep: hold the first state until every state topic has '
               'this many subscribers (2 with a recorder, so it misses nothing)', low=0, high=100),
-    ParamSpec('progress_period', 1.0, 'log "t_sim=..." every this many simulated seconds '
-              '(0 = never)', low=0.0, high=1e6),
+    ParamSpec('summary_file', '', 'write the end-of-run summary (biped_sim.supervisor.'
+              'RunSummary) as JSON to this file; empty = none (the final /sim/status carries '
+              'it as run_summary either way)', check=summary_file_problem),
     ParamSpec('fast_cdr', True, 'publish the state as CDR bytes and decode /joint_commands '
               'from raw bytes (biped_common.fastcdr); false: rclpy message objects (same '
               'messages, slower)'),
@@ -107,6 +131,39 @@ NODE_SPECS = [
               'polling, ~40 % faster lockstep in 3 processes on a VM; -1 = no request',
               low=-1, high=MAX_LATENCY_US),
 ]
+SUPERVISOR_SPECS = specs_for_dataclass(SupervisorParams, SUPERVISOR_TABLE)
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
-ALL_SPECS = SIM_SPECS + PAD_SPECS + NODE_SPECS
+ALL_SPECS = SIM_SPECS + PAD_SPECS + SUPERVISOR_SPECS + NODE_SPECS
+
+
+def initial_state(model: BipedModel, pad: PadParams, sim: SimParams,
+                  values: dict) -> tuple[GroundProfile, np.ndarray, np.ndarray]:
+    """The ground and the initial state ``(q0 (9,), v0 (9,))`` the parameters describe; a
+    ground or pose they cannot make is a :class:`ParameterError` naming the parameter."""
+    xs, hs = values['ground_step_x'], values['ground_step_height']
+    if len(xs) != len(hs):
+        raise ParameterError('ground_step_height', hs, f'expected {len(xs)} elements (one per '
+                             f'ground_step_x), got {len(hs)}')
+    try:
+        ground = GroundProfile.from_lists(xs, hs)
+    except ValueError as exc:
+        raise ParameterError('ground_step_x', xs, str(exc)) from None
+    base_x = None if values['initial.center_com'] else values['initial.base_x']
+    try:
+        q0, v0 = standing_state(model, pad, ground, hip_height=values['initial.hip_height'],
+                                foot_x=tuple(values['initial.foot_x']), base_x=base_x,
+                                gravity=sim.gravity)
+    except ValueError as exc:
+        if 'straddle' in str(exc):
+            raise ParameterError('initial.foot_x', values['initial.foot_x'], str(exc)) from None
+        # out of reach: the hip height, the feet and the hip's x decide it together
+        where = ('initial.center_com = true' if base_x is None
+                 else f"initial.base_x = {values['initial.base_x']!r}")
+        raise ParameterError(
+            'initial.hip_height', values['initial.hip_height'],
+            f"no standing pose with initial.foot_x = {list(values['initial.foot_x'])} and "
+            f'{where}: {exc}') from None
+    q0 = np.array(q0, dtype=float)
+    q0[1] += values['initial.drop_height']
+    return ground, q0, v0
