@@ -141,13 +141,14 @@ def test_realtime_composed_answers_every_state_even_when_catching_up(tmp_path, r
     times in one timer call, and between those steps the queued intra-process deliveries run,
     so the controller answers every state (over DDS those steps would hold the last command)."""
     overrides = tmp_path / 'realtime.yaml'
+    summary_file = tmp_path / 'summary.json'
     overrides.write_text(yaml.safe_dump({'biped_sim': {'ros__parameters': {
-        'mode': 'realtime', 'duration': 1.5}}}))
+        'mode': 'realtime', 'duration': 1.5, 'summary_file': str(summary_file)}}}))
     res = _system(overrides, ros_env)
     assert res.returncode == 0, res.stderr[-2000:]
-    summary = [ln for ln in res.stderr.splitlines() if 'run summary' in ln]
-    assert summary and 'missed deadlines 0 (0.0 % of steps), held 0' in summary[-1], \
-        res.stderr[-2000:]
+    summary = json.loads(summary_file.read_text())
+    assert summary['steps'] == 1500 and summary['end'] == 'finished', summary
+    assert summary['missed_deadlines'] == 0 and summary['held_steps'] == 0, summary
 
 
 def test_record_into_an_existing_directory_is_refused_with_one_line(tmp_path, ros_env):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-import re
+import json
 import time
 from typing import Callable
 
@@ -229,11 +229,14 @@ def test_invalid_commands_are_rejected_and_counted(ros_env, tmp_path, fast_cdr):
 
 
 def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp_path):
+    summary_file = tmp_path / 'summary.json'
     args = ros_args({'mode': 'realtime', 'duration': 0.4, 'initial.drop_height': 0.02,
-                     'startup_republish_period': 0.1}, CONFIG / 'biped_sim.yaml')
+                     'startup_republish_period': 0.1, 'summary_file': str(summary_file)},
+                    CONFIG / 'biped_sim.yaml')
     with NodeProcess('biped_sim_node', args, ros_env, tmp_path) as sim, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         contacts = p.collect(topics.FOOT_CONTACTS, JointState, reliable(1000))
+        p.collect(topics.SIM_STATUS, DiagnosticArray, reliable(10))
         pub = p.node.create_publisher(JointState, topics.JOINT_COMMANDS, reliable())
         # state 0 on both topics (republished until a command comes) before the command
         p.spin_until(lambda: states and contacts and pub.get_subscription_count() > 0,
@@ -247,8 +250,9 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
             p.spin_for(0.05)
             rc = sim.poll()
         # the last state on both topics (state 0 was heard more than once: re-published)
-        p.spin_until(lambda: all(stamp_ns(m[-1]) == 400 * PERIOD_NS for m in (states, contacts)),
-                     10.0, 'the last states')
+        p.spin_until(lambda: all(stamp_ns(m[-1]) == 400 * PERIOD_NS for m in (states, contacts))
+                     and 'run_summary' in status_values(p), 10.0, 'the last states and status')
+        final = status_values(p)
     assert rc == 0, sim.stderr()
     assert 'duration reached at t = 0.4 s' in sim.stderr()
     by = by_stamp(states)
@@ -256,12 +260,15 @@ def test_realtime_mode_holds_the_command_and_exits_0_after_duration(ros_env, tmp
     assert all(list(by[k * PERIOD_NS].effort) == [2.0] * 6 for k in range(1, 401))
     # paced by the wall clock: 0.4 s of simulated time took about 0.4 s of wall time (the
     # simulator's own account: a loaded probe drains its queue late, so its arrivals spread)
-    paced = re.search(r'overruns (\d+), (\d+) steps in ([\d.]+) s wall', sim.stderr())
-    assert paced, sim.stderr()
+    summary = json.loads(summary_file.read_text())
+    assert summary['mode'] == 'realtime' and summary['end'] == 'finished', summary
+    assert summary['steps'] == 400 and summary['exit_code'] == 0
+    assert json.loads(final['run_summary']) == summary   # the final /sim/status carries it
     # (an overrun, the simulator itself starved beyond its catch-up, drops the backlog: the
     # run then takes longer by the stall)
-    overruns, paced_steps, wall = int(paced[1]), int(paced[2]), float(paced[3])
-    assert paced_steps == 400 and 0.38 < wall < (0.6 if overruns == 0 else 3.0)
+    wall = summary['paced_wall_s']
+    assert summary['paced_steps'] == 400
+    assert 0.38 < wall < (0.6 if summary['overruns'] == 0 else 3.0), summary
     # the drop: no pad touches at first (2 cm above the pads), the weight is caught later
     assert sum(by_stamp(contacts)[0].effort) == 0.0
     assert max(sum(m.effort) for m in contacts) > WEIGHT

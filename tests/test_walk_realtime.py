@@ -1,5 +1,6 @@
 """biped-walk in realtime mode reports the simulator's missed deadlines: on the terminal, in
-``--json`` and in run.yaml (``biped_bringup.walk.realtime_summary``)."""
+``--json`` and in run.yaml, read from the simulator's summary file
+(``biped_bringup.walk.realtime_summary``)."""
 
 from __future__ import annotations
 
@@ -11,27 +12,27 @@ from pathlib import Path
 import yaml
 
 from biped_bringup.walk import REALTIME_JSON_KEYS, realtime_line, realtime_summary
+from biped_sim.supervisor import RunSummary
 from ros_helpers import patient_sets
 
 BIN = Path(sys.executable).parent
 
-LOCKSTEP = ('[INFO] [1797759628.3] [biped_sim]: run summary: 1000 steps to t = 1.000 s; command '
-            'losses 0 (0 fallback steps, 0 recoveries); rejected 0, stale 0, topic collisions 0')
-REALTIME = ('[INFO] [1797759628.3] [biped_sim]: run summary: 6000 steps to t = 6.000 s; command '
-            'losses 1 (12 fallback steps, 1 recoveries); rejected 0, stale 2, topic collisions '
-            '0; realtime: missed deadlines 441 (7.4 % of steps), held 429, overruns 3, 6000 '
-            'steps in 6.002 s wall')
+_COMMON = dict(end='finished', exit_code=0, sim_time_s=6.0, wall_s=6.01, command_losses=1,
+               fallback_steps=12, recoveries=1, rejected_commands=0, stale_commands=2,
+               topic_collisions=0, joint_limit_steps=0, body_contact_steps=0)
+LOCKSTEP = RunSummary(mode='lockstep', steps=1000, **_COMMON).to_dict()
+REALTIME = RunSummary(mode='realtime', steps=6000, missed_deadlines=441,
+                      missed_deadline_percent=7.4, held_steps=429, overruns=3, paced_steps=6000,
+                      paced_wall_s=6.002, **_COMMON).to_dict()
 
 
-def test_the_summary_is_read_from_the_simulators_end_of_run_line():
-    assert realtime_summary(REALTIME) == {'steps': 6000, 'missed_deadlines': 441,
-                                          'missed_deadline_percent': 7.4, 'held_steps': 429,
-                                          'overruns': 3}
+def test_the_summary_is_read_from_the_simulators_summary_data():
+    # through JSON, as biped-walk reads the simulator's summary_file
+    assert realtime_summary(json.loads(json.dumps(REALTIME))) == {
+        'steps': 6000, 'missed_deadlines': 441, 'missed_deadline_percent': 7.4,
+        'held_steps': 429, 'overruns': 3}
     assert realtime_summary(LOCKSTEP) is None
-    assert realtime_summary('') is None
-    # the last run summary counts (one per simulator run in the log)
-    later = REALTIME.replace('missed deadlines 441', 'missed deadlines 7')
-    assert realtime_summary(f'{REALTIME}\nother line\n{later}\n')['missed_deadlines'] == 7
+    assert realtime_summary({}) is None
 
 
 def test_the_terminal_line_points_at_the_composed_loop_only_when_it_would_help():

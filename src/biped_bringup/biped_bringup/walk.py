@@ -370,6 +370,8 @@ class Walk:
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.tmp = Path(tempfile.mkdtemp(prefix='biped_walk_'))
+        #: the simulator's end-of-run summary (its ``summary_file``: biped_sim.supervisor)
+        self.summary_path = self.tmp / 'sim_summary.json'
         self.bag = None if args.no_record else (args.bag or default_bag(args.scenario,
                                                                         args.controller))
         allowed = os.sched_getaffinity(0) if hasattr(os, 'sched_getaffinity') else set()
@@ -422,6 +424,9 @@ class Walk:
         shipped = yaml.safe_load((config_dir() / node_yaml).read_text()) or {}
         merged = {node: _merged(block, self.params.get(node) or {})
                   for node, block in shipped.items()}
+        if 'biped_sim' in merged:   # the run's summary as data, read back by sim_summary()
+            merged['biped_sim'].setdefault('ros__parameters', {})['summary_file'] = \
+                str(self.summary_path)
         path = self.tmp / node_yaml
         path.write_text(yaml.safe_dump(merged, sort_keys=False))
         return path
@@ -486,6 +491,29 @@ class Walk:
         t0 = time.monotonic()
         last_print = t0
         sim = self.procs['sim']
+        watch = None if args.quiet else self._status_watch()
+        try:
+            self._wait_loop(sim, t0, last_print, limit, watch)
+        finally:
+            if watch is not None:
+                watch.close()
+        self.wall_s = time.monotonic() - t0
+        if sim.returncode != 0:
+            self._raise_exited('sim', 'exited')
+
+    def _status_watch(self) -> Any:
+        """A reader of the simulator's ``/sim/status`` on this walk's domain (progress lines),
+        or None if it cannot be made (then there are none)."""
+        try:
+            from biped_bringup.sim_status_ros import SimStatusWatch
+            return SimStatusWatch(self.domain, self.env)
+        except Exception as exc:  # noqa: BLE001 -- progress is optional, the walk is not
+            print(f'biped-walk: warning: no progress lines ({exc})', file=sys.stderr)
+            return None
+
+    def _wait_loop(self, sim: subprocess.Popen, t0: float, last_print: float, limit: float,
+                   watch: Any) -> None:
+        args = self.args
         while sim.poll() is None:
             now = time.monotonic()
             if len(self.placed) < len(self.cpus.keys() & self.procs.keys()):
@@ -496,17 +524,14 @@ class Walk:
             if now - t0 > limit:
                 raise WalkError(f'the run did not finish within {limit:.0f} s wall '
                                 f'(simulator log: {self._tail("sim", 2)})')
-            if not args.quiet and now - last_print >= 2.0:
+            if watch is not None and now - last_print >= 2.0:
                 last_print = now
-                t_sim = self._sim_time()
+                t_sim = watch.sim_time_s
                 if t_sim is not None:
                     print(f'biped-walk: t_sim {t_sim:6.2f} / {args.duration:.2f} s, '
                           f'real-time factor {t_sim / (now - t0):.2f}', file=sys.stderr,
                           flush=True)
             time.sleep(0.1)
-        self.wall_s = time.monotonic() - t0
-        if sim.returncode != 0:
-            self._raise_exited('sim', 'exited')
 
     def _raise_exited(self, key: str, how: str) -> NoReturn:
         """A node ended the run; a parameter it rejected (``--set``) is a usage error."""
@@ -520,17 +545,6 @@ class Walk:
                 raise WalkError(f"{who}: {bad[-1][len('error: '):]}", exit_code=2)
         name = 'simulator' if key == 'sim' else key
         raise WalkError(f'{name} {how} with code {code}: {self._tail(key)}')
-
-    def _sim_time(self) -> float | None:
-        """Latest simulated time the simulator logged (its progress lines), if any."""
-        text = self._tail('sim', 3)
-        marker = 't_sim='
-        if marker in text:
-            try:
-                return float(text.rsplit(marker, 1)[1].split()[0])
-            except (ValueError, IndexError):
-                return None
-        return None
 
     def stop(self) -> None:
         order = ['sim', 'controller', 'gait_phase', 'recorder']
@@ -565,15 +579,21 @@ class Walk:
         except (OSError, ValueError):
             return None
 
+    def sim_summary(self) -> dict[str, Any] | None:
+        """The simulator's end-of-run summary (``summary_file``, biped_sim.supervisor.RunSummary
+        as a dict); None if the run ended without one (interrupted, crashed)."""
+        try:
+            return json.loads(self.summary_path.read_text())
+        except (OSError, ValueError):
+            return None
+
     def realtime_summary(self) -> dict[str, Any] | None:
         """The simulator's deadline counters of a realtime run (:func:`realtime_summary`);
-        None in lockstep or before the simulator's end-of-run line."""
-        if self.args.sim_mode != 'realtime' or 'sim' not in self.logs:
+        None in lockstep or without a summary."""
+        if self.args.sim_mode != 'realtime':
             return None
-        try:
-            return realtime_summary(self.logs['sim'].read_text(errors='replace'))
-        except OSError:
-            return None
+        summary = self.sim_summary()
+        return realtime_summary(summary) if summary is not None else None
 
     def write_run_yaml(self) -> None:
         if self.bag is None or not self.bag.is_dir():
@@ -589,25 +609,18 @@ class Walk:
         (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
 
 
-#: the realtime part of the simulator's end-of-run line (biped_sim.sim_node, ``_finish``)
-_REALTIME_SUMMARY = re.compile(
-    r'run summary: (?P<steps>\d+) steps .*?; realtime: missed deadlines '
-    r'(?P<missed_deadlines>\d+) \((?P<missed_deadline_percent>[0-9.]+) % of steps\), held '
-    r'(?P<held_steps>\d+), overruns (?P<overruns>\d+)')
-
-
-def realtime_summary(sim_log: str) -> dict[str, Any] | None:
-    """The deadline counters of a realtime simulator's last ``run summary`` line in its log:
+def realtime_summary(summary: dict[str, Any]) -> dict[str, Any] | None:
+    """The deadline counters of a realtime simulator's run summary (its ``summary_file``):
     ``steps``, ``missed_deadlines`` (steps that went without the answer to their state),
-    ``missed_deadline_percent``, ``held_steps`` (of those, steps on the last command held) and
-    ``overruns`` (times the simulator fell more than its catch-up bound behind the wall clock
-    and restarted its pacing). None without such a line."""
-    found = list(_REALTIME_SUMMARY.finditer(sim_log))
-    if not found:
+    ``missed_deadline_percent`` (to 0.1 %), ``held_steps`` (of those, steps on the last command
+    held) and ``overruns`` (times the simulator fell more than its catch-up bound behind the
+    wall clock and restarted its pacing). None for a lockstep summary."""
+    if summary.get('mode') != 'realtime' or summary.get('missed_deadlines') is None:
         return None
-    groups = found[-1].groupdict()
-    return {key: float(value) if key == 'missed_deadline_percent' else int(value)
-            for key, value in groups.items()}
+    return {'steps': int(summary['steps']),
+            'missed_deadlines': int(summary['missed_deadlines']),
+            'missed_deadline_percent': round(float(summary['missed_deadline_percent']), 1),
+            'held_steps': int(summary['held_steps']), 'overruns': int(summary['overruns'])}
 
 
 #: what ``biped-walk --json`` adds for a realtime run

@@ -607,8 +607,8 @@ class SimSupervisor:
         if self._realtime:
             steps, wall = self._pacer.elapsed(now, self.k)
             realtime = dict(missed_deadlines=c['missed_deadlines'],
-                            missed_deadline_percent=round(
-                                100.0 * c['missed_deadlines'] / max(c['steps'], 1), 3),
+                            missed_deadline_percent=(100.0 * c['missed_deadlines']
+                                                     / max(c['steps'], 1)),
                             held_steps=c['held_steps'], overruns=c['overruns'],
                             paced_steps=steps, paced_wall_s=round(wall, 6))
         return RunSummary(
