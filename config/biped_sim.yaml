@@ -50,6 +50,7 @@ biped_sim:
     status_period: 0.5          # /sim/status period [s wall]
     min_subscribers: 0          # hold the first state until each state topic has this many
     progress_period: 1.0        # log "t_sim=..." every this many simulated seconds
+    summary_file: ''            # end-of-run summary as JSON to this file; '' = none
     fast_cdr: true              # messages as CDR bytes (biped_common.fastcdr); false: rclpy
     qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links
     cpu_latency_us: -1          # PM QoS wake-up bound held while running [us]; 0 = idle cores

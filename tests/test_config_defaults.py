@@ -64,8 +64,9 @@ def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, no
     # node modules import rclpy: imported here, not at the top of this pure test module
     from biped_gait_phase import gait_phase_node
     from biped_impedance_controller import controller_node
-    from biped_sim import sim_node
-    specs = {'biped_sim': sim_node.NODE_SPECS, 'biped_gait_phase': gait_phase_node.NODE_SPECS,
+    from biped_sim import sim_params_ros
+    specs = {'biped_sim': sim_params_ros.NODE_SPECS + sim_params_ros.SUPERVISOR_SPECS,
+             'biped_gait_phase': gait_phase_node.NODE_SPECS,
              'biped_impedance_controller': controller_node.NODE_SPECS}[node]
     values = load(yaml_name, node)
     assert values.get('fast_cdr') is True, f'{yaml_name}: fast_cdr missing or not true'

@@ -12,6 +12,7 @@ a second simulator or controller on one domain is warned about once. See docs/fa
 
 from __future__ import annotations
 
+import json
 import re
 import signal
 import subprocess
@@ -85,12 +86,23 @@ class System:
             self.bag = self.tmp / 'bag'
             args = ['--output', str(self.bag), '--topics', *RECORDED]
         else:
-            args = ros_args({**self.params.get(role, {}), **(extra or {})},
+            own = {'summary_file': str(self.summary_path(label))} if role == 'sim' else {}
+            args = ros_args({**self.params.get(role, {}), **own, **(extra or {})},
                             CONFIG / YAML[role])
         proc = SysProc(label, EXE[role], args, self.envs.get(role, self.env), self.tmp,
                        self.prefix.get(role, ()))
         self.procs[label] = proc
         return proc
+
+    def summary_path(self, label: str = 'sim') -> Path:
+        return self.tmp / f'{label}_summary.json'
+
+    def summary(self, label: str = 'sim') -> dict[str, Any] | None:
+        """The simulator's end-of-run summary (its ``summary_file``), None before the end."""
+        try:
+            return json.loads(self.summary_path(label).read_text())
+        except (OSError, ValueError):
+            return None
 
     def kill(self, label: str) -> None:
         """SIGKILL, as a crash would."""
@@ -113,20 +125,6 @@ class System:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
-
-
-_SUMMARY = re.compile(
-    r'run summary: (?P<steps>\d+) steps .*?\((?P<fallback_steps>\d+) fallback steps.*?'
-    r'stale (?P<stale_commands>\d+).*?missed deadlines (?P<missed_deadlines>\d+) .*?'
-    r'held (?P<held_steps>\d+)')
-
-
-def summary_counts(log: str) -> dict[str, str]:
-    """The realtime simulator's own end-of-run counters, from its ``run summary`` line (the
-    system's account, independent of which status messages a probe heard)."""
-    m = _SUMMARY.search(log)
-    assert m, f'no realtime run summary in the simulator log: {log[-1500:]}'
-    return m.groupdict()
 
 
 def last_values(msgs: list, name: str) -> dict[str, str]:
@@ -208,7 +206,9 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     # noticed within the command timeout (plus the watchdog's 50 ms period and scheduling
     # slack: a CI machine once starved the simulator for 0.5 s), said once, simulated on; the
     # probe hears it later still on a loaded machine
-    quiet_s = float(re.search(r'quiet for ([0-9.]+) s wall', sim_log).group(1))
+    lost_values = next(v for v in (diagnostic_values(st) for m in sim_status for st in m.status
+                                   if st.name == 'biped_sim') if v['command_lost'] == 'true')
+    quiet_s = float(lost_values['command_loss_quiet_s'])
     assert timeout <= quiet_s < timeout + 3.0
     assert detect_s < timeout + 5.0
     assert sim_log.count('no /joint_commands stamped') == 1
@@ -216,11 +216,10 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert sim_log.count('commands are back') == 1
     assert status['timeouts'] == '1' and status['recoveries'] == '1'
     # The simulator held the answer to the state before the one it waited for in vain (its
-    # log names that one; the probe's latest state at detection may lag behind it). That
+    # status names that one; the probe's latest state at detection may lag behind it). That
     # state carries the held command as its applied torque: the command in flight when the
     # controller was killed may have reached the simulator only, not the recorder or the probe.
-    waited_ns = round(float(re.search(r'no /joint_commands stamped ([0-9.]+) s',
-                                      sim_log).group(1)) * 1e9)
+    waited_ns = round(float(lost_values['command_loss_since_s']) * 1e9)
     last_cmd_ns = waited_ns - PERIOD_NS
     assert fallback_k - waited_ns > 30 * PERIOD_NS  # simulated on while the controller was gone
     assert int(status['fallback_steps']) >= (fallback_k - waited_ns) // PERIOD_NS
@@ -316,13 +315,17 @@ def test_command_loss_with_on_command_loss_stop_exits_3(ros_env, tmp_path):
         p.spin_for(0.3)
         assert time.monotonic() - t_end < 5.0
         log = sim.log()
+    summary = sysm.summary()
     assert sim.poll() == 3
     assert latest_stamp(states) == 20 * PERIOD_NS     # no step after the loss
     final = last_values(status, 'biped_sim')
     assert status[-1].status[0].message == 'stopped: commands lost'
     assert final['timeouts'] == '1' and final['command_lost'] == 'true'
     assert log.count('no /joint_commands stamped 0.020000 s') == 1
-    assert 'stopping (on_command_loss=stop)' in log and 'run summary: 20 steps' in log
+    assert 'stopping (on_command_loss=stop)' in log
+    assert summary['steps'] == 20 and summary['exit_code'] == 3, summary
+    assert summary['end'] == 'stopped: commands lost' and summary['command_losses'] == 1
+    assert json.loads(final['run_summary']) == summary   # the final status carries it
     assert 'Traceback' not in log
 
 
@@ -456,13 +459,13 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
         # (not the exit: run_node then waits for every reader's acknowledgement, and the killed
         # controller's readers stay matched until their DDS lease expires; see
         # test_simulator_exits_promptly_after_a_reader_was_killed)
-        p.spin_until(lambda: 'run summary' in sim.log(), 15.0, 'the realtime run to end',
+        p.spin_until(lambda: sysm.summary() is not None, 15.0, 'the realtime run to end',
                      [sim])
         p.spin_for(0.3)
         log = sim.log()
-    st = summary_counts(log)   # the simulator's own counters (no probe can miss them)
-    steps, missed = int(st['steps']), int(st['missed_deadlines'])
-    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    st = sysm.summary()   # the simulator's own counters (no probe can miss them)
+    steps, missed = st['steps'], st['missed_deadlines']
+    held, fallback = st['held_steps'], st['fallback_steps']
     assert steps == 450
     assert dropped >= 5 and answered > 250
     # every step either used its answer, or held the latest command (missed deadline), or,
@@ -492,7 +495,7 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     assert i + n < len(ks)                          # and the fallback follows
     assert not np.array_equal(by[ks[i + n]], by[ks[i]])
     assert log.count('older than state') == 1
-    assert 'realtime: missed deadlines' in log and 'run summary: 450 steps' in log
+    assert st['mode'] == 'realtime' and st['end'] == 'finished'
 
 
 def test_realtime_command_loss_steps_are_missed_deadlines_too(ros_env, tmp_path):
@@ -509,14 +512,13 @@ def test_realtime_command_loss_steps_are_missed_deadlines_too(ros_env, tmp_path)
         sim = sysm.start('sim')
         wait_stamp(p, states, 0.3, 25.0, [sim, gp, ctrl])
         sysm.kill('controller')   # 0.7 s of simulation = 3.5 s wall to go: an episode begins
-        p.spin_until(lambda: 'run summary' in sim.log(), 30.0, 'the realtime run to end',
+        p.spin_until(lambda: sysm.summary() is not None, 30.0, 'the realtime run to end',
                      [sim])
-        log = sim.log()
-    st = summary_counts(log)
-    steps, missed = int(st['steps']), int(st['missed_deadlines'])
-    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    st = sysm.summary()
+    steps, missed = st['steps'], st['missed_deadlines']
+    held, fallback = st['held_steps'], st['fallback_steps']
     assert steps == 1000
-    assert re.search(r'command losses [1-9]', log), log[-1500:]
+    assert st['command_losses'] >= 1, st
     assert fallback > 100   # the episode: ~3 s wall at 5 ms a step, less the 0.4 s timeout
     assert missed == held + fallback
 
@@ -541,26 +543,24 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
         gp = sysm.start('gait_phase')
         ctrl = sysm.start('controller')
         sim = sysm.start('sim')
-        p.spin_until(lambda: 'run summary' in sim.log(), 40.0, 'the realtime run to end',
+        p.spin_until(lambda: sysm.summary() is not None, 40.0, 'the realtime run to end',
                      [sim, gp, ctrl])
         p.spin_until(lambda: bool(last_values(c_status, 'biped_impedance_controller')), 10.0,
                      'a controller status')
         p.spin_for(0.5)
-        log = sim.log()
-    st = summary_counts(log)
+    st = sysm.summary()
     c = last_values(c_status, 'biped_impedance_controller')
-    steps, missed = int(st['steps']), int(st['missed_deadlines'])
-    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    steps, missed = st['steps'], st['missed_deadlines']
+    held, fallback = st['held_steps'], st['fallback_steps']
     dropped, delayed = int(c['dropped_for_test']), int(c['delayed_for_test'])
     assert steps == 500
     assert dropped >= 5 and delayed >= 5
     # each lost or late answer is a missed deadline, bridged by holding the latest command
     assert missed == held + fallback and missed >= dropped + delayed - 2
     # a late command arrives after a newer one: counted stale, never applied
-    assert int(st['stale_commands']) >= delayed - 2
+    assert st['stale_commands'] >= delayed - 2
     # 15 ms late at 5 ms a period: far inside the 400-period bound, so no fallback
     assert fallback == 0
-    assert 'realtime: missed deadlines' in log and 'run summary: 500 steps' in log
     assert all(np.all(np.isfinite(m.effort)) for m in states)
 
 
@@ -616,11 +616,11 @@ def test_simulator_exits_promptly_after_a_reader_was_killed(ros_env, tmp_path):
             time.sleep(0.1)
         time.sleep(0.5)                      # matched: the gait-phase node reads the contacts
         sysm.kill('gait_phase')
-        while 'run summary' not in sim.log() and time.monotonic() < end:
+        while sysm.summary() is None and time.monotonic() < end:
             time.sleep(0.1)
         t_done = time.monotonic()
         # (the acknowledgement wait is bounded at 3 s; a DDS lease runs 20 s)
         while sim.poll() is None and time.monotonic() < t_done + 10.0:
             time.sleep(0.1)
-        assert 'run summary' in sim.log()
+        assert sysm.summary() is not None
         assert sim.poll() == 0, 'still running 10 s after the end of the run'

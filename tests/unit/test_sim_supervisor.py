@@ -109,6 +109,8 @@ def test_lockstep_command_loss_fallback_then_recovery():
     began = events[0]
     assert isinstance(began, CommandLossBegan) and began.episode == 1 and not began.stop
     assert began.quiet_s == pytest.approx(0.31) and 'stamped 0.005000 s' in began.what
+    values = dict(sup.status(clock.now, force=True).values)
+    assert values['command_loss_since_s'] == 0.005 and values['command_loss_quiet_s'] == 0.31
     assert sup.k == 6 and sup.lost_stepping          # one fallback step at once
     np.testing.assert_array_equal(sup.sim.applied_torque, np.zeros(6))
     status = sup.status(clock.now, force=True)
@@ -265,6 +267,8 @@ def test_realtime_command_loss_steps_are_missed_deadlines_and_fallback_steps():
     assert sup.loss.fallback_steps > 0
     ended = sup.command(sup.k_ns, TAU, clock.now)
     assert kinds(ended) == [CommandLossEnded] and ended[0].mode == 'realtime'
+    c = sup.counters   # the books balance: every non-answer was held or fell back
+    assert c['missed_deadlines'] == c['held_steps'] + sup.loss.fallback_steps
 
 
 def test_realtime_overrun_drops_the_backlog_and_counts_it():

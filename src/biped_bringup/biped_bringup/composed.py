@@ -193,8 +193,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
         if bus is not None:
             routes = bus.connect()
             for node in nodes:
-                if hasattr(node, 'between_steps'):   # the simulator's realtime catch-up
-                    node.between_steps = bus.drain
+                core = getattr(node, 'core', None)   # the simulator's realtime catch-up
+                if hasattr(core, 'between_steps'):
+                    core.between_steps = bus.drain
             if routes and nodes:
                 nodes[0].get_logger().info(
                     'loop topics: ' + ', '.join(f'{t} {r}' for t, r in sorted(routes.items())))

@@ -1,25 +1,18 @@
 """Simulator node: the ROS shell of :class:`biped_sim.supervisor.SimSupervisor`.
 
-Publishes (docs/interfaces.md; all stamped with the simulation time of state k, ``/clock`` last)
-``/foot_contacts``, ``/joint_states``, ``/l_foot/wrench``, ``/r_foot/wrench``,
-``/ground_truth/odom`` after every control period, ``/clock`` every ``clock_period`` of simulated
-time (:mod:`biped_sim.clock_rate`), and ``/sim/status`` (~2 Hz wall and on change; the final one
-carries the run summary as ``run_summary``, JSON). Subscribes ``/joint_commands``
-(sensor_msgs/JointState: name + effort, header.stamp = the stamp of the state it answers).
-
-Which step runs when, with which torque, the command-loss episodes and the status are the
-supervisor's (:mod:`biped_sim.supervisor`: lockstep, realtime, fallbacks); this node decodes and
-validates commands (a rejected one never reaches the physics), counts publishers on the graph,
-runs the wall-clock timers, logs the supervisor's events, publishes, and writes the end-of-run
-summary to ``summary_file`` if given. ``fast_cdr`` (default true): the state is written as CDR
-bytes (:mod:`biped_common.fastcdr`) and the commands decoded from raw bytes; false: the same
-messages as rclpy objects (:mod:`biped_common.messages_ros`).
+Publishes the state topics after every step (``/foot_contacts`` first, ``/clock`` last when due,
+:mod:`biped_sim.clock_rate`) and ``/sim/status`` (its final one carries ``run_summary``, JSON);
+subscribes ``/joint_commands`` (docs/interfaces.md). When a step runs and with which torque,
+command loss and the status are the supervisor's; this shell decodes and validates commands,
+counts publishers, runs the wall-clock timers, logs the supervisor's events and writes the run
+summary to ``summary_file``. ``fast_cdr: false`` publishes rclpy objects instead of CDR bytes.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
@@ -31,30 +24,25 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, messages_ros, topics
-from biped_common.conversions import (MessageError, checked_stamp_ns, key_values,
-                                      pitch_to_quaternion, set_stamp, validate_joint_command,
-                                      world_to_base_velocity)
-from biped_common.cpu_latency import CpuLatencyError, CpuLatencyRequest
+from biped_common.conversions import (MessageError, checked_stamp_ns, key_values, set_stamp,
+                                      validate_joint_command)
 from biped_common.health import Level
 from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription, send,
                                     subscriber_count)
 from biped_common.main_ros import run_node
-from biped_common.params_ros import ParameterError, build_dataclass, declare_parameters
+from biped_common.params_ros import ParameterError, declare_parameters
 from biped_common.qos_ros import CLOCK_QOS, LOCKSTEP_QOS, STATUS_QOS, loop_subscription_qos
-from biped_model.dynamics import BipedModel
 from biped_model.params import JOINT_NAMES
 from biped_sim.clock_rate import ClockSchedule
-from biped_sim.sim_params_ros import (ALL_SPECS, NODE_NAME, PAD_SPECS, SIM_SPECS,
-                                      SUPERVISOR_SPECS, initial_state)
-from biped_sim.contact import PadParams
-from biped_sim.simulator import SimParams, Simulator
+from biped_sim.sim_params_ros import (ALL_SPECS, NODE_NAME, build_simulation,
+                                      cpu_latency_request)
+from biped_sim.state_messages import STATE_TOPICS, state_messages
 from biped_sim.supervisor import (EXIT_COMMAND_LOSS, Event, Finished, Progress, Rejected,
-                                  SimSupervisor, SupervisorParams, write_summary)
+                                  SimSupervisor, write_summary)
 
 __all__ = ['SimNode', 'main', 'EXIT_COMMAND_LOSS']
 _START_SETTLE_S = 0.5   # between "every reader is there" and the first state [s]
 _LINGER_S = 0.3         # kept alive after the last state so subscribers receive it [s]
-_STATE_PUBS = ('contacts', 'joints', 'left', 'right', 'odom')
 
 
 class SimNode(Node):
@@ -63,19 +51,18 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.values = values = declare_parameters(self, ALL_SPECS)
-        sim_params: SimParams = build_dataclass(SimParams, SIM_SPECS, values)
-        pad: PadParams = build_dataclass(PadParams, PAD_SPECS, values)
-        sup: SupervisorParams = build_dataclass(SupervisorParams, SUPERVISOR_SPECS, values)
-        model = BipedModel()
-        ground, q0, v0 = initial_state(model, pad, sim_params, values)
-        self.sim = Simulator(model, pad, ground, sim_params, q0, v0)
+        self.sim, sup = build_simulation(values)
         try:
             self.core = SimSupervisor(self.sim, sup, self._publish_state, time.monotonic(),
                                       os.environ.get('ROS_DOMAIN_ID', '0'))
         except ValueError as exc:
-            raise ParameterError('dt', sim_params.dt, str(exc)) from None
+            raise ParameterError('dt', self.sim.params.dt, str(exc)) from None
         self.mode, self.fast_cdr = sup.mode, values['fast_cdr']
-        self._cpu_latency = self._request_cpu_latency(values['cpu_latency_us'])  # checks last
+        self._cpu_latency = cpu_latency_request(values['cpu_latency_us'])  # the last check
+        if self._cpu_latency is not None:
+            self.get_logger().info(f"holding a CPU wake-up latency bound of "
+                                   f"{values['cpu_latency_us']} us "
+                                   f'({self._cpu_latency.device}) while running')
         self.done = Future()
         self._send = send if self.fast_cdr else messages_ros.send_msg
         self._clock_msg = fastcdr.encode_clock if self.fast_cdr else messages_ros.clock
@@ -83,12 +70,9 @@ class SimNode(Node):
                                              self.core.final_ns)
         lp = create_loop_publisher
         self._pub_clock = lp(self, ClockMsg, topics.CLOCK, CLOCK_QOS)
-        self._pubs = dict(zip(_STATE_PUBS, (
-            lp(self, JointState, topics.FOOT_CONTACTS, LOCKSTEP_QOS),
-            lp(self, JointState, topics.JOINT_STATES, LOCKSTEP_QOS),
-            *(lp(self, WrenchStamped, topics.FOOT_WRENCH[leg], LOCKSTEP_QOS)
-              for leg in ('left', 'right')),
-            lp(self, Odometry, topics.GROUND_TRUTH_ODOM, LOCKSTEP_QOS))))
+        types = {'left': WrenchStamped, 'right': WrenchStamped, 'odom': Odometry}
+        self._pubs = {key: lp(self, types.get(key, JointState), topic, LOCKSTEP_QOS)
+                      for key, topic in STATE_TOPICS.items()}
         self._pub_status = self.create_publisher(DiagnosticArray, topics.SIM_STATUS, STATUS_QOS)
         create_loop_subscription(self, JointState, topics.JOINT_COMMANDS, self._on_command,
                                  loop_subscription_qos(values['qos_reliability']),
@@ -97,32 +81,17 @@ class SimNode(Node):
         watch = min(0.05, sup.command_timeout / 4.0, sup.startup_republish_period / 2.0)
         self.create_timer(watch, self._on_watchdog, clock=steady)
         self._lost_timer = self.create_timer(values['lost_step_period'],
-                                             lambda: self._events(self.core.lost_tick(
-                                                 time.monotonic())), clock=steady)
+                                             lambda: self._tick(self.core.lost_tick), clock=steady)
         self._lost_timer.cancel()
         if self.mode == 'realtime':
-            self.create_timer(sim_params.control_period / sup.real_time_factor,
-                              lambda: self._events(self.core.realtime_tick(time.monotonic())),
-                              clock=steady)
-        duration = f'{sup.duration} s' if sup.duration > 0.0 else 'unlimited'
-        self.get_logger().info(
-            f'{self.mode} simulator: dt {sim_params.dt} s x {sim_params.steps_per_control} = '
-            f'control period {sim_params.control_period} s, duration {duration}, fallback '
-            f'{sup.timeout_fallback}, on command loss {sup.on_command_loss}, ground steps '
-            f'{list(ground.steps)}')
+            self.create_timer(self.sim.params.control_period / sup.real_time_factor,
+                              lambda: self._tick(self.core.realtime_tick), clock=steady)
+        self.get_logger().info(self.core.describe())
         self._ready_since: float | None = None
         self._waiting_logged = False
         if self._subscribers_ready():
             self.core.publish_initial()
         self._publish_status(force=True)
-
-    @property
-    def between_steps(self):
-        return self.core.between_steps
-
-    @between_steps.setter
-    def between_steps(self, fn) -> None:   # biped-system: the realtime catch-up's drain
-        self.core.between_steps = fn
 
     def _subscribers_ready(self) -> bool:
         """Start-up gate: every state topic has ``min_subscribers`` subscribers."""
@@ -144,18 +113,6 @@ class SimNode(Node):
             self._waiting_logged = True
             self.get_logger().info(f'waiting for {need} subscriber(s) on every state topic')
         return ready
-
-    def _request_cpu_latency(self, latency_us: int) -> CpuLatencyRequest | None:
-        """Hold the ``cpu_latency_us`` bound until the node is destroyed (None: -1)."""
-        if latency_us < 0:
-            return None
-        try:
-            request = CpuLatencyRequest(latency_us)
-        except CpuLatencyError as exc:
-            raise ParameterError('cpu_latency_us', latency_us, str(exc)) from None
-        self.get_logger().info(f'holding a CPU wake-up latency bound of {latency_us} us '
-                               f'({request.device}) while running')
-        return request
 
     def destroy_node(self) -> None:
         if getattr(self, '_cpu_latency', None) is not None:
@@ -197,16 +154,22 @@ class SimNode(Node):
             core.publish_initial()
         self._events(core.watchdog_tick(now))
 
+    def _tick(self, tick: Callable[[float], list[Event]]) -> None:
+        self._events(tick(time.monotonic()))
+
     def _events(self, events: list[Event], force: bool = False) -> None:
         """Log the supervisor's events; a fault event (or ``force``) sends the status at once."""
         log = self.get_logger()
-        for e in events:
-            level = e.level
+        for e in events:   # (one call site per severity: rclpy's logger insists on it)
             if isinstance(e, Rejected):
                 log.warning(e.text(), throttle_duration_sec=1.0)
                 continue
-            (log.error if level is Level.ERROR else log.warning if level is Level.WARN
-             else log.info)(e.text())
+            if e.level is Level.ERROR:
+                log.error(e.text())
+            elif e.level is Level.WARN:
+                log.warning(e.text())
+            else:
+                log.info(e.text())
             force = force or not isinstance(e, Progress)
             if isinstance(e, Finished):
                 self._finished(e)
@@ -228,25 +191,9 @@ class SimNode(Node):
     def _publish_state(self) -> float:
         """State k on the five state topics, then ``/clock`` when due, all stamped t_k.
         Returns the wall time after publishing [s] (the supervisor's deadline starts then)."""
-        ns, sim, send_, pubs = self.core.k_ns, self.sim, self._send, self._pubs
-        q, v = sim.q, sim.v
-        reading = sim.contact_reading()
-        # /foot_contacts first: the gait-phase node (on the other core) computes the phase
-        # while the rest goes out, and the controller waits for that phase last
-        send_(pubs['contacts'], 'joint_state', ns, topics.CONTACT_POINT_NAMES,
-              reading.compression.tolist(), reading.compression_rate.tolist(),
-              reading.vertical_force.tolist())
-        send_(pubs['joints'], 'joint_state', ns, JOINT_NAMES, q[3:].tolist(), v[3:].tolist(),
-              sim.applied_torque.tolist())
-        for leg in ('left', 'right'):
-            fx, fz, my = reading.wrench[leg].tolist()
-            send_(pubs[leg], 'wrench_stamped', ns, topics.SOLE_FRAME[leg], (fx, 0.0, fz),
-                  (0.0, my, 0.0))
-        x, z, theta = (float(a) for a in q[:3])   # as conversions.fill_odom
-        vx, vz, w = (float(a) for a in v[:3])
-        vx_b, vz_b = world_to_base_velocity(theta, vx, vz)
-        send_(pubs['odom'], 'odometry', ns, topics.ODOM_FRAME, topics.BASE_FRAME, (x, 0.0, z),
-              pitch_to_quaternion(theta), (vx_b, 0.0, vz_b), (0.0, w, 0.0))
+        ns, send_, pubs = self.core.k_ns, self._send, self._pubs
+        for key, kind, args in state_messages(self.sim, ns):
+            send_(pubs[key], kind, *args)
         if self._clock_schedule.due(ns):   # last: only observers read /clock
             self._pub_clock.publish(self._clock_msg(ns))
         return time.monotonic()

@@ -13,14 +13,15 @@ import os
 
 import numpy as np
 
-from biped_common.cpu_latency import MAX_LATENCY_US
-from biped_common.params_ros import ParameterError, ParamSpec, specs_for_dataclass
+from biped_common.cpu_latency import MAX_LATENCY_US, CpuLatencyError, CpuLatencyRequest
+from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
+                                     specs_for_dataclass)
 from biped_model.dynamics import BipedModel
 from biped_common.qos_ros import RELIABILITY_CHOICES
 from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS
 from biped_sim.ground import GroundProfile
-from biped_sim.simulator import SimParams, standing_state
+from biped_sim.simulator import SimParams, Simulator, standing_state
 from biped_sim.supervisor import MODES, ON_COMMAND_LOSS, SupervisorParams
 
 NODE_NAME = 'biped_sim'
@@ -167,3 +168,25 @@ def initial_state(model: BipedModel, pad: PadParams, sim: SimParams,
     q0 = np.array(q0, dtype=float)
     q0[1] += values['initial.drop_height']
     return ground, q0, v0
+
+
+def cpu_latency_request(latency_us: int) -> CpuLatencyRequest | None:
+    """Hold the ``cpu_latency_us`` bound until released (None: -1, no request); a bound the
+    kernel refuses is a :class:`ParameterError` naming the cause."""
+    if latency_us < 0:
+        return None
+    try:
+        return CpuLatencyRequest(latency_us)
+    except CpuLatencyError as exc:
+        raise ParameterError('cpu_latency_us', latency_us, str(exc)) from None
+
+
+def build_simulation(values: dict) -> tuple[Simulator, SupervisorParams]:
+    """The simulator at its initial state and the supervisor's parameters, from the node's
+    declared parameter ``values``; a bad value is a :class:`ParameterError`."""
+    sim_params = build_dataclass(SimParams, SIM_SPECS, values)
+    pad = build_dataclass(PadParams, PAD_SPECS, values)
+    supervisor = build_dataclass(SupervisorParams, SUPERVISOR_SPECS, values)
+    model = BipedModel()
+    ground, q0, v0 = initial_state(model, pad, sim_params, values)
+    return Simulator(model, pad, ground, sim_params, q0, v0), supervisor

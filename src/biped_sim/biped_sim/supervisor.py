@@ -373,6 +373,7 @@ class SimSupervisor:
         self.publishers = DuplicatePublishers({'command': 1, 'state': 1})  # one each: us
         self._collision_check = Every(COLLISION_CHECK_S)
         self._collision_check.next_s = now + COLLISION_CHECK_S
+        self.loss_quiet_s = 0.0          # wall silence that began the latest loss [s]
         self.rt_stale = False            # realtime: held command older than the bound
         self.cmd_ns: int | None = None   # stamp of the latest valid command
         self._realtime = p.mode == 'realtime'
@@ -392,6 +393,15 @@ class SimSupervisor:
         self.between_steps: Callable[[], Any] | None = None
         if self._realtime and not p.realtime_wait_for_command:
             self._start_realtime(now)
+
+    def describe(self) -> str:
+        """The node's start-up line."""
+        p, sp = self.params, self.sim.params
+        duration = f'{p.duration} s' if p.duration > 0.0 else 'unlimited'
+        return (f'{p.mode} simulator: dt {sp.dt} s x {sp.steps_per_control} = control period '
+                f'{sp.control_period} s, duration {duration}, fallback {p.timeout_fallback}, '
+                f'on command loss {p.on_command_loss}, ground steps '
+                f'{list(self.sim.ground.steps)}')
 
     # ------------------------------------------------------------------ properties
     @property
@@ -556,6 +566,7 @@ class SimSupervisor:
 
     def _begin_loss(self, what: str, now: float) -> None:
         quiet = self.watchdog.quiet_s(now)
+        self.loss_quiet_s = quiet
         self.loss.begin(self.k * self.period_ns)
         stop = self.params.on_command_loss == 'stop'
         self._events.append(CommandLossBegan(what, self.params.command_timeout, quiet,
@@ -665,6 +676,9 @@ class SimSupervisor:
             ('command_publishers', counts.get('command', 0)),
             ('state_publishers', counts.get('state', 0)),
             ('on_command_loss', self.params.on_command_loss)]
+        if loss.episodes:   # the latest loss: the state it waited for, the silence it saw
+            values += [('command_loss_since_s', loss.since_ns / 1e9),
+                       ('command_loss_quiet_s', round(self.loss_quiet_s, 6))]
         if self.summary is not None:
             values.append(('run_summary', self.summary.to_json()))
         return SimStatus(health.level, health.message, self.k * self.period_ns, values)
