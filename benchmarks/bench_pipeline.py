@@ -7,8 +7,8 @@ and off, and the per-tick breakdown (physics / detector / controller / DDS hops)
 Every configuration is one ``biped-walk``-equivalent run (``biped_bringup.pipeline_bench``:
 the same Walk class, lockstep, own DDS domain), flat ground, impedance controller, run one after
 the other so that the ratios come from one session. Reported per run: ``rtf`` = simulated s /
-wall s of the simulator process (start-up included), ``steady_rtf`` = between the simulator's
-first and last progress lines (start-up excluded), ``cpu_s`` = CPU seconds of all child
+wall s of the simulator process (start-up included), ``steady_rtf`` = from the simulator's
+first step to its end (start-up excluded; its run summary), ``cpu_s`` = CPU seconds of all child
 processes (a load-independent cost). The breakdown runs are instrumented
 (``pipeline_bench.instrument``), one per ``--recorder`` and ``--record-qos`` value (tags
 ``_rec``, ``_rec_best_effort``). Goals (issue 6): 3 processes >= 1.0,

@@ -46,7 +46,6 @@ import atexit
 import functools
 import json
 import os
-import re
 import sys
 import time
 from collections import defaultdict
@@ -96,12 +95,13 @@ def instrument(nodes: set[str]) -> None:
         orig_publish = sim_node.SimNode._publish_state
         orig_command = sim_node.SimNode._on_command
 
-        def publish_state(self) -> None:
-            k = self.k * self.period_ns
+        def publish_state(self) -> float:
+            k = self.core.k_ns
             t0 = _perf()
-            orig_publish(self)
+            out = orig_publish(self)
             pub_start.setdefault(k, t0)
             pub_end.setdefault(k, _perf())
+            return out
 
         def on_command(self, msg) -> None:
             cmd_in.setdefault(_ns(msg.header.stamp), _perf())
@@ -258,20 +258,12 @@ def make_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None
     return BenchWalk(args)
 
 
-_PROGRESS = re.compile(r'\[(\d+\.\d+)\] \[biped_sim\]: t_sim=(\d+\.\d+) s')
-
-
-def steady_rtf(sim_log: Path) -> float | None:
-    """Real-time factor between the simulator's first and last ``t_sim=`` progress lines
-    (start-up excluded), from their log wall stamps; None with fewer than two lines."""
-    try:
-        hits = _PROGRESS.findall(Path(sim_log).read_text(errors='replace'))
-    except OSError:
+def steady_rtf(summary: dict[str, Any] | None) -> float | None:
+    """Real-time factor from the simulator's first step to its end (start-up excluded), from
+    its run summary (``sim_time_s / wall_s``); None without one."""
+    if not summary or not summary.get('wall_s'):
         return None
-    if len(hits) < 2:
-        return None
-    (w0, s0), (w1, s1) = (tuple(map(float, h)) for h in (hits[0], hits[-1]))
-    return (s1 - s0) / (w1 - w0) if w1 > w0 else None
+    return summary['sim_time_s'] / summary['wall_s']
 
 
 def fast_cdr_of(params: dict[str, Any]) -> dict[str, bool]:
@@ -299,7 +291,7 @@ def run_walk(argv: list[str], layout: str = 'processes', probe_dir: Path | None 
         'placement': 'pair' if w.placed else 'none',
         'duration_s': w.args.duration,
         'wall_s': round(w.wall_s, 3), 'rtf': round(w.args.duration / w.wall_s, 3),
-        'steady_rtf': steady_rtf(w.logs['sim']),
+        'steady_rtf': steady_rtf(w.sim_summary()),
         # children's CPU: what the run costs independently of other load on the machine
         'cpu_s': round((cpu1.children_user + cpu1.children_system)
                        - (cpu0.children_user + cpu0.children_system), 3),
