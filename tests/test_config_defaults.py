@@ -7,7 +7,9 @@ import dataclasses
 import pytest
 import yaml
 
+from biped_gait_phase import gait_phase_params
 from biped_gait_phase.detector import DetectorParams
+from biped_impedance_controller import controller_params
 from biped_impedance_controller.controller import ControllerParams
 from biped_impedance_controller.gait import GaitParams
 from biped_sim.contact import PadParams
@@ -61,12 +63,12 @@ YAML_CHOICES = {('biped_sim', 'initial.center_com')}   # the shipped robot start
     ('biped_sim.yaml', 'biped_sim'), ('biped_gait_phase.yaml', 'biped_gait_phase'),
     ('biped_impedance_controller.yaml', 'biped_impedance_controller')])
 def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, node):
-    # node modules import rclpy: imported here, not at the top of this pure test module
-    from biped_gait_phase import gait_phase_node
-    from biped_impedance_controller import controller_node
+    # the simulator's node module imports rclpy: imported here, not at the top of this module
     from biped_sim import sim_node
-    specs = {'biped_sim': sim_node.NODE_SPECS, 'biped_gait_phase': gait_phase_node.NODE_SPECS,
-             'biped_impedance_controller': controller_node.NODE_SPECS}[node]
+    specs = {'biped_sim': sim_node.NODE_SPECS,
+             'biped_gait_phase': gait_phase_params.SUPERVISOR_SPECS + gait_phase_params.NODE_SPECS,
+             'biped_impedance_controller': (controller_params.SUPERVISOR_SPECS
+                                            + controller_params.NODE_SPECS)}[node]
     values = load(yaml_name, node)
     assert values.get('fast_cdr') is True, f'{yaml_name}: fast_cdr missing or not true'
     for spec in specs:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import re
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any, Sequence
@@ -31,6 +32,9 @@ from biped_model.params import JOINT_NAMES
 from ros_helpers import CONFIG, NodeProcess, RosProbe, executable, reliable, ros_args, stamp_ns
 
 PERIOD_NS = 1_000_000
+TESTS = Path(__file__).resolve().parent
+#: the real controller node, losing or delaying a fraction of its commands (tests only)
+LOSSY_CONTROLLER = 'lossy_controller.py'
 EXE = {'sim': 'biped_sim_node', 'gait_phase': 'biped_gait_phase_node',
        'controller': 'biped_impedance_controller_node', 'recorder': 'biped-record'}
 YAML = {'sim': 'biped_sim.yaml', 'gait_phase': 'biped_gait_phase.yaml',
@@ -48,13 +52,16 @@ class SysProc(NodeProcess):
 
     def __init__(self, label: str, exe: str, args: Sequence[str], env: dict[str, str],
                  log_dir: Path, prefix: Sequence[str] = ()) -> None:
+        # a script of this folder (the fault-injecting controller) runs in the test's Python
+        program = ([sys.executable, str(TESTS / exe)] if exe.endswith('.py')
+                   else [executable(exe)])
         self.name = label
         log_dir.mkdir(parents=True, exist_ok=True)
         self.stdout_path = log_dir / f'{label}.stdout'
         self.stderr_path = log_dir / f'{label}.stderr'
         self._out = open(self.stdout_path, 'w')
         self._err = open(self.stderr_path, 'w')
-        self.cmd = [*prefix, executable(exe), *args]
+        self.cmd = [*prefix, *program, *args]
         self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._out, stderr=self._err,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
         self.returncode = None
@@ -69,8 +76,11 @@ class System:
     def __init__(self, env: dict[str, str], tmp: Path,
                  params: dict[str, dict[str, Any]] | None = None,
                  prefix: dict[str, Sequence[str]] | None = None,
-                 envs: dict[str, dict[str, str]] | None = None) -> None:
+                 envs: dict[str, dict[str, str]] | None = None,
+                 controller_faults: Sequence[str] = ()) -> None:
         self.env = env
+        #: options of tests/lossy_controller.py: the controller then drops / delays commands
+        self.controller_faults = list(controller_faults)
         self.tmp = tmp
         self.params = params or {}
         self.prefix = prefix or {}
@@ -87,7 +97,10 @@ class System:
         else:
             args = ros_args({**self.params.get(role, {}), **(extra or {})},
                             CONFIG / YAML[role])
-        proc = SysProc(label, EXE[role], args, self.envs.get(role, self.env), self.tmp,
+        exe = EXE[role]
+        if role == 'controller' and self.controller_faults:
+            exe, args = LOSSY_CONTROLLER, [*self.controller_faults, *args]
+        proc = SysProc(label, exe, args, self.envs.get(role, self.env), self.tmp,
                        self.prefix.get(role, ()))
         self.procs[label] = proc
         return proc
@@ -439,8 +452,9 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.05,
                       'duration': 0.45, 'realtime_max_hold_steps': 40,
                       'command_timeout': 5.0},
-              'controller': {'test_drop_fraction': 0.05, 'status_period_steps': 20}}
-    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+              'controller': {'status_period_steps': 20}}
+    with System(ros_env, tmp_path, params, controller_faults=['--drop-fraction', '0.05']) \
+            as sysm, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         commands = p.collect(topics.JOINT_COMMANDS, JointState, reliable(1000))
         c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
@@ -529,10 +543,10 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
                       'duration': 0.5, 'realtime_max_hold_steps': 400, 'command_timeout': 5.0,
                       'qos_reliability': 'best_effort'},
               'gait_phase': {'qos_reliability': 'best_effort'},
-              'controller': {'test_drop_fraction': 0.04, 'test_delay_fraction': 0.04,
-                             'test_delay_s': 0.015, 'status_period_steps': 10,
-                             'qos_reliability': 'best_effort'}}
-    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+              'controller': {'status_period_steps': 10, 'qos_reliability': 'best_effort'}}
+    faults = ['--drop-fraction', '0.04', '--delay-fraction', '0.04', '--delay-s', '0.015']
+    with System(ros_env, tmp_path, params, controller_faults=faults) as sysm, \
+            RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         # (transient local, like the publisher: on a loaded machine the probe may discover it
         # late, and the latest report is what counts; the simulator's counters come from its

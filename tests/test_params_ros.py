@@ -138,16 +138,16 @@ def test_use_sim_time_default_respects_an_override(make_node):
 def _bound_cases():
     import dataclasses
     from biped_gait_phase.detector import DetectorParams
-    from biped_gait_phase.gait_phase_node import PARAM_TABLE
+    from biped_gait_phase.gait_phase_params import DETECTOR_TABLE
     from biped_impedance_controller.controller import ControllerParams
-    from biped_impedance_controller.controller_node import CONTROLLER_TABLE
+    from biped_impedance_controller.controller_params import CONTROLLER_TABLE
     from biped_sim.contact import PadParams
     from biped_sim.sim_params_ros import PAD_TABLE, SIM_TABLE
     from biped_sim.simulator import SimParams
     # hysteresis pairs: a bound of one is fine, both at once are not the point here
     cross = {'make_threshold_n', 'break_threshold_n'}
     for cls, table in ((ControllerParams, CONTROLLER_TABLE), (SimParams, SIM_TABLE),
-                       (PadParams, PAD_TABLE), (DetectorParams, PARAM_TABLE)):
+                       (PadParams, PAD_TABLE), (DetectorParams, DETECTOR_TABLE)):
         fields = {f.name for f in dataclasses.fields(cls)}
         for name, spec in table.items():
             if name in fields and name not in cross:

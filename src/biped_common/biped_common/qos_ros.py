@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from biped_common.topics import RELIABILITY_CHOICES  # noqa: F401 (re-exported)
+
 #: depth of the lockstep topics (states, commands, gait phase)
 LOCKSTEP_DEPTH = 1000
 
@@ -23,9 +25,6 @@ LOCKSTEP_QOS = QoSProfile(
     depth=LOCKSTEP_DEPTH,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-#: values of the nodes' ``qos_reliability`` parameter
-RELIABILITY_CHOICES = ('reliable', 'best_effort')
 
 
 def loop_subscription_qos(reliability: str) -> QoSProfile:

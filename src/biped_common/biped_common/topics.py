@@ -16,3 +16,6 @@ BASE_FRAME = 'base_link'
 SOLE_FRAME = {'left': 'l_sole', 'right': 'r_sole'}
 CONTACT_POINT_NAMES = ('l_heel', 'l_toe', 'r_heel', 'r_toe')
 LEG_STATUS_NAME = {'left': 'left_leg', 'right': 'right_leg'}
+
+#: ``qos_reliability`` of a node's loop subscriptions (biped_common.qos_ros builds the QoS)
+RELIABILITY_CHOICES = ('reliable', 'best_effort')

@@ -1,0 +1,100 @@
+"""GaitPhaseCore (the gait-phase node without ROS): answers, repeats, restarts, silence."""
+
+from __future__ import annotations
+
+import pytest
+
+from biped_common import fastcdr
+from biped_common.topics import CONTACT_POINT_NAMES
+from biped_gait_phase.detector import DetectorParams
+from biped_gait_phase.supervisor import GaitPhaseCore, GaitPhaseSupervision
+
+MS = 1_000_000
+
+
+def contacts(ns: int, left: float = 45.0, right: float = 45.0, names=CONTACT_POINT_NAMES):
+    """A decoded /foot_contacts sample: heel and toe each carry half of a foot's load [N]."""
+    effort = [left / 2, left / 2, right / 2, right / 2]
+    return fastcdr.make_joint_state(ns, names, effort=effort[:len(names)])
+
+
+@pytest.fixture
+def core() -> GaitPhaseCore:
+    return GaitPhaseCore(DetectorParams(), GaitPhaseSupervision(state_timeout_s=1.0))
+
+
+def warnings(core: GaitPhaseCore) -> list[str]:
+    return [text for level, text in core.events if level == 'warning']
+
+
+def test_every_sample_is_answered_with_its_stamp(core):
+    answers = [core.sample(contacts(k * MS), 0.0) for k in range(10)]
+    assert [a.stamp_ns for a in answers] == [k * MS for k in range(10)]
+    assert all(a.out.accepted for a in answers) and warnings(core) == []
+
+
+def test_a_repeated_stamp_is_answered_again_unchanged(core):
+    first = core.sample(contacts(0), 0.0)
+    again = core.sample(contacts(0), 0.5)     # the simulator re-publishing state 0
+    assert again is not None and again.stamp_ns == 0 and not again.out.accepted
+    assert again.out.phase == first.out.phase and warnings(core) == []
+    assert core.restarts == 0
+
+
+def test_an_older_stamp_is_dropped_with_one_warning_per_second(core):
+    for k in range(5):
+        core.sample(contacts(k * MS), 0.0)
+    assert core.sample(contacts(2 * MS), 0.1) is None
+    assert core.sample(contacts(3 * MS), 0.2) is None
+    assert len(warnings(core)) == 1 and core.status().out_of_order == 2
+    assert core.sample(contacts(5 * MS), 1.0) is not None
+    assert core.sample(contacts(1 * MS), 1.2) is None     # a second later: warned again
+    assert len(warnings(core)) == 2 and core.restarts == 0
+
+
+def test_a_stamp_back_to_0_is_a_new_run(core):
+    for k in range(5):
+        core.sample(contacts(k * MS, left=0.0), 0.0)    # left foot in the air
+    answer = core.sample(contacts(0), 0.1)
+    assert answer is not None and answer.out.accepted and core.restarts == 1
+    assert core.detector.stats.samples == 1          # the detector started afresh
+    assert any('simulator restarted' in w for w in warnings(core))
+
+
+def test_silence_is_said_once_and_the_return_too(core):
+    core.sample(contacts(0), 0.0)
+    core.tick(5.0)
+    assert warnings(core) == []               # not armed before the simulator stepped
+    core.sample(contacts(MS), 5.0)
+    core.tick(5.5)
+    core.tick(6.1)
+    core.tick(9.0)
+    assert sum('no /foot_contacts for 1.0 s' in w for w in warnings(core)) == 1
+    assert core.state_lost and core.status().state_lost
+    core.sample(contacts(2 * MS), 9.5)
+    assert not core.state_lost
+    assert ('info', '/foot_contacts are back (t = 0.002 s)') in core.events
+
+
+def test_a_stamp_back_after_a_silence_is_a_new_run(core):
+    for k in range(1, 5):
+        core.sample(contacts(k * MS), 0.0)
+    assert core.sample(contacts(2 * MS), 0.5) is None and core.restarts == 0
+    assert core.sample(contacts(2 * MS), 2.0) is not None and core.restarts == 1
+
+
+def test_a_sample_without_the_contact_names_is_ignored(core):
+    assert core.sample(contacts(0, names=('a', 'b', 'c', 'd')), 0.0) is None
+    assert core.status().ignored_samples == 1 and len(warnings(core)) == 1
+
+
+def test_heel_strikes_are_answered_and_said(core):
+    t = 0
+    for k in range(200):       # both feet loaded, then the left one lifts and strikes
+        left = 0.0 if 50 <= k < 120 else 45.0
+        answer = core.sample(contacts(k * MS, left=left), 0.0)
+        if answer.out.heel_strikes:
+            t = k
+    assert t > 120
+    assert any(text.startswith('heel strike left') for level, text in core.events
+               if level == 'info')
