@@ -150,28 +150,6 @@ def test_rclpy_message_path_answers_the_same(ros_env, tmp_path):
     assert answers[0].tobytes() == answers[1].tobytes()
 
 
-def test_one_step_stamped_in_the_future_does_not_wedge_the_controller(ros_env, tmp_path):
-    """Behind a step stamped 10^6 s every real input is late; after state_timeout_s of only
-    late inputs the controller starts a new run on the real stamps, as after a restart."""
-    import time
-    with controller(ros_env, tmp_path, state_timeout_s=0.3) as node, RosProbe(ros_env) as p:
-        rig = Rig(p, node)
-        rig.send(standing_inputs(0))
-        rig.command(0)
-        rig.send(standing_inputs(10**15))
-        rig.command(10**15)
-        deadline = time.monotonic() + 10.0
-        k = 1
-        while not any(0 < stamp_ns(m) < 10**15 for m in rig.commands):
-            assert time.monotonic() < deadline and node.poll() is None, node.stderr()
-            rig.send(standing_inputs(k * MS))
-            k += 1
-            p.spin_for(0.02)
-        log = node.stderr()
-    assert 'arrived after that step was answered' in log and 'simulator restarted' in log
-    assert 'Traceback' not in log
-
-
 @pytest.mark.parametrize('exe, prefix', [('biped_impedance_controller_node', ''),
                                          ('biped-system', 'biped_impedance_controller:')])
 def test_a_signal_while_a_long_walk_is_planned_stops_the_node_quietly(ros_env, tmp_path, exe,

@@ -32,6 +32,7 @@ from biped_model.params import JOINT_NAMES
 from ros_helpers import CONFIG, NodeProcess, RosProbe, executable, reliable, ros_args, stamp_ns
 
 PERIOD_NS = 1_000_000
+CTRL = 'biped_impedance_controller'
 TESTS = Path(__file__).resolve().parent
 #: the real controller node, losing or delaying a fraction of its commands (tests only)
 LOSSY_CONTROLLER = 'lossy_controller.py'
@@ -151,6 +152,11 @@ def last_values(msgs: list, name: str) -> dict[str, str]:
     return {}
 
 
+def messages(msgs: list, name: str) -> list[str]:
+    """The messages of every status called ``name``, in order."""
+    return [s.message for m in msgs for s in m.status if s.name == name]
+
+
 def latest_stamp(msgs: list) -> int:
     return stamp_ns(msgs[-1]) if msgs else -1
 
@@ -187,6 +193,7 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         commands = p.collect(topics.JOINT_COMMANDS, JointState, reliable(1000))
         odom = p.collect(topics.GROUND_TRUTH_ODOM, Odometry, reliable(1000))
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
         sysm.start('recorder')
         sysm.start('gait_phase')
         sysm.start('controller')
@@ -216,7 +223,6 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
                      'the probe hearing the new controller', [sim, ctrl2])
         p.spin_for(0.2)
         sim_log = sim.log()
-        ctrl2_log = ctrl2.log()
     status = last_values(sim_status, 'biped_sim')
     # noticed within the command timeout (plus the watchdog's 50 ms period and scheduling
     # slack: a CI machine once starved the simulator for 0.5 s), said once, simulated on; the
@@ -273,7 +279,9 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert np.max(np.abs(fb[-1].velocity)) < np.max(np.abs(fb[0].velocity)) + 0.5
     # take-over: after the recovery every state's applied torque is the new controller's answer
     # to the state before it (lockstep again), and the controller says how it took over
-    assert 'joined a running simulation' in ctrl2_log
+    assert any(m.startswith('joint hold: joined a running simulation')
+               for m in messages(c_status, 'biped_impedance_controller'))
+    assert last_values(c_status, 'biped_impedance_controller')['holding'] == 'true'
     first_new = min(s for s in cmd if s > k_lost)
     after = sorted(s for s in by if s > max(first_new, k_back))
     assert len(after) > 100
@@ -351,6 +359,7 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
             p.collect(topic, kind, reliable(1000),
                       callback=lambda m, t=topic: arrivals.append((time.monotonic(), t,
                                                                    stamp_ns(m))))
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, STATUS_QOS)
         gp = sysm.start('gait_phase')
         ctrl = sysm.start('controller')
         sim = sysm.start('sim')
@@ -361,22 +370,23 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
         t_kill = time.monotonic()
         # both nodes noticed, and the in-flight messages are through (on a loaded machine the
         # probe's own queue can take a second to drain): from here on nothing at all may come
-        p.spin_until(lambda: 'no /joint_states for' in ctrl.log()
-                     and 'no /foot_contacts for' in gp.log(), 15.0, 'both nodes noticing',
-                     [gp, ctrl])
+        lost = lambda: last_values(c_status, CTRL).get('state_lost') == 'true'  # noqa: E731
+        p.spin_until(lost, 15.0, 'the controller noticing', [gp, ctrl])
+        # (the gait-phase node's own timeout is as long: its rules are tests/unit's)
         spin_until_quiet(p, arrivals, 1.0, 15.0)
         n_quiet = len(arrivals)
         p.spin_for(0.5)
         quiet = arrivals[n_quiet:]
         last_state = latest_stamp(states)               # the dead simulator's last state
-        quiet_logs = (ctrl.log(), gp.log())
+        quiet_status = last_values(c_status, CTRL)
         t_restart = time.monotonic()
         sim2 = sysm.start('sim', 'sim_restarted')
         p.spin_until(lambda: any(t > t_restart and s >= 50 * PERIOD_NS
                                  and topic == topics.JOINT_COMMANDS
                                  for t, topic, s in arrivals), 20.0,
                      'commands for the new simulator', [sim2, gp, ctrl])
-        logs = (ctrl.log(), gp.log())
+        p.spin_until(lambda: last_values(c_status, CTRL).get('sim_restarts') == '1', 10.0,
+                     'the controller reporting the new run', [sim2, ctrl])
     # nothing published once the in-flight messages are through, never a stamp not sent and
     # no stamp twice (a node that re-published or extrapolated its last output would show here)
     assert [(t - t_kill, topic, s) for t, topic, s in quiet] == []
@@ -390,16 +400,16 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
     last_phase = max(s for topic, s in before_restart if topic == topics.GAIT_PHASE)
     assert last_command <= last_phase
     assert last_phase <= last_state + 100 * PERIOD_NS
-    # said once each
-    assert quiet_logs[0].count('no /joint_states for 1.5 s') == 1
-    assert quiet_logs[1].count('no /foot_contacts for 1.5 s') == 1
-    # the new run is answered from its first state on: a new walk
-    for log in logs:
-        assert log.count('simulator restarted (stamp went back from') == 1
+    # one episode; then the new run, answered from its first state on by both nodes (the
+    # gait-phase node answers stamps behind its last one only after starting afresh)
+    assert quiet_status['state_timeouts'] == '1' and quiet_status['state_lost'] == 'true'
+    after = last_values(c_status, CTRL)
+    assert after['sim_restarts'] == '1' and after['state_lost'] == 'false'
     new = sorted(s for t, topic, s in arrivals if t > t_restart and
                  topic == topics.JOINT_COMMANDS)
     assert new[0] == 0 and new[-1] >= 50 * PERIOD_NS
-    assert '/joint_states are back' in logs[0] and '/foot_contacts are back' in logs[1]
+    new_phases = {s for t, topic, s in arrivals if t > t_restart and topic == topics.GAIT_PHASE}
+    assert set(range(PERIOD_NS, 50 * PERIOD_NS, PERIOD_NS)) <= new_phases
 
 
 # ------------------------------------------------------------------ gait-phase node killed
@@ -427,17 +437,18 @@ def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
         p.spin_until(lambda: int(last_values(c_status, 'biped_impedance_controller')
                                  .get('hold_steps', 0)) > 200, 10.0, '200 steps of hold',
                      [sim, ctrl])
-        log = ctrl.log()
-    c = last_values(c_status, 'biped_impedance_controller')
-    assert c['phase_timeouts'] == '1'
+    c = last_values(c_status, CTRL)
+    assert c['phase_timeouts'] == '1'                   # one episode
     assert 45 <= int(c['phase_held_steps']) <= 52       # 0.05 s of last-known phases
     assert int(c['hold_steps']) > 200
-    assert log.count('no /gait_phase for step') == 1 and log.count('no /gait_phase since') == 1
+    assert messages(c_status, CTRL)[-1].startswith('joint hold: no /gait_phase since')
     # the simulator never lost its commands: the controller kept answering every state
     assert last_values(s_status, 'biped_sim')['timeouts'] == '0'
     stamps = sorted({stamp_ns(m) for m in states})
-    # the step the phases stopped at (the controller's account): still standing
-    assert float(re.search(r'no /gait_phase for step t = ([0-9.]+) s', log)[1]) < 1.9
+    # the phases stopped while standing: the hold latched (a status then) before the lift
+    latched = min(stamp_ns(m) for m in c_status
+                  if diagnostic_values(m.status[0]).get('holding') == 'true')
+    assert latched < 1.95e9
     missing = sorted(set(range(0, stamps[-1] + 1, PERIOD_NS)) - set(stamps))
     assert set(stamps) <= set(range(0, stamps[-1] + 1, PERIOD_NS)) and len(missing) <= 2
     # and the hold keeps the robot standing

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -149,34 +148,3 @@ def test_against_the_simulator_stand_then_lift_a_leg(ros_env, tmp_path):
     assert end['right']['phase'] == 'single_support'
     lift_k = min(k for k in range(lift_at, steps + 1) if got[k * MS]['left']['phase'] == 'swing')
     assert lift_k - lift_at < 40          # the foot leaves within 40 ms of the command
-
-
-def test_one_sample_stamped_in_the_future_does_not_wedge_the_node(ros_env, tmp_path):
-    """Behind one sample stamped 10^6 s every real one is out of order; after state_timeout_s
-    of nothing usable the node starts afresh, as after a simulator restart."""
-    args = ros_args({'state_timeout_s': 0.3}, CONFIG / 'biped_gait_phase.yaml')
-    with NodeProcess('biped_gait_phase_node', args, ros_env, tmp_path) as node, \
-            RosProbe(ros_env) as p:
-        phases = p.collect(topics.GAIT_PHASE, DiagnosticArray, reliable())
-        pub = p.node.create_publisher(JointState, topics.FOOT_CONTACTS, reliable())
-        p.spin_until(lambda: pub.get_subscription_count() >= 1
-                     and p.node.count_publishers(topics.GAIT_PHASE) > 0, 10.0, 'matched',
-                     [node])
-        for k in range(5):
-            pub.publish(contacts_msg(k * MS, 80.0, 80.0))
-            p.spin_until(lambda: phases and stamp_ns(phases[-1]) == k * MS, 5.0, f'phase {k}',
-                         [node])
-        pub.publish(contacts_msg(10**6 * 10**9, 80.0, 80.0))
-        p.spin_until(lambda: stamp_ns(phases[-1]) == 10**15, 5.0, 'the future phase', [node])
-
-        def recovered() -> bool:   # answering the real samples again
-            return 5 * MS <= stamp_ns(phases[-1]) < 10**15
-        k = 5
-        deadline = time.monotonic() + 10.0
-        while not recovered():
-            assert time.monotonic() < deadline and node.poll() is None, node.stderr()
-            pub.publish(contacts_msg(k * MS, 80.0, 80.0))
-            k += 1
-            p.spin_for(0.01)
-        log = node.stderr()
-    assert 'out of order' in log and 'simulator restarted' in log and 'Traceback' not in log

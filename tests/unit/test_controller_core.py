@@ -315,3 +315,16 @@ def test_joint_hold_is_a_clipped_damped_pd():
     v = np.array([1.0, 0.0, 0.0, 0.0, -1.0, math.nan])
     tau = joint_hold_torque(q_hold, q, v, (100.0, 200.0, 10.0), (1.0, 2.0, 0.5), 25.0)
     np.testing.assert_allclose(tau, [9.0, -25.0, 0.0, 25.0, 2.0, 0.0])
+
+
+def test_one_step_stamped_in_the_future_does_not_wedge_the_core(make_core):
+    """Behind a step stamped 10^6 s every real input is late, which is no sign of life: after
+    state_timeout_s of only late inputs the next one starts a new run, as after a restart."""
+    core = make_core(state_timeout_s=0.3)
+    feed(core, 0, 0.0)
+    assert commands(feed(core, 10**15, 0.0))
+    answered = []
+    for k in range(1, 30):
+        answered += [c.stamp_ns for c in commands(feed(core, k * MS, 0.02 * k))]
+    assert core.counts['late_inputs'] > 0 and core.counts['sim_restarts'] == 1
+    assert answered and 0 < answered[0] < 10**15

@@ -98,3 +98,16 @@ def test_heel_strikes_are_answered_and_said(core):
     assert t > 120
     assert any(text.startswith('heel strike left') for level, text in core.events
                if level == 'info')
+
+
+def test_one_sample_stamped_in_the_future_does_not_wedge_the_core():
+    """Behind one sample stamped 10^6 s every real one is out of order: after state_timeout_s
+    of nothing usable the core starts afresh, as after a simulator restart."""
+    core = GaitPhaseCore(DetectorParams(), GaitPhaseSupervision(state_timeout_s=0.3))
+    for k in range(5):
+        core.sample(contacts(k * MS), 0.0)
+    assert core.sample(contacts(10**15), 0.0).stamp_ns == 10**15
+    answered = [a.stamp_ns for k in range(5, 40)
+                if (a := core.sample(contacts(k * MS), 0.01 * k)) is not None]
+    assert core.restarts == 1 and answered and 5 * MS <= answered[0] < 10**15
+    assert any('out of order' in w for w in warnings(core))

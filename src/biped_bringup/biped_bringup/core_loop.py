@@ -1,8 +1,10 @@
 """The closed loop without ROS: simulator, gait-phase detector and controller called in order.
 
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
-minus DDS. Tests use it for fast acceptance checks of the control law and the benchmarks for the
-pure-core real-time factor. No rclpy import.
+minus DDS and message conversion: the controller is the node's own core
+(:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
+gait-phase node's. Tests use it for fast acceptance checks of the control law and the
+benchmarks for the pure-core real-time factor. No rclpy import.
 """
 
 from __future__ import annotations
@@ -13,10 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped_gait_phase.detector import DetectorParams, GaitPhaseDetector
-from biped_impedance_controller.controller import (
-    ControllerInput, ControllerParams, WalkingController,
-)
+from biped_impedance_controller.controller import ControllerParams, WalkingController
 from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.supervisor import ControllerCore, SupervisorParams
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
@@ -58,8 +59,10 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
                     params=SimParams())
     detector = GaitPhaseDetector(DetectorParams())
     overrides = dict(controller_overrides or {})
-    controller = WalkingController(ControllerParams(mode=mode, **overrides), scenario.gait,
-                                   BipedModel())
+    params = ControllerParams(mode=mode, **overrides)
+    controller = WalkingController(params, scenario.gait, BipedModel())
+    core = ControllerCore(params, scenario.gait, SupervisorParams(), controller)
+    control = core.control
     log = CoreLog()
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -70,7 +73,7 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
         t1 = perf()
         phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
-        tau = controller.update(ControllerInput(sim.t, sim.q, sim.v, reading.wrench, phase))
+        tau = control(round(sim.t * 1e9), sim.q, sim.v, reading.wrench, phase, sim.t)
         t2 = perf()
         if record:
             log.t.append(sim.t)

@@ -408,6 +408,16 @@ class ControllerCore:
             self.counts['invalid_inputs'] += 1
             self._warn(f'step {stamp} ns: invalid inputs ({exc}), zero torque', now)
             return np.zeros(6)
+        return self.control(stamp, q, v, wrench, phases, now=now, out=out)
+
+    def control(self, stamp: int, q: np.ndarray, v: np.ndarray, wrench: dict[str, np.ndarray],
+                phases: dict[str, str] | None, t_s: float | None = None, now: float = 0.0,
+                out: list | None = None) -> np.ndarray:
+        """The torque answering validated measurements of step ``stamp`` [ns]: the control law,
+        or the joint hold once latched (joining a running run; phases missing beyond
+        ``phase_hold_s``, bridged with the last ones until then). ``q, v`` shape (9,),
+        ``phases`` None when missing; ``t_s`` the time the law sees (default ``stamp`` in s;
+        the pure loop passes the simulator's own float). Returns shape (6,) [N m]."""
         if self._first_step:
             self._first_step = False
             if stamp > self.sup.join_threshold_s * 1e9:
@@ -421,14 +431,16 @@ class ControllerCore:
             else:
                 since = 'start' if self._phase_ns is None else f't = {self._phase_ns / 1e9:.3f} s'
                 self._latch_hold(q, f'no /gait_phase since {since}')
-                out.append(StatusDue(stamp))
+                if out is not None:
+                    out.append(StatusDue(stamp))
         if self.hold is not None:
             self.counts['hold_steps'] += 1
             return joint_hold_torque(self.hold, q[3:], v[3:], self._hold_k, self._hold_d,
                                      self.params.torque_limit)
         t0 = time.perf_counter()
         try:
-            tau = self.controller.update(ControllerInput(stamp * 1e-9, q, v, wrench, phases))
+            tau = self.controller.update(ControllerInput(
+                stamp * 1e-9 if t_s is None else t_s, q, v, wrench, phases))
         except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
             self.counts['compute_errors'] += 1
             self._warn(f'step {stamp} ns: control law failed ({exc}), zero torque', now)
