@@ -24,8 +24,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Callable, NoReturn, Sequence
 
-#: exit code of a node started with invalid parameters (docs/interfaces.md)
-EXIT_BAD_PARAMETER = 2
+from biped_common.cli import EXIT_BAD_PARAMETER  # noqa: F401  (re-exported for the nodes)
 
 
 class ParameterError(Exception):
