@@ -128,7 +128,7 @@ def instrument(nodes: set[str]) -> None:
                                                      lambda _self, inp: inp.t)
         first, last, out = MARKS['ctl_first_in'], MARKS['ctl_last_in'], MARKS['ctl_out']
         orig_input = controller_node.ControllerNode._on_input
-        orig_step = controller_node.ControllerNode._step
+        orig_send = controller_node.ControllerNode.send_command
 
         def on_input(self, kind, msg) -> None:
             k = _ns(msg.header.stamp)
@@ -138,11 +138,11 @@ def instrument(nodes: set[str]) -> None:
             MARKS['ctl_in_' + kind].setdefault(k, now)
             orig_input(self, kind, msg)
 
-        def step(self, stamp, entry) -> None:
-            orig_step(self, stamp, entry)
+        def send_command(self, stamp, tau) -> None:   # the step's answer, published
+            orig_send(self, stamp, tau)
             out.setdefault(stamp, _perf())
         controller_node.ControllerNode._on_input = on_input
-        controller_node.ControllerNode._step = step
+        controller_node.ControllerNode.send_command = send_command
 
 
 def dump(path: Path) -> None:

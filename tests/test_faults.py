@@ -385,7 +385,8 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
                                  and topic == topics.JOINT_COMMANDS
                                  for t, topic, s in arrivals), 20.0,
                      'commands for the new simulator', [sim2, gp, ctrl])
-        p.spin_until(lambda: last_values(c_status, CTRL).get('sim_restarts') == '1', 10.0,
+        p.spin_until(lambda: last_values(c_status, CTRL).get('sim_restarts') == '1'
+                     and last_values(c_status, CTRL).get('state_lost') == 'false', 10.0,
                      'the controller reporting the new run', [sim2, ctrl])
     # nothing published once the in-flight messages are through, never a stamp not sent and
     # no stamp twice (a node that re-published or extrapolated its last output would show here)

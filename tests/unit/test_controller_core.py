@@ -254,8 +254,8 @@ def test_state_silence_is_one_episode_then_states_are_back(make_core):
     assert core.tick(6.1) == [StatusDue(MS)]
     assert core.tick(9.0) == [] and core.counts['state_timeouts'] == 1
     assert core.status(MS).message == 'no state: simulator gone?'
-    feed(core, 2 * MS, 9.5)
-    assert not core.state_lost
+    out = feed(core, 2 * MS, 9.5)
+    assert not core.state_lost and out[0] == StatusDue(2 * MS)   # the status changes
     assert [e.text for e in core.events if e.level == 'info'] == [
         '/joint_states are back (t = 0.002 s)']
 

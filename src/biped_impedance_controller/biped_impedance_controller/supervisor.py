@@ -280,16 +280,18 @@ class ControllerCore:
             self.state_ns = stamp
             if self._states.heard(now):
                 self._event('info', f'/joint_states are back (t = {stamp / 1e9:.3f} s)')
+                out = [StatusDue(stamp)]   # the status changes
         last = steps.last_done_ns
         if stamp <= last and stamp_went_back(stamp, last, now - self._last_input_wall,
                                              self.sup.state_timeout_s, repeat_counts=True):
-            out = [self._restart(stamp)]
+            out = [*out, self._restart(stamp)]
         if kind == PHASE:
             self._phase_wall = now
             if self.phase_lost:
                 self.phase_lost = False
                 self._event('info', f'/gait_phase is back (t = {stamp / 1e9:.3f} s)'
                             + (' ; joint hold stays latched' if self.hold is not None else ''))
+                out = [*out, StatusDue(stamp)]
         offered = steps.offer(kind, stamp, msg, now, self.phase_lost)
         if offered.late:
             if stamp == steps.last_done_ns:
