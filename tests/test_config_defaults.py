@@ -63,9 +63,9 @@ YAML_CHOICES = {('biped_sim', 'initial.center_com')}   # the shipped robot start
     ('biped_sim.yaml', 'biped_sim'), ('biped_gait_phase.yaml', 'biped_gait_phase'),
     ('biped_impedance_controller.yaml', 'biped_impedance_controller')])
 def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, node):
-    # the simulator's node module imports rclpy: imported here, not at the top of this module
-    from biped_sim import sim_node
-    specs = {'biped_sim': sim_node.NODE_SPECS,
+    # the simulator's parameter module imports rclpy: imported here, not at the top of this module
+    from biped_sim import sim_params_ros
+    specs = {'biped_sim': sim_params_ros.NODE_SPECS + sim_params_ros.SUPERVISOR_SPECS,
              'biped_gait_phase': gait_phase_params.SUPERVISOR_SPECS + gait_phase_params.NODE_SPECS,
              'biped_impedance_controller': (controller_params.SUPERVISOR_SPECS
                                             + controller_params.NODE_SPECS)}[node]
