@@ -1,4 +1,4 @@
-"""Controller compute per control tick (issue 4 goal: p99 <= 200 us), per control mode.
+"""Controller compute per control tick (goal: p99 <= 200 us), per control mode.
 
 The inputs of a pure closed-loop run (biped_bringup.core_loop) are recorded, then a fresh
 WalkingController is timed on them, tick by tick, with two clocks: wall (perf_counter) and the

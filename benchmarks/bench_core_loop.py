@@ -6,7 +6,7 @@ Prints JSON: wall and CPU real-time factors (simulated s per wall s / per CPU s 
 process: the CPU figure is what one free core would give on a loaded machine), the same for
 the loop alone (``rtf_loop_wall``: without ``setup_s``, building the gait plan) and the median /
 p99 per tick of physics (one 1 ms control period = 2 physics steps), detector and controller.
-Goal (issue 6): real-time factor >= 5.
+Goal: real-time factor >= 5.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ wall s of the simulator process (start-up included), ``steady_rtf`` = from the s
 first step to its end (start-up excluded; its run summary), ``cpu_s`` = CPU seconds of all child
 processes (a load-independent cost). The breakdown runs are instrumented
 (``pipeline_bench.instrument``), one per ``--recorder`` and ``--record-qos`` value (tags
-``_rec``, ``_rec_best_effort``). Goals (issue 6): 3 processes >= 1.0,
+``_rec``, ``_rec_best_effort``). Goals: 3 processes >= 1.0,
 composed >= 2.0. ``--variants cdr,rclpy`` also runs every configuration with the nodes on rclpy
 message objects (``fast_cdr: false``; ``cdr``, the nodes' default, is raw subscriptions and CDR
 bytes, ``biped_common.fastcdr``). ``--composed-dds`` adds the composed layout with its loop over

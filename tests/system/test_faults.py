@@ -1,4 +1,4 @@
-"""Issue 7: faults at process level -- a node killed, lost or late messages, colliding systems.
+"""Faults at process level -- a node killed, lost or late messages, colliding systems.
 
 Every test starts the real executables (as biped-walk does: one process per node, a private DDS
 domain from the ``ros_env`` fixture) and watches them with an in-test probe node. The facts

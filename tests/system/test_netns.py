@@ -1,4 +1,4 @@
-"""Issue 7, separate hosts: the simulator (+ recorder) in one network namespace, the controller
+"""Separate hosts: the simulator (+ recorder) in one network namespace, the controller
 and the gait-phase node in another, joined only by a veth pair; DDS discovers across it.
 
 Each namespace has its own network stack (own loopback), so the nodes can talk only through the

@@ -1,4 +1,4 @@
-"""Issue 4 acceptance: real three-process runs (simulator, gait phase, controller) over DDS.
+"""Acceptance: real three-process runs (simulator, gait phase, controller) over DDS.
 
 Each run is `biped-walk` as a user would start it, recorded to an MCAP bag, analysed from the bag.
 """

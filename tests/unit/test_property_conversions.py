@@ -1,4 +1,4 @@
-"""Issue 7, bad input systematically: property-based tests (hypothesis) of every conversion from
+"""Bad input, systematically: property-based tests (hypothesis) of every conversion from
 messages and parameters into the pure modules.
 
 The property everywhere: arbitrary arrays, lengths, NaN / inf, huge values, empty or repeated
