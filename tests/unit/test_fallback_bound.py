@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from biped_model.params import joint_limit_bounds
-from biped_sim.fallback import (DEFAULT_EFFORT_LIMIT, STOP_BAND, FallbackParams, bounded_hold,
-                                fallback_damping, fallback_torque,
-                                single_stance_holding_torques)
+from biped_sim.fallback import (DEFAULT_EFFORT_LIMIT, STOP_BAND, bounded_hold, fallback_damping,
+                                fallback_torque, single_stance_holding_torques)
 from biped_sim.simulator import Simulator, standing_state
+from biped_sim.supervisor import SupervisorParams
 
 T = 1e-3
 LOWER, UPPER = (np.array(b) for b in joint_limit_bounds())
@@ -27,7 +27,7 @@ def test_the_default_bound_holds_the_weight_on_one_leg_and_no_more():
     np.testing.assert_allclose(tau[0], tau[1][[3, 4, 5, 0, 1, 2]], atol=1e-9)
     assert 1.5 * np.max(np.abs(tau)) <= DEFAULT_EFFORT_LIMIT <= 3.0 * np.max(np.abs(tau))
     assert DEFAULT_EFFORT_LIMIT < 0.2 * sim.params.torque_limit
-    assert FallbackParams().fallback_effort_limit == DEFAULT_EFFORT_LIMIT
+    assert SupervisorParams().fallback_effort_limit == DEFAULT_EFFORT_LIMIT
 
 
 def test_the_holding_torques_are_an_equilibrium():
@@ -44,12 +44,12 @@ def test_the_holding_torques_are_an_equilibrium():
     np.testing.assert_allclose(f[1] + f[3], sim.model.params.total_mass * 9.81, rtol=1e-9)
 
 
-@pytest.mark.parametrize('kwargs, match', [({'fallback_effort_limit': 0.0}, 'positive'),
-                                           ({'fallback_effort_limit': float('inf')}, 'finite'),
-                                           ({'fallback_damping': -1.0}, 'damping')])
-def test_bad_fallback_params_name_the_field(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        FallbackParams(**kwargs)
+@pytest.mark.parametrize('kwargs', [{'fallback_effort_limit': 0.0},
+                                    {'fallback_effort_limit': float('inf')},
+                                    {'fallback_effort_limit': -40.0}])
+def test_a_bad_effort_bound_names_the_field(kwargs):
+    with pytest.raises(ValueError, match='fallback_effort_limit = .*: must be finite and > 0'):
+        SupervisorParams(**kwargs)
 
 
 def test_the_hold_is_clipped_and_fades_to_nothing_at_a_stop():

@@ -14,8 +14,7 @@ when a realtime answer is too old; the actuators then apply one of three fallbac
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from math import inf, isfinite
+from math import inf
 
 import numpy as np
 
@@ -34,31 +33,6 @@ DEFAULT_EFFORT_LIMIT = 40.0
 #: Joint-angle band inside each limit over which damped_hold's torque towards the stop fades
 #: linearly to zero [rad] (the stops themselves engage at the limit, biped_sim.joint_limits).
 STOP_BAND = 0.1
-
-
-@dataclass(frozen=True)
-class FallbackParams:
-    """Parameters of the ``damped_hold`` fallback (the simulator node's, same names).
-
-    Attributes
-    ----------
-    fallback_damping : float
-        Joint damping wanted [N m s/rad], capped per joint (:func:`fallback_damping`).
-    fallback_effort_limit : float
-        Bound of the held torque on every joint, ``|tau_j| <= fallback_effort_limit`` [N m];
-        the default :data:`DEFAULT_EFFORT_LIMIT` holds the robot's weight and no more.
-    """
-
-    fallback_damping: float = 5.0
-    fallback_effort_limit: float = DEFAULT_EFFORT_LIMIT
-
-    def __post_init__(self) -> None:
-        if not (isfinite(self.fallback_damping) and self.fallback_damping >= 0.0):
-            raise ValueError('FallbackParams.fallback_damping must be >= 0 and finite, got '
-                             f'{self.fallback_damping!r}')
-        if not (isfinite(self.fallback_effort_limit) and self.fallback_effort_limit > 0.0):
-            raise ValueError('FallbackParams.fallback_effort_limit must be positive and finite, '
-                             f'got {self.fallback_effort_limit!r}')
 
 
 def single_stance_holding_torques(model, q: np.ndarray) -> np.ndarray:
