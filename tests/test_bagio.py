@@ -37,7 +37,7 @@ def clock(k: int) -> bytes:
 RELIABLE = bagio.make_qos(reliability=1, durability=2, history=1, depth=100)
 
 
-def write_bag(path: Path, ticks: int, *, chunk_bytes: int = bagio.ROSBAGS_MAX_CHUNK_BYTES,
+def write_bag(path: Path, ticks: int, *, chunk_bytes: int = bagio.MAX_CHUNK_BYTES,
               close: bool = True) -> bagio.BagWriter:
     """A bag like the recorder's: /clock and /joint_states each tick, stamped (k+1) ms."""
     writer = bagio.BagWriter(path, chunk_bytes=chunk_bytes)
@@ -116,8 +116,18 @@ def test_written_bag_is_rosbag2_v9_mcap_and_reads_back(tmp_path):
 
 def test_writer_never_overwrites(tmp_path):
     (tmp_path / 'b').mkdir()
+    (tmp_path / 'b' / 'notes.txt').write_text('x')
     with pytest.raises(bagio.BagError, match='exists'):
         bagio.BagWriter(tmp_path / 'b')
+    (tmp_path / 'f').write_text('x')
+    with pytest.raises(bagio.BagError, match='exists'):
+        bagio.BagWriter(tmp_path / 'f')
+    # an empty directory is a reservation (biped-walk's default name): taken, once
+    (tmp_path / 'r').mkdir()
+    writer = bagio.BagWriter(tmp_path / 'r')
+    with pytest.raises(bagio.BagError, match='exists'):
+        bagio.BagWriter(tmp_path / 'r')
+    writer.close()
     with pytest.raises(ValueError, match='chunk_bytes'):
         bagio.BagWriter(tmp_path / 'c', chunk_bytes=2**21)
 

@@ -12,16 +12,19 @@ a bag surfaces as :class:`BagError` with a one-line message naming the bag and t
 
 from __future__ import annotations
 
+import errno
 import mmap
 import os
 import struct
-import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from io import StringIO
 from pathlib import Path, PurePath
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
+from mcap.writer import CompressionType, LIBRARY_IDENTIFIER as MCAP_LIBRARY
+from mcap.writer import Writer as McapFileWriter
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import (
     Connection,
@@ -32,17 +35,14 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import (
-    CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer, WriterError,
-)
-from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
+from ruamel.yaml import YAML
 
 #: rosbag2 metadata version written by Jazzy.
 METADATA_VERSION = 9
-#: rosbags' own chunk threshold (hard-coded in ``McapWriter.write``): chunks never get bigger.
-ROSBAGS_MAX_CHUNK_BYTES = 2**20
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 HEADER_TYPE = 'std_msgs/msg/Header'
@@ -182,55 +182,119 @@ def playback_qos(offered: Iterable[Qos]) -> tuple[str, str]:
 # ---------------------------------------------------------------- writing
 
 
-#: offset of the uncompressed-data CRC in an MCAP chunk record (opcode, length, start, end, size)
-_CHUNK_CRC_OFFSET = 1 + 8 + 3 * 8
+#: largest ``chunk_bytes`` (uncompressed records a chunk holds before it is written)
+MAX_CHUNK_BYTES = 2**20
+#: the former name of :data:`MAX_CHUNK_BYTES` (rosbags' own chunk threshold)
+ROSBAGS_MAX_CHUNK_BYTES = MAX_CHUNK_BYTES
+#: bytes of an MCAP message record besides its payload: opcode, length, channel id, sequence,
+#: log time, publish time
+_MESSAGE_RECORD_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
+#: errno values that mean "the storage is full" (a quota is full storage for its user)
+_NO_SPACE = frozenset({errno.ENOSPC, errno.EDQUOT})
 
 
-class _FlushingMcapWriter(McapWriter):
-    """rosbags' MCAP storage with a smaller chunk threshold and a flush after every chunk.
+class BagWriteError(BagError):
+    """Writing the bag failed (a full disk, a file size limit, an I/O error).
 
-    rosbags writes a chunk to the file when it exceeds 1 MiB but leaves it in Python's file
-    buffer; flushing hands it to the kernel, so a SIGKILL of the recorder keeps every closed
-    chunk (the page cache survives the process). ``chunk_bytes`` can only lower the threshold.
-    Each chunk also gets the CRC of its uncompressed records, which rosbags leaves out.
+    The bag holds every chunk completed before the failure, the storage file is cut back to
+    the end of the last one, and there is no summary and no ``metadata.yaml``:
+    ``biped-bag-recover`` rebuilds it (``--output`` on another disk when this one is full).
+    ``str(err)`` is the one line for the user; ``start_ns``/``end_ns`` are the log times of
+    the first and last message the bag holds (None: it holds none), ``errno`` the cause.
     """
 
-    chunk_bytes = ROSBAGS_MAX_CHUNK_BYTES
+    def __init__(self, path: Path, err: OSError, start_ns: int | None,
+                 end_ns: int | None) -> None:
+        self.path, self.errno = path, err.errno
+        self.start_ns, self.end_ns = start_ns, end_ns
+        self.disk_full = err.errno in _NO_SPACE
+        cause = ('disk full' if self.disk_full
+                 else f'write failed ({err.strerror or type(err).__name__})')
+        if end_ns is None:
+            line = f'{cause} before the first chunk was written; the bag holds no message'
+        else:
+            line = (f'{cause} after t = {end_ns * 1e-9:.3f} s; the bag holds '
+                    f'{_seconds(start_ns or 0)}..{end_ns * 1e-9:.3f} s')
+        super().__init__(line)
 
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        super().write(connection, timestamp, data)
-        if self.chunk.bio.tell() > self.chunk_bytes:
-            self.close_chunk()
 
-    def close_chunk(self) -> None:
-        # rosbags writes CRC 0 ("none") into the chunk header; without a CRC a damaged zstd
-        # chunk can decompress to garbage unnoticed, so patch in the CRC of its records.
-        # rosbags, the mcap reader and biped-bag-recover all check it.
-        crc = zlib.crc32(self.chunk.bio.getbuffer())
-        start = self.bio.tell()
-        super().close_chunk()
-        end = self.bio.tell()
-        self.bio.seek(start + _CHUNK_CRC_OFFSET)
-        self.bio.write(struct.pack('<I', crc))
-        self.bio.seek(end)
-        self.bio.flush()
-        # flush() hands the chunk to the kernel, which survives SIGKILL; fsync puts it on the
-        # disk, so that a power cut also loses at most the open chunk (~0.6 ms a chunk here)
-        os.fsync(self.bio.fileno())
+def _seconds(t_ns: int) -> str:
+    return '0' if t_ns == 0 else f'{t_ns * 1e-9:.3f}'
 
-    def has_pending_messages(self) -> bool:
-        return bool(self.chunk.msgs)
+
+class _WholeWriteFile:
+    """A new file written with plain ``os.write`` calls, each completed or raising.
+
+    Unbuffered, so that after a failed write no buffer holds bytes that a later close would
+    still try to write (after the cut-back to the last chunk, at the old offset). ``os.write``
+    may write part of the data (a disk filling up): the rest is written again, which then
+    raises the ``OSError`` (ENOSPC, EFBIG...). Not an ``io.RawIOBase``: the mcap writer would
+    wrap one in a buffer.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, 'O_CLOEXEC', 0),
+                          0o644)
+        self.pos = 0
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        view = memoryview(data)
+        while view:
+            n = os.write(self.fd, view)
+            self.pos += n
+            view = view[n:]
+        return len(data)
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        """Nothing buffered here (see the class docstring)."""
+
+    def cut_back(self, size: int) -> None:
+        """Truncate the file to ``size`` bytes (best effort: this runs after a failure)."""
+        try:
+            os.ftruncate(self.fd, size)
+            self.pos = size
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            fd, self.fd = self.fd, -1
+            os.close(fd)
+
+
+@dataclass
+class _Topic:
+    """A connection of :class:`BagWriter`: its MCAP channel and what metadata.yaml says."""
+
+    msgtype: str
+    channel_id: int
+    offered_qos: list[Qos]
+    rihs01: str
 
 
 class BagWriter:
     """Write one rosbag2 MCAP bag (metadata v9, cdr, ros2msg schemas, offered QoS).
 
+    The MCAP file is written by the ``mcap`` library's writer (chunks, zstd, chunk CRCs,
+    message indexes, summary); ``metadata.yaml`` has the keys and the offered-QoS strings of
+    ``ros2 bag record`` (Jazzy) and rosbags' writer, so rosbags, ``mcap_ros2``, Foxglove and
+    ``ros2 bag`` read the bag.
+
+    A chunk is written once it holds ``chunk_bytes`` of records (or at :meth:`close_chunk`),
+    then fsync'ed: a SIGKILL or a power cut loses at most the open chunk (fsync ~0.6 ms a
+    chunk here). A write that fails (a full disk: ENOSPC; a file size limit: EFBIG) raises
+    :class:`BagWriteError` once: the file is cut back to the end of the last complete chunk,
+    and later writes are refused with the same error.
+
     Parameters
     ----------
     path
-        Bag directory to create; it must not exist (never overwrites).
+        Bag directory to create, or an empty directory reserved for it (never overwrites).
     chunk_bytes
-        Close an MCAP chunk once it holds this many bytes (<= 1 MiB, rosbags' own limit).
+        Write an MCAP chunk once it holds this many bytes (1 KiB .. 1 MiB).
     typestore
         Source of message definitions and type hashes; the Jazzy store by default.
     compress
@@ -238,34 +302,64 @@ class BagWriter:
         rosbags, the mcap reader, Foxglove and ``ros2 bag``); the lockstep topics shrink ~10x.
     """
 
-    def __init__(self, path: Path | str, *, chunk_bytes: int = ROSBAGS_MAX_CHUNK_BYTES,
+    def __init__(self, path: Path | str, *, chunk_bytes: int = MAX_CHUNK_BYTES,
                  typestore: Typestore | None = None, compress: bool = False) -> None:
-        if not 1024 <= chunk_bytes <= ROSBAGS_MAX_CHUNK_BYTES:
+        if not 1024 <= chunk_bytes <= MAX_CHUNK_BYTES:
             raise ValueError(
-                f'chunk_bytes = {chunk_bytes}: must be in [1024, {ROSBAGS_MAX_CHUNK_BYTES}]')
+                f'chunk_bytes = {chunk_bytes}: must be in [1024, {MAX_CHUNK_BYTES}]')
         self.path = Path(path)
         self.typestore = typestore or jazzy_typestore()
-        storage = type('_McapStorage', (_FlushingMcapWriter,), {'chunk_bytes': chunk_bytes})
-        try:
-            self._writer = Writer(self.path, version=METADATA_VERSION,
-                                  storage_plugin=StoragePlugin.MCAP)
-        except WriterError as err:
-            raise BagError(str(err)) from None
-        # Writer looks its storage class up on the instance, so this one bag gets ours.
-        self._writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
-        if compress:
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        self._connections: dict[str, Connection] = {}
+        self.chunk_bytes = chunk_bytes
+        self.compress = compress
+        self.storage_file = self.path / f'{self.path.name}.mcap'
+        self._topics: dict[str, _Topic] = {}
+        self._schemas: dict[str, int] = {}
         self.counts: dict[str, int] = {}
+        self._pending = 0                    #: record bytes in the open chunk
+        self._pending_end: int | None = None  #: latest log time in the open chunk [ns]
+        self._start_ns: int | None = None     #: first log time written [ns]
+        self._committed_end: int | None = None  #: latest log time of the written chunks [ns]
+        self._committed_counts: dict[str, int] = {}
+        self._committed_size = 0
+        self.error: BagWriteError | None = None
+        self._closed = False
+        self._file = self._create()
+        self._mcap = McapFileWriter(
+            self._file, chunk_size=2**62,   # chunks are closed here (see write)
+            compression=CompressionType.ZSTD if compress else CompressionType.NONE,
+            enable_crcs=True)
         try:
-            self._writer.open()
-        except WriterError as err:
-            raise BagError(f'{self.path}: {err}') from None
+            self._mcap.start(profile='ros2', library=f'biped_bag ({MCAP_LIBRARY})')
+        except OSError as err:
+            self._file.close()
+            raise BagError(f'{self.path}: cannot write {self.storage_file.name} '
+                           f'({err.strerror or err})') from None
+        self._committed_size = self._file.tell()
+
+    def _create(self) -> _WholeWriteFile:
+        """Create the bag directory (or take the empty one reserved) and the storage file."""
+        if self.path.exists():
+            if not self.path.is_dir() or any(self.path.iterdir()):
+                raise BagError(f'{self.path} exists already, not overwriting')
+        else:
+            try:
+                self.path.mkdir(mode=0o755, parents=True)
+            except FileExistsError:
+                raise BagError(f'{self.path} exists already, not overwriting') from None
+        try:
+            return _WholeWriteFile(self.storage_file)
+        except FileExistsError:   # another writer took the reserved directory first
+            raise BagError(f'{self.storage_file} exists already, not overwriting') from None
 
     @property
     def topics(self) -> dict[str, str]:
         """Topic -> message type of every connection added."""
-        return {t: c.msgtype for t, c in self._connections.items()}
+        return {t: c.msgtype for t, c in self._topics.items()}
+
+    @property
+    def end_ns(self) -> int | None:
+        """Log time of the last message in a written chunk [ns] (None: no chunk yet)."""
+        return self._committed_end
 
     def knows_type(self, msgtype: str) -> bool:
         """Whether the type store can supply the definition of ``msgtype``."""
@@ -274,39 +368,157 @@ class BagWriter:
     def add_topic(self, topic: str, msgtype: str, offered_qos: Iterable[Qos] = (), *,
                   msgdef: str | None = None, rihs01: str | None = None) -> None:
         """Add a connection; its definition comes from ``msgdef``/``rihs01`` or the type store."""
-        if topic in self._connections:
+        if topic in self._topics:
             raise BagError(f'{self.path}: topic {topic} added twice')
         try:
-            conn = self._writer.add_connection(
-                topic, msgtype, typestore=self.typestore, msgdef=msgdef, rihs01=rihs01,
-                offered_qos_profiles=list(offered_qos))
-        except (WriterError, KeyError) as err:
+            if msgdef is None or rihs01 is None:
+                msgdef = self.typestore.generate_msgdef(msgtype, ros_version=2)[0]
+                rihs01 = self.typestore.hash_rihs01(msgtype)
+        except KeyError as err:
             raise BagError(f'{self.path}: cannot add {topic} ({msgtype}): {err}') from None
-        self._connections[topic] = conn
+        qos = list(offered_qos)
+        if msgtype not in self._schemas:
+            encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
+            self._schemas[msgtype] = self._mcap.register_schema(
+                msgtype, encoding, msgdef.encode('utf-8'))
+        channel = self._mcap.register_channel(
+            topic, 'cdr', self._schemas[msgtype],
+            {'offered_qos_profiles': offered_qos_text(qos)})
+        self._topics[topic] = _Topic(msgtype, channel, qos, rihs01)
         self.counts[topic] = 0
 
     def write(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
-        """Append one serialized message, logged (and published) at ``t_ns``."""
-        self._writer.write(self._connections[topic], t_ns, data)
+        """Append one serialized message, logged (and published) at ``t_ns``.
+
+        Raises
+        ------
+        BagWriteError
+            The chunk this message completed could not be written (or an earlier one).
+        """
+        if self.error is not None:
+            raise self.error
+        self._mcap.add_message(self._topics[topic].channel_id, t_ns, data, t_ns)
         self.counts[topic] += 1
+        if self._start_ns is None or t_ns < self._start_ns:
+            self._start_ns = t_ns
+        if self._pending_end is None or t_ns > self._pending_end:
+            self._pending_end = t_ns
+        self._pending += _MESSAGE_RECORD_OVERHEAD + len(data)
+        if self._pending > self.chunk_bytes:
+            self._commit()
+
+    def _commit(self) -> None:
+        """Write the open chunk (and its message index), fsync; BagWriteError on failure."""
+        try:
+            self._mcap.flush()
+            # flush hands the chunk to the kernel, which survives SIGKILL; fsync puts it on
+            # the disk, so that a power cut also loses at most the open chunk
+            os.fsync(self._file.fd)
+        except OSError as err:
+            self._fail(err)
+        self._committed_size = self._file.tell()
+        self._committed_counts = dict(self.counts)
+        if self._pending_end is not None and (self._committed_end is None
+                                              or self._pending_end > self._committed_end):
+            self._committed_end = self._pending_end
+        self._pending, self._pending_end = 0, None
+
+    def _fail(self, err: OSError) -> NoReturn:
+        start = self._start_ns if self._committed_end is not None else None
+        self.error = BagWriteError(self.path, err, start, self._committed_end)
+        self._file.cut_back(self._committed_size)   # no half-written chunk at the end
+        self._file.close()
+        self.counts = dict(self._committed_counts)
+        raise self.error from None
 
     def close_chunk(self) -> bool:
-        """Write the pending chunk now if it holds messages (bounds what a SIGKILL loses)."""
-        storage = self._writer.storage
-        if isinstance(storage, _FlushingMcapWriter) and storage.has_pending_messages():
-            storage.close_chunk()
-            return True
-        return False
+        """Write the pending chunk now if it holds messages (bounds what a SIGKILL loses).
+
+        Raises :class:`BagWriteError` as :meth:`write`.
+        """
+        if self.error is not None:
+            raise self.error
+        if self._pending_end is None:
+            return False
+        self._commit()
+        return True
 
     def close(self) -> dict[str, int]:
-        """Write the last chunk, the MCAP summary and ``metadata.yaml``; return the counts."""
-        if self._writer.storage is not None:
-            self._writer.close()
+        """Write the last chunk, the MCAP summary and ``metadata.yaml``; return the counts.
+
+        Raises :class:`BagWriteError` if that fails; after one (this call's or an earlier
+        one) the counts are those of the complete chunks, and the bag is left for
+        ``biped-bag-recover``.
+        """
+        if self._closed or self.error is not None:
+            return dict(self.counts)
+        self._closed = True
+        if self._pending_end is not None:
+            self._commit()
+        meta = self._metadata()
+        try:
+            self._mcap.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
+                meta['rosbag2_bagfile_information'], sort_keys=False).strip()})
+            self._mcap.finish()
+            os.fsync(self._file.fd)
+        except OSError as err:
+            self._fail(err)   # cut back to the last chunk: no half-written summary
+        self._file.close()
+        tmp = self.path / 'metadata.yaml.tmp'
+        try:
+            tmp.write_text(yaml.safe_dump(meta, sort_keys=False), encoding='utf-8')
+            tmp.replace(self.path / 'metadata.yaml')
+        except OSError as err:
+            tmp.unlink(missing_ok=True)
+            self.error = BagWriteError(self.path, err, self._start_ns, self._committed_end)
+            raise self.error from None
         return dict(self.counts)
+
+    def _metadata(self) -> dict[str, Any]:
+        """``metadata.yaml`` (rosbag2 v9) of what was written, as ``ros2 bag record``'s."""
+        count = sum(self.counts.values())
+        start = self._start_ns if count else 0
+        end = max(self._pending_end or 0, self._committed_end or 0)
+        duration = max(0, end - start) if count else 0
+        name = self.storage_file.name
+        return {'rosbag2_bagfile_information': {
+            'version': METADATA_VERSION,
+            'storage_identifier': 'mcap',
+            'relative_file_paths': [name],
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': count,
+            'topics_with_message_count': [
+                {'topic_metadata': {
+                    'name': topic, 'type': t.msgtype, 'serialization_format': 'cdr',
+                    'offered_qos_profiles': dump_qos_v9(t.offered_qos),
+                    'type_description_hash': t.rihs01},
+                 'message_count': self.counts[topic]}
+                for topic, t in self._topics.items()],
+            'compression_format': '',
+            'compression_mode': '',
+            'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': start},
+                       'duration': {'nanoseconds': duration}, 'message_count': count}],
+            'custom_data': None,
+            'ros_distro': 'jazzy',
+        }}
 
     def abort(self) -> None:
         """Close the file without summary or metadata (as a crash would leave it)."""
-        self._writer.abort()
+        if self._closed:
+            return
+        self._closed = True
+        self._file.close()   # the open chunk is lost, as in a crash
+
+
+def offered_qos_text(qos: list[Qos]) -> str:
+    """The ``offered_qos_profiles`` string of an MCAP channel, as ``ros2 bag`` and rosbags
+    write it (YAML block style of the v9 metadata entries)."""
+    stream = StringIO()
+    dumper = YAML(typ='safe')
+    dumper.default_flow_style = False
+    dumper.dump(dump_qos_v9(qos), stream)
+    return stream.getvalue().strip()
 
 
 # ---------------------------------------------------------------- reading
