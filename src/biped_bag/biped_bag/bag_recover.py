@@ -512,8 +512,10 @@ def _topic(path: Path, channel: Channel, schema: Schema) -> tuple[_Topic, Typest
     """Writer topic and a type store for the messages of ``channel`` (BagError if corrupt)."""
     where = f'{path}: channel {channel.topic!r} (schema {schema.name!r})'
     if schema.encoding != 'ros2msg' or channel.message_encoding != 'cdr':
-        raise BagError(f'{where}: encoding {schema.encoding!r}/{channel.message_encoding!r} '
-                       'is not ros2msg/cdr')
+        raise BagError(f'{path}: not a ROS 2 bag: channel {channel.topic!r} has schema '
+                       f'encoding {schema.encoding!r} and message encoding '
+                       f'{channel.message_encoding!r} (a ROS 2 bag: ros2msg and cdr); '
+                       'nothing to recover')
     try:
         msgdef = schema.data.decode('utf-8')
         store = get_typestore(Stores.EMPTY)
@@ -540,6 +542,10 @@ def _check_messages(scan: McapScan, schemas: dict[int, Schema], channels: dict[i
     by_topic: dict[str, int] = {}
     for cid, channel in channels.items():
         schema = schemas.get(channel.schema_id)
+        if channel.message_encoding != 'cdr' and channel.schema_id == 0:
+            raise BagError(f'{scan.path}: not a ROS 2 bag: channel {channel.topic!r} has '
+                           f'message encoding {channel.message_encoding!r} and no schema (a '
+                           'ROS 2 bag: cdr, ros2msg); nothing to recover')
         if schema is None:
             continue
         topic, store = _topic(scan.path, channel, schema)

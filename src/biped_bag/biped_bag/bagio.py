@@ -559,6 +559,46 @@ def _hint(path: Path) -> str:
     return f'recover it with: biped-bag-recover {path}'
 
 
+def _salvage_hint(path: Path) -> str:
+    return f'biped-bag-recover salvages the rest: biped-bag-recover {path}'
+
+
+#: schema encodings of ROS 2 message definitions in MCAP
+ROS2_SCHEMA_ENCODINGS = ('ros2msg', 'ros2idl')
+
+
+def not_ros2_reason(file: Path) -> str | None:
+    """Why the MCAP ``file`` is not a ROS 2 recording (profile, an encoding), else None.
+
+    Read from its header and its channels and schemas: the summary of a complete file, the
+    records of the data section up to the first message otherwise (a cut-off recording).
+    None too when nothing can be read: that is damage, for the recovery tool to judge.
+    """
+    from mcap.records import Channel, Header, Message, Schema
+    from mcap.stream_reader import StreamReader
+    schemas: dict[int, Schema] = {}
+    try:
+        with file.open('rb') as f:
+            for record in StreamReader(f, skip_magic=False, emit_chunks=False).records:
+                if isinstance(record, Header) and record.profile not in ('ros2', ''):
+                    return f'has MCAP profile {record.profile!r} (a ROS 2 bag: ros2)'
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    schema = schemas.get(record.schema_id)
+                    if (record.message_encoding != 'cdr' or schema is None
+                            or schema.encoding not in ROS2_SCHEMA_ENCODINGS):
+                        return (f'has channel {record.topic!r} with message encoding '
+                                f'{record.message_encoding!r}, schema encoding '
+                                f'{schema.encoding if schema else "none"!r} (a ROS 2 bag: '
+                                'cdr, ros2msg)')
+                elif isinstance(record, Message):
+                    return None   # the first message: its channel was checked
+    except Exception:  # noqa: BLE001 - cut off or damaged: not this function's verdict
+        return None
+    return None
+
+
 def resolve_bag_dir(path: Path | str) -> Path:
     """The bag directory for ``path`` (a bag directory, or the ``.mcap`` file inside one)."""
     path = Path(path)
@@ -593,6 +633,9 @@ def open_bag(path: Path | str, *, require_messages: bool = True) -> BagInfo:
         raise BagError(f'{meta_path}: is {kind}, not a metadata file')
     if not meta_path.is_file():
         if mcaps:
+            not_ros = not_ros2_reason(mcaps[0])
+            if not_ros:
+                raise BagError(f'{bag}: not a ROS 2 bag: {mcaps[0].name} {not_ros}')
             raise BagError(f'{bag}: no metadata.yaml, the recording was interrupted; '
                            + _hint(bag))
         raise BagError(f'{bag}: empty or not a bag (no metadata.yaml, no .mcap file)')
@@ -762,9 +805,11 @@ def _generate(bag: Path, wanted: set[str] | None,
             for conn, t_ns, raw in reader.messages(connections=conns):
                 yield convert(reader, conn, t_ns, raw)
     except (AnyReaderError, ReaderError) as err:
-        raise BagError(f'{bag}: unreadable bag: {_one_line(err)}') from None
+        raise BagError(f'{bag}: unreadable bag: {_one_line(err).rstrip(".")}; '
+                       + _salvage_hint(bag)) from None
     except Exception as err:  # noqa: BLE001 - corrupt chunks fail anywhere inside rosbags
-        raise BagError(f'{bag}: corrupt bag: {_one_line(err)}') from None
+        raise BagError(f'{bag}: corrupt bag: {_one_line(err).rstrip(".")}; '
+                       + _salvage_hint(bag)) from None
 
 
 def read_raw(bag_dir: Path | str, topics: Iterable[str] | None = None
