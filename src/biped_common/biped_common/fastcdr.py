@@ -9,6 +9,13 @@ for a JointState, and serializing the two-status /gait_phase DiagnosticArray ~70
 written here (``Publisher.publish(bytes)``); node parameter ``fast_cdr: false`` switches back to
 rclpy messages (docs/performance.md).
 
+Against rosbags' serde (``Typestore.deserialize_cdr`` / ``serialize_cdr``, Stores.ROS2_JAZZY,
+already a dependency), on the messages of one tick (JointState x2, WrenchStamped x2, Odometry,
+the /gait_phase DiagnosticArray), CPU time: decoding 61 us here against 83 us, encoding 34 us
+against 81 us (rosbags' message objects built from the same values) -- ~70 us per 1 ms tick,
+7 % of the control period, so this module stays (benchmarks/bench_messages.py,
+benchmarks/RESULTS_messages.md).
+
 Decoders return light objects with the attribute names of the messages (``msg.header.stamp.sec``,
 ``msg.pose.pose.position.x``, ``msg.status[0].values[0].key``), so the duck-typed readers of
 :mod:`biped_common.conversions` work on them unchanged. Values are exact: every float64 is
