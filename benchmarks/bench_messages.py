@@ -4,8 +4,9 @@ rosbags' CDR serde (``Typestore.deserialize_cdr`` / ``serialize_cdr``, Stores.RO
 
     .venv/bin/python benchmarks/bench_messages.py [--number 20000] [--repeats 5]
 
-Best of ``--repeats`` timeit rounds, in microseconds of CPU time per call, for the messages of one tick as
-the nodes build them (6 joints, 4 contact points, 2 gait-phase statuses with 5 values each).
+Best of ``--repeats`` timeit rounds, in microseconds of CPU time per call, for the messages of
+one tick as the nodes build them (6 joints, 4 contact points, 2 gait-phase statuses with 5
+values each).
 rosbags' encode includes building its message object from the same values (what a node
 publishing through it would do); both encoders' bytes are checked equal first.
 """
@@ -80,8 +81,8 @@ def main() -> int:
           'rosbags build + serialize_cdr |\n|---|---|---|---|---|')
     total = [0.0] * 4
     for name, row in rosbags_cases(data).items():
-        best = [min(timeit.repeat(fn, number=args.number, repeat=args.repeats, timer=CLOCK)) / args.number
-                * 1e6 for fn in row]
+        best = [min(timeit.repeat(fn, number=args.number, repeat=args.repeats, timer=CLOCK))
+                / args.number * 1e6 for fn in row]
         total = [a + b for a, b in zip(total, best)]
         print(f'| {name} | ' + ' | '.join(f'{b:.2f}' for b in best) + ' |')
     print('| one tick (JointState x2, WrenchStamped x2, Odometry, DiagnosticArray; each decoded '
