@@ -162,8 +162,10 @@ def test_failure_while_writing_removes_the_partial_output(tmp_path, monkeypatch,
         write(self, topic, t_ns, data)
 
     monkeypatch.setattr(bagio.BagWriter, 'write', failing_write)
-    with pytest.raises(OSError, match='No space'):
+    with pytest.raises(bagio.BagError, match='No space left on device') as err:
         bag_recover.recover(bag, None if in_place else tmp_path / 'new')
+    # in place: one line suggesting to write the rebuilt bag elsewhere
+    assert ('--output NEW_DIR' in str(err.value)) == in_place
     assert _tree(tmp_path) == before
 
 

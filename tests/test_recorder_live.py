@@ -184,6 +184,9 @@ def test_rosbags_and_mcap_readers_agree(recording):
 def test_refuses_to_overwrite_an_existing_bag(tmp_path, ros):
     env, _ = ros
     (tmp_path / 'taken').mkdir()
+    # (an empty directory is a reservation, which the recorder takes: tests/unit/
+    # test_bag_reservation.py)
+    (tmp_path / 'taken' / 'metadata.yaml').write_text('a bag was here\n')
     res = subprocess.run(RECORD + ['--output', str(tmp_path / 'taken')], env=env,
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2

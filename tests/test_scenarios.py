@@ -135,11 +135,11 @@ def test_default_bags_of_runs_in_the_same_second_do_not_collide(tmp_path, monkey
     monkeypatch.chdir(tmp_path)
     first = default_bag('flat', 'impedance')
     assert first.parent == Path('bags') and first.name.startswith('flat_impedance_')
-    first.mkdir(parents=True)
+    assert first.is_dir()   # reserved: created, empty
     second = default_bag('flat', 'impedance')
     if second.name[:-2] == first.name:     # (unless the second ticked over meanwhile)
         assert second.name == first.name + '_2'
-    assert not second.exists()
+    assert second.is_dir() and second != first and not any(second.iterdir())
 
 
 def test_set_values_are_read_as_rcl_reads_them():

@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from biped_common.dds import allocate_domain_id, isolated_env
 
 BIN = Path(sys.executable).parent
@@ -79,6 +81,8 @@ def test_sigterm_to_biped_walk_stops_its_nodes(tmp_path):
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert 'interrupted (SIGTERM), stopping the nodes' in err
     assert (tmp_path / 'bag' / 'metadata.yaml').is_file(), err   # the bag is closed
+    end = yaml.safe_load((tmp_path / 'bag' / 'run.yaml').read_text())['end']
+    assert end == {'reason': 'interrupted', 'detail': 'SIGTERM', 'recover': None}
     assert list(temp.glob('biped_walk_*')) == []
 
 

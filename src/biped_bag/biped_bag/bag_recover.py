@@ -15,14 +15,16 @@ at the end. It then writes a fresh bag (metadata v9 + rewritten mcap).
 In place (default) the damaged file is kept beside the new one as ``<name>.mcap.truncated``
 (cut off), ``<name>.mcap.damaged`` (other damage) or ``<name>.mcap.orig`` (intact: only the
 metadata was bad), a replaced ``metadata.yaml`` as ``metadata.yaml.orig``; with
-``--output NEW`` a new bag directory is written and the damaged one is left untouched. Nothing
-is left behind when recovery fails. Same idea as ``mcap recover`` (foxglove mcap CLI) plus
-``ros2 bag reindex``, without either.
+``--output NEW`` a new bag directory is written (with a copy of biped-walk's ``run.yaml``) and
+the damaged one is left untouched; when the disk in place is full, the one-line error says to
+use ``--output`` on another disk. Nothing is left behind when recovery fails. Same idea as
+``mcap recover`` (foxglove mcap CLI) plus ``ros2 bag reindex``, without either.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import struct
 import sys
@@ -46,7 +48,7 @@ from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.store import Typestore
 
 from .bagio import (
-    MCAP_MAGIC, BagError, BagInfo, BagWriter, mcap_footer_end, open_bag, read_raw,
+    MCAP_MAGIC, BagError, BagInfo, BagWriteError, BagWriter, mcap_footer_end, open_bag, read_raw,
 )
 
 _RECORD_HEAD = struct.Struct('<BQ')  # opcode, body length
@@ -693,6 +695,9 @@ def recover(bag: Path | str, output: Path | str | None = None) -> RecoveryReport
             writer.abort()
             raise
         open_bag(target)  # the rebuilt bag must pass the checks before it replaces anything
+        if not in_place and (bag_dir / 'run.yaml').is_file():
+            # biped-walk's description of the run: the rebuilt bag analyses as the run it is
+            shutil.copy2(bag_dir / 'run.yaml', target / 'run.yaml')
         report = RecoveryReport(target, counts, scan.bytes_total, scan.data_end,
                                 min(m.log_time for m in scan.messages),
                                 max(m.log_time for m in scan.messages), damage=scan.describe())
@@ -700,6 +705,10 @@ def recover(bag: Path | str, output: Path | str | None = None) -> RecoveryReport
             _swap_in(bag_dir, target, [(src, kept), (bag_dir / 'metadata.yaml', kept_meta)])
             report.output, report.kept_original = bag_dir, kept
             report.kept_metadata = kept_meta
+    except (BagWriteError, OSError) as err:
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+        raise _write_failed(bag, bag_dir, target, in_place, err) from None
     except BaseException:
         if created is not None:
             shutil.rmtree(created, ignore_errors=True)
@@ -707,6 +716,17 @@ def recover(bag: Path | str, output: Path | str | None = None) -> RecoveryReport
     if work is not None:
         shutil.rmtree(work, ignore_errors=True)
     return report
+
+
+def _write_failed(bag: Path, bag_dir: Path, target: Path, in_place: bool,
+                  err: OSError | BagWriteError) -> BagError:
+    """One line on a rebuilt bag that could not be written (nothing of it is left)."""
+    code = err.errno
+    cause = os.strerror(code) if code else str(err)
+    if in_place:
+        return BagError(f'{bag_dir}: cannot rebuild the bag in place ({cause}); write it to '
+                        f'another disk with: biped-bag-recover {bag} --output NEW_DIR')
+    return BagError(f'{target}: cannot write the rebuilt bag ({cause}); nothing was written')
 
 
 def _in_place_names(bag_dir: Path, src: Path, scan: McapScan) -> tuple[Path, Path | None]:

@@ -332,8 +332,7 @@ class BagWriter:
             self._mcap.start(profile='ros2', library=f'biped_bag ({MCAP_LIBRARY})')
         except OSError as err:
             self._file.close()
-            raise BagError(f'{self.path}: cannot write {self.storage_file.name} '
-                           f'({err.strerror or err})') from None
+            raise BagWriteError(self.path, err, None, None) from None
         self._committed_size = self._file.tell()
 
     def _create(self) -> _WholeWriteFile:

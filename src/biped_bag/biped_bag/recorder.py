@@ -16,13 +16,17 @@ system has a stamp.
 
 SIGINT/SIGTERM: stop subscribing new topics, drain what DDS still holds, close the bag (summary
 + metadata.yaml) and write the stats. SIGKILL: every chunk closed so far is on disk (chunks are
-closed at ``--chunk-size`` bytes or every ``--chunk-interval`` seconds, then flushed); rebuild the
-bag with ``biped-bag-recover``.
+closed at ``--chunk-size`` bytes or every ``--chunk-interval`` seconds, then fsync'ed); rebuild
+the bag with ``biped-bag-recover``. A write that fails (a full disk, a file size limit) stops
+the recording: the bag keeps every complete chunk, the stats say ``write_error``, one line says
+``disk full after t = X s; the bag holds 0..X s`` and the exit code is 3
+(:data:`~biped_common.cli.EXIT_WRITE_FAILED`).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import re
 import signal
@@ -47,7 +51,7 @@ from biped_common.main_ros import argv_without_ros_args
 
 from . import bagio
 from biped_common.cli import (
-    MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, description, dir_location_error,
+    EXIT_WRITE_FAILED, MAX_WAIT_S, MIN_PERIOD_S, QOS_DEPTH_MAX, description, dir_location_error,
     file_location_error, finite_float, range_error, regex, topic_name,
 )
 from .seq_gaps import SequenceGaps
@@ -137,15 +141,18 @@ class Recorder(Node):
         self._gaps_warned: dict[str, int] = {}
         self._gaps_warn_wall = -1.0
         self.done = Future()
-        #: one-line reason the recording failed at run time (the bag is still closed properly)
+        #: one-line reason the recording failed at run time (the bag is still closed properly,
+        #: unless :attr:`write_error`)
         self.error: str | None = None
+        #: the bag could not be written to the end: it holds the chunks before this failure
+        self.write_error: bagio.BagWriteError | None = None
         self._ready_written = False
         self._t_start = time.monotonic()
         try:
             self._discover()
             self.create_timer(args.discovery_interval, self._discover)
             self.create_timer(args.poll_period, self.poll)
-            self.create_timer(args.chunk_interval, self.writer.close_chunk)
+            self.create_timer(args.chunk_interval, self._close_chunk)
             self.create_timer(0.05, self._check_stop)
         except BaseException:
             # The bag exists already: close it (summary + metadata.yaml) rather than leave a
@@ -200,7 +207,12 @@ class Recorder(Node):
             write, stamp = self.writer.write, self._stamper
 
             def on_message(data: bytes) -> None:
-                write(topic, stamp(source, data), data)
+                if self.write_error is not None:
+                    return
+                try:
+                    write(topic, stamp(source, data), data)
+                except bagio.BagWriteError as err:
+                    self._write_failed(err)
                 self.received += 1
 
             self._intra.tap(topic, on_message)
@@ -251,12 +263,32 @@ class Recorder(Node):
             missed = self.gaps.missed.get(polled.topic, 0)
             if len(batch) > start and missed > self._gaps_warned.get(polled.topic, 0):
                 self._warn_gaps(polled.topic)
+        if self.write_error is not None:
+            return 0   # taken only to keep the queues from filling while the recording stops
         batch.sort(key=itemgetter(0))   # stable: equal stamps keep the order they were taken
         write, stamp = self.writer.write, self._stamper
-        for _t, polled, data in batch:
-            write(polled.topic, stamp(polled.source, data), data)
+        try:
+            for _t, polled, data in batch:
+                write(polled.topic, stamp(polled.source, data), data)
+        except bagio.BagWriteError as err:
+            self._write_failed(err)
         self.received += len(batch)
         return len(batch)
+
+    def _close_chunk(self) -> None:
+        if self.write_error is not None:
+            return
+        try:
+            self.writer.close_chunk()
+        except bagio.BagWriteError as err:
+            self._write_failed(err)
+
+    def _write_failed(self, err: bagio.BagWriteError) -> None:
+        """Stop recording after a failed write; the bag keeps its complete chunks."""
+        if self.write_error is None:
+            self.write_error = err
+            self.error = str(err)
+            self.stopping = True
 
     def _warn_gaps(self, topic: str) -> None:
         """Log the messages found missing on ``topic``, at most once a second."""
@@ -302,7 +334,11 @@ class Recorder(Node):
         """
         if self.context.ok():
             self.poll()   # what arrived since the last poll
-        counts = self.writer.close()
+        try:
+            counts = self.writer.close()
+        except bagio.BagWriteError as err:
+            self._write_failed(err)
+            counts = dict(self.writer.counts)
         total = sum(counts.values())
         for topic in sorted(t for t in self._requested if not counts.get(t)):
             self.get_logger().warning(f'no messages on {topic}')
@@ -312,6 +348,7 @@ class Recorder(Node):
                     'bag': str(out), 'wall_s': round(wall_s, 3), 'total': total,
                     'lost_reported_by_dds': dict(sorted(self.lost.items())),
                     'missed_by_sequence': dict(sorted(self.gaps.missed.items())),
+                    'write_error': self._write_error_info(),
                     'topics': {t: {'type': self.writer.topics[t], 'count': n}
                                for t, n in sorted(counts.items())}}, indent=1) + '\n')
             except OSError as err:
@@ -322,6 +359,16 @@ class Recorder(Node):
                 + (f'; DDS reported lost: {self.lost}' if self.lost else '')
                 + (f'; missed (sequence numbers): {self.gaps.missed}' if self.gaps.missed
                    else ''))
+
+    def _write_error_info(self) -> dict[str, Any] | None:
+        """The stats' ``write_error``: None, or what failed and what the bag holds."""
+        err = self.write_error
+        if err is None:
+            return None
+        return {'message': str(err), 'disk_full': err.disk_full,
+                'errno': errno.errorcode.get(err.errno or 0, str(err.errno)),
+                'start_ns': err.start_ns, 'end_ns': err.end_ns,
+                'recover': recover_command(err)}
 
     def destroy_node(self) -> None:
         self._destroy_readers()
@@ -343,6 +390,13 @@ class Recorder(Node):
             self.stopping = True
         if self.stopping and not self.done.done():
             self.done.set_result(True)
+
+
+def recover_command(err: bagio.BagWriteError) -> str:
+    """The command that rebuilds a bag whose writing failed: on a full disk to another one."""
+    if err.disk_full:
+        return f'biped-bag-recover {err.path} --output NEW_DIR_ON_ANOTHER_DISK'
+    return f'biped-bag-recover {err.path}'
 
 
 def drain(node: Recorder, executor: Any, quiet_s: float = 0.5, max_s: float = 10.0) -> None:
@@ -394,7 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--depth', type=int, default=1000,
                    help=f'subscription queue depth per topic, 1..{QOS_DEPTH_MAX} '
                         '(default 1000: 1 s at 1 kHz)')
-    p.add_argument('--chunk-size', type=int, default=bagio.ROSBAGS_MAX_CHUNK_BYTES,
+    p.add_argument('--chunk-size', type=int, default=bagio.MAX_CHUNK_BYTES,
                    help='close an MCAP chunk at this many bytes (1024..1048576)')
     p.add_argument('--chunk-interval', type=finite_float, default=1.0,
                    help='close the pending chunk at least this often [s]; bounds what a '
@@ -420,12 +474,13 @@ def check_args(args: argparse.Namespace, out: Path,
     def flag(dest: str) -> str:
         return (flags or {}).get(dest, '--' + dest.replace('_', '-'))
 
-    if out.exists():
+    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
+        # an empty directory is a reservation (biped-walk's default name): nothing to overwrite
         return (f'{out} exists already, refusing to overwrite it '
                 '(choose another --name or --output)')
-    if not 1024 <= args.chunk_size <= bagio.ROSBAGS_MAX_CHUNK_BYTES:
+    if not 1024 <= args.chunk_size <= bagio.MAX_CHUNK_BYTES:
         return (f'--chunk-size {args.chunk_size}: must be in [1024, '
-                f'{bagio.ROSBAGS_MAX_CHUNK_BYTES}]')
+                f'{bagio.MAX_CHUNK_BYTES}]')
     checks = [range_error('--depth', args.depth, 1, QOS_DEPTH_MAX)]
     checks += [range_error(flag(name), getattr(args, name), MIN_PERIOD_S, MAX_WAIT_S)
                for name in ('chunk_interval', 'discovery_interval')]
@@ -493,10 +548,15 @@ def main(argv: list[str] | None = None) -> int:
         # A second signal during closing must not leave a half-written summary.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        print(node.finish(out, time.monotonic() - t0, args.stats), file=sys.stderr)
+        summary = node.finish(out, time.monotonic() - t0, args.stats)
+        if node.write_error is None:   # else the error line says what the bag holds
+            print(summary, file=sys.stderr)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    if node.write_error is not None:
+        return _error(f'{node.write_error}; recover it with: '
+                      f'{recover_command(node.write_error)}', code=EXIT_WRITE_FAILED)
     if node.error:
         return _error(node.error, code=1)   # a run-time failure; the bag itself is complete
     return 0

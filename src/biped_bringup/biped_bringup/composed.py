@@ -38,7 +38,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from biped_common.cli import description, topic_name
+from biped_common.cli import EXIT_WRITE_FAILED, description, topic_name
 from biped_common import intra_ros as intra
 from biped_common.dds import use_fastdds_profiles
 from biped_common.main_ros import (argv_without_ros_args, create_node, exit_on_bad_parameter,
@@ -96,7 +96,8 @@ def recorder_args(ns: argparse.Namespace) -> argparse.Namespace | None:
         if given:   # silently ignored before: the user expected a recording
             raise ValueError(f'{", ".join(given)}: only with --record DIR')
         return None
-    if ns.record.exists():
+    if ns.record.exists() and not (ns.record.is_dir() and not any(ns.record.iterdir())):
+        # (an empty directory is a reservation: biped-walk's default bag name)
         raise ValueError(f'--record {ns.record}: exists already, refusing to overwrite it')
     from biped_bag.recorder import build_parser as recorder_parser, check_args
     argv = ['--output', str(ns.record)]
@@ -207,8 +208,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
         # installed after the executor: the EventsExecutor sets process-wide handlers of its own
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda signum, _frame: stop.append(signum))
-        while not stop and rclpy.ok() and not any(f.done() for f in futures):
-            _spin(ex, bus)
+        while (not stop and rclpy.ok() and not any(f.done() for f in futures)
+               and (recorder is None or recorder.write_error is None)):
+            _spin(ex, bus)   # (a bag that cannot be written ends the run: nothing to record)
         for f in futures:
             if f.done():
                 result = f.result()
@@ -223,9 +225,15 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str],
     finally:
         if recorder is not None:
             try:
-                print(recorder.finish(record.output, time.monotonic() - t0, record.stats),
-                      file=sys.stderr)
-                if recorder.error:   # e.g. the stats file: the bag itself is complete
+                summary = recorder.finish(record.output, time.monotonic() - t0, record.stats)
+                if recorder.write_error is None:   # else the error line says what it holds
+                    print(summary, file=sys.stderr)
+                if recorder.write_error is not None:   # the bag holds the chunks before it
+                    from biped_bag.recorder import recover_command
+                    print(f'biped-system: error: --record: {recorder.write_error}; recover it '
+                          f'with: {recover_command(recorder.write_error)}', file=sys.stderr)
+                    code = EXIT_WRITE_FAILED
+                elif recorder.error:   # e.g. the stats file: the bag itself is complete
                     print(f'biped-system: error: --record: {recorder.error}', file=sys.stderr)
                     code = code or 1
             finally:

@@ -30,8 +30,8 @@ from typing import Any, Iterable, NoReturn
 import yaml
 
 from biped_common.cli import (
-    EXIT_BAD_PARAMETER, EXIT_BROKEN_PIPE, cpu_list, description, dir_location_error, finite_float,
-    print_stdout,
+    EXIT_BAD_PARAMETER, EXIT_BROKEN_PIPE, EXIT_WRITE_FAILED, cpu_list, description,
+    dir_location_error, finite_float, print_stdout, reserve_directory,
 )
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
@@ -81,12 +81,25 @@ class WalkError(Exception):
     """A run could not be completed; the message is one line for the user.
 
     ``exit_code`` is biped-walk's: 2 for a usage error (a bad option or parameter value), 1
-    for a run that failed.
+    for a run that failed. ``reason``: run.yaml's ``end.reason`` (:data:`END_REASONS`).
     """
 
-    def __init__(self, message: str, exit_code: int = 1) -> None:
+    def __init__(self, message: str, exit_code: int = 1, reason: str = 'node_failed') -> None:
         super().__init__(message)
         self.exit_code = exit_code
+        self.reason = reason
+
+
+#: run.yaml ``end.reason``: what ended the walk
+END_REASONS = {
+    'completed': 'the simulator ran its duration',
+    'interrupted': 'SIGINT or SIGTERM',
+    'node_failed': 'a node of the loop exited or failed',
+    'recorder_lost': 'the recorder exited before the end (killed, crashed)',
+    'disk_full': 'the bag could not be written further: the disk is full',
+    'write_failed': 'the bag could not be written further (a file size limit, an I/O error)',
+    'timeout': 'the wall-clock limit (--timeout) ran out',
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -292,18 +305,24 @@ def check_cpu_latency() -> None:
 
 
 def default_bag(scenario: str, controller: str) -> Path:
-    """``bags/<scenario>_<controller>_<time>`` in the working directory (as ``ros2 bag
-    record`` names its bags there); a run started after another within the same second gets
-    ``_2``, ``_3``, ... instead of failing on an existing bag. (Not a reservation: two walks
-    started at the same moment may pick one name, and the second stops with "exists
-    already".)"""
+    """Create (reserve) ``bags/<scenario>_<controller>_<time>`` in the working directory (as
+    ``ros2 bag record`` names its bags there) and return it; a run started in the same
+    second as another gets ``_2``, ``_3``, ... The directory is created with one
+    ``os.mkdir`` (:func:`~biped_common.cli.reserve_directory`), so two walks started at the
+    same moment get two names; the recorder takes the empty directory."""
     stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
-    base = Path('bags') / f'{scenario}_{controller}_{stamp}'
-    path, n = base, 1
-    while path.exists():
-        n += 1
-        path = base.with_name(f'{base.name}_{n}')
-    return path
+    return reserve_directory(Path('bags') / f'{scenario}_{controller}_{stamp}')
+
+
+def reserve_bag(bag: Path) -> Path:
+    """Create (reserve) the ``--bag`` directory; WalkError (exit 2) if it exists already."""
+    try:
+        return reserve_directory(bag, numbered=False)
+    except FileExistsError:
+        raise WalkError(f'{bag} exists already; choose another --bag', exit_code=2) from None
+    except OSError as err:
+        raise WalkError(f'--bag {bag}: cannot create it ({err.strerror or err})',
+                        exit_code=2) from None
 
 
 #: ``--placement`` choices
@@ -365,13 +384,15 @@ class Walk:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         self.scenario = get_scenario(args.scenario)
+        # reserved first: the bag directory exists (empty) from here on, see release_bag()
+        self.bag = None if args.no_record else (
+            reserve_bag(args.bag) if args.bag is not None
+            else default_bag(args.scenario, args.controller))
         self.domain = allocate_domain_id()
         self.env = isolated_env(self.domain)  # (each process loads the Fast DDS profile)
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.tmp = Path(tempfile.mkdtemp(prefix='biped_walk_'))
-        self.bag = None if args.no_record else (args.bag or default_bag(args.scenario,
-                                                                        args.controller))
         allowed = os.sched_getaffinity(0) if hasattr(os, 'sched_getaffinity') else set()
         self.cpus = node_cpus(args.placement, allowed, args.composed, args.low_latency)
         self.placed: set[str] = set()   #: the processes moved to their CPUs so far
@@ -431,8 +452,6 @@ class Walk:
                 str(self._params_file(f'{LOOP_NODES[key]}.yaml'))]
 
     def start(self) -> None:
-        if self.bag is not None:
-            check_bag_location(self.bag)
         params = walk_params(self.args)
         self.params = params
         if self.bag is not None:
@@ -495,7 +514,7 @@ class Walk:
                     self._raise_exited(key, 'exited early')
             if now - t0 > limit:
                 raise WalkError(f'the run did not finish within {limit:.0f} s wall '
-                                f'(simulator log: {self._tail("sim", 2)})')
+                                f'(simulator log: {self._tail("sim", 2)})', reason='timeout')
             if not args.quiet and now - last_print >= 2.0:
                 last_print = now
                 t_sim = self._sim_time()
@@ -509,8 +528,17 @@ class Walk:
             self._raise_exited('sim', 'exited')
 
     def _raise_exited(self, key: str, how: str) -> NoReturn:
-        """A node ended the run; a parameter it rejected (``--set``) is a usage error."""
+        """A node ended the run; a parameter it rejected (``--set``) is a usage error, a bag
+        that could not be written (the recorder's, or biped-system's with its recorder) is
+        named by the recorder's stats."""
         code = self.procs[key].returncode
+        write_error = (self.recorder_stats() or {}).get('write_error')
+        if write_error and (key == 'recorder' or code == EXIT_WRITE_FAILED):
+            reason = 'disk_full' if write_error.get('disk_full') else 'write_failed'
+            raise WalkError(f"recording failed: {write_error.get('message')}", reason=reason)
+        if key == 'recorder':
+            raise WalkError(f'recorder {how} with code {code}: {self._tail(key, 2)}',
+                            reason='recorder_lost')
         if code == EXIT_BAD_PARAMETER:
             # the node's own line; biped-system (composed) adds its summary line after it
             lines = [x.strip() for x in self._tail(key, 3).split(' | ')]
@@ -575,9 +603,37 @@ class Walk:
         except OSError:
             return None
 
-    def write_run_yaml(self) -> None:
+    def release_bag(self) -> None:
+        """Remove the reserved bag directory if nothing was recorded into it."""
+        if self.bag is not None:
+            try:
+                self.bag.rmdir()   # only if empty
+            except OSError:
+                pass
+
+    def recover_command(self) -> str | None:
+        """The command that rebuilds this walk's bag, None if it is a valid one (after
+        :meth:`stop`). On a full disk the rebuilt bag goes elsewhere (``--output``)."""
+        if self.bag is None or not any(self.bag.glob('*.mcap')):
+            return None
+        from biped_bag.bagio import BagError, open_bag
+        try:
+            open_bag(self.bag, require_messages=False)
+            return None
+        except BagError:
+            pass
+        write_error = (self.recorder_stats() or {}).get('write_error') or {}
+        return write_error.get('recover') or f'biped-bag-recover {self.bag}'
+
+    def write_run_yaml(self, end: dict[str, Any] | None = None) -> str | None:
+        """Write ``run.yaml`` beside the bag (what the run was, ``end``: why it ended and the
+        recovery command if the bag needs one); a reserved directory that got no bag is
+        removed instead. The one-line reason it could not be written, else None."""
         if self.bag is None or not self.bag.is_dir():
-            return
+            return None
+        if not any(self.bag.iterdir()):
+            self.release_bag()   # nothing was recorded (a node failed to start)
+            return None
         info = {'scenario': self.args.scenario, 'controller': self.args.controller,
                 'recorder': self.recorder_stats(),
                 'duration_s': self.args.duration, 'sim_mode': self.args.sim_mode,
@@ -585,8 +641,27 @@ class Walk:
                 'cpus': sorted(self.args.cpus) if self.args.cpus else None,
                 'node_cpus': {k: sorted(self.cpus[k]) for k in sorted(self.placed)} or None,
                 'wall_s': round(getattr(self, 'wall_s', 0.0), 3), 'ros_domain_id': self.domain,
-                'realtime': self.realtime_summary(), 'parameters': self.params}
-        (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
+                'realtime': self.realtime_summary(),
+                'end': end or {'reason': 'completed', 'detail': None,
+                               'recover': self.recover_command()},
+                'parameters': getattr(self, 'params', None)}
+        try:
+            (self.bag / 'run.yaml').write_text(yaml.safe_dump(info, sort_keys=False))
+        except OSError as err:
+            return f'run.yaml could not be written ({err.strerror or err})'
+        return None
+
+    def end_run(self, reason: str, detail: str | None) -> str:
+        """After :meth:`stop`: write run.yaml with how the run ended; the text to add to the
+        error line (where run.yaml is, how to recover the bag)."""
+        recover = self.recover_command()
+        problem = self.write_run_yaml({'reason': reason, 'detail': detail, 'recover': recover})
+        parts = [problem] if problem else []
+        if self.bag is not None and (self.bag / 'run.yaml').is_file() and not problem:
+            parts.append(f'run.yaml written in {self.bag}')
+        if recover:
+            parts.append(f'recover the bag with: {recover}')
+        return ''.join(f'; {p}' for p in parts)
 
 
 #: the realtime part of the simulator's end-of-run line (biped_sim.sim_node, ``_finish``)
@@ -713,22 +788,35 @@ def _run(args: argparse.Namespace) -> int:
     except WalkError as exc:
         # a failed run keeps its node logs for the user; a usage error has nothing to show
         logs = f' (node logs: {walk.tmp})' if walk is not None and exc.exit_code == 1 else ''
-        print(f'biped-walk: error: {exc}{logs}', file=sys.stderr)
+        ending = ''
         if walk is not None:
             walk.stop()
-            if not logs:
+            if exc.exit_code == 1:
+                ending = walk.end_run(exc.reason, str(exc))
+            else:
+                walk.release_bag()
                 walk.remove_logs()
+        print(f'biped-walk: error: {exc}{ending}{logs}', file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt as exc:
         signum = exc.args[0] if exc.args else signal.SIGINT
-        print(f'biped-walk: interrupted ({signal.Signals(signum).name}), stopping the nodes',
-              file=sys.stderr)
+        name = signal.Signals(signum).name
+        print(f'biped-walk: interrupted ({name}), stopping the nodes', file=sys.stderr)
         if walk is not None:
             walk.stop()
-            walk.write_run_yaml()
+            ending = walk.end_run('interrupted', name)
+            if walk.recover_command():
+                print(f'biped-walk: the bag is incomplete{ending}', file=sys.stderr)
             walk.remove_logs()
         return 128 + signum
     walk.stop()
+    write_error = (walk.recorder_stats() or {}).get('write_error')
+    if write_error:   # the bag's end (its last chunk, summary, metadata) could not be written
+        reason = 'disk_full' if write_error.get('disk_full') else 'write_failed'
+        detail = f"recording failed: {write_error.get('message')}"
+        print(f'biped-walk: error: {detail}{walk.end_run(reason, detail)}', file=sys.stderr)
+        walk.remove_logs()
+        return 1
     walk.write_run_yaml()
     stats = walk.recorder_stats() if walk.bag is not None else None
     warning = lost_warning(stats)

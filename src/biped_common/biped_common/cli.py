@@ -14,6 +14,10 @@ from pathlib import Path
 #: exit code of a tool or node given invalid parameters (docs/interfaces.md)
 EXIT_BAD_PARAMETER = 2
 EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, what a C tool killed by the closed pipe returns
+#: exit code of a recorder (biped-record, biped-system --record) whose bag could not be written
+#: to the end (a full disk, a file size limit): the bag holds what was written before, for
+#: biped-bag-recover (docs/faults.md)
+EXIT_WRITE_FAILED = 3
 
 
 def print_stdout(text: str) -> bool:
@@ -174,3 +178,24 @@ def dir_location_error(option: str, path: Path) -> str | None:
     except OSError as err:
         return f'{option} {path}: cannot create a directory in {ancestor} ({_oserror_text(err)})'
     return None
+
+
+def reserve_directory(base: Path, *, numbered: bool = True, limit: int = 10_000) -> Path:
+    """Create directory ``base`` (its missing parents too) and return it: a reservation.
+
+    ``os.mkdir`` creates the directory or fails if it exists, atomically, so two processes
+    that pick one name at the same moment never both get it. With ``numbered``, a taken
+    ``base`` is followed by ``base_2``, ``base_3``, ... (the first one this call creates);
+    without, ``FileExistsError``. Other ``OSError``s (no permission, a full disk) pass
+    through.
+    """
+    base.parent.mkdir(parents=True, exist_ok=True)
+    for n in range(1, limit + 1):
+        path = base if n == 1 else base.with_name(f'{base.name}_{n}')
+        try:
+            os.mkdir(path)
+            return path
+        except FileExistsError:
+            if not numbered:
+                raise
+    raise FileExistsError(f'{base}: {limit} numbered directories exist already')
