@@ -154,6 +154,8 @@ def test_realtime_composed_answers_every_state_even_when_catching_up(tmp_path, r
 
 
 def test_record_into_an_existing_directory_is_refused_with_one_line(tmp_path, ros_env):
+    # (an empty directory is a reservation, which the recorder takes)
+    (tmp_path / 'metadata.yaml').write_text('a bag was here\n')
     res = subprocess.run([str(VENV_BIN / 'biped-system'), '--record', str(tmp_path),
                           '--ros-args', '--params-file', NODE_FILES[0]], env=ros_env,
                          capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)

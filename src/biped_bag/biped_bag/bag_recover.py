@@ -40,7 +40,7 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import (
-    Attachment, Channel, Header, Message, MessageIndex, Metadata, Schema, Statistics,
+    Attachment, Channel, Chunk, Header, Message, MessageIndex, Metadata, Schema, Statistics,
 )
 from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import parse_qos
@@ -51,14 +51,14 @@ from .bagio import (
     MCAP_MAGIC, BagError, BagInfo, BagWriteError, BagWriter, mcap_footer_end, open_bag, read_raw,
 )
 
-_RECORD_HEAD = struct.Struct('<BQ')  # opcode, body length
-_CHUNK_HEAD = struct.Struct('<QQQI')  # message start/end time, uncompressed size, crc
-_U32 = struct.Struct('<I')
-_U64 = struct.Struct('<Q')
-_DATA_END_HEAD = bytes([Opcode.DATA_END]) + _U64.pack(4)
-_COMPRESSIONS = (b'', b'zstd', b'lz4')
-#: chunk header fields before the compressed bytes, besides the compression name
-_CHUNK_FIXED = _CHUNK_HEAD.size + _U32.size + _U64.size
+#: the framing of every MCAP record (opcode, body length): read here, not by mcap's
+#: StreamReader, because the scan needs each record's offset and must resume after damage,
+#: which a stream reader cannot; every record body is parsed by ``mcap.records``
+_RECORD_HEAD = struct.Struct('<BQ')
+_DATA_END_HEAD = bytes([Opcode.DATA_END]) + (4).to_bytes(8, 'little')
+_COMPRESSIONS = ('', 'zstd', 'lz4')
+#: offset of the compression name's length in a chunk body (start, end, size, crc before it)
+_CHUNK_NAME_AT = 8 + 8 + 8 + 4
 _MESSAGE_HEAD = 22  # channel id, sequence, log time, publish time
 
 _R = TypeVar('_R')
@@ -215,35 +215,31 @@ def _message(body: bytes) -> Message:
     return _strict(lambda s: Message.read(s, len(body)), body)
 
 
-def _chunk_header(data: bytes, pos: int) -> tuple[int, int, int, int, bytes, int, int] | None:
-    """``(start, end, usize, crc, compression, payload_start, payload_end)`` of a chunk at pos.
+def _chunk_header(data: bytes, pos: int) -> Chunk | None:
+    """The chunk record at ``pos`` (parsed by ``mcap.records.Chunk``), or None.
 
     None unless the bytes at ``pos`` are a chunk record whose fields agree with each other and
-    with the file size: the record length must equal header + compressed size, a 64-bit
-    equality that garbage (or a chunk whose length field was hit) practically never meets.
+    with the file size: its body must parse exactly (the record length equal to header +
+    compressed size, a 64-bit equality that garbage, or a chunk whose length field was hit,
+    practically never meets) and name a known compression. The opcode, the length and the
+    compression name's length are looked at first: the resync tries every 0x06 byte.
     """
     body = pos + _RECORD_HEAD.size
-    if body + _CHUNK_FIXED > len(data):
+    if body + _CHUNK_NAME_AT + 4 > len(data):
         return None
     opcode, length = _RECORD_HEAD.unpack_from(data, pos)
     if opcode != Opcode.CHUNK or body + length > len(data):
         return None
-    start, end, usize, crc = _CHUNK_HEAD.unpack_from(data, body)
-    (name_len,) = _U32.unpack_from(data, body + _CHUNK_HEAD.size)
-    if name_len > 4 or body + _CHUNK_FIXED + name_len > len(data):
+    if int.from_bytes(data[body + _CHUNK_NAME_AT:body + _CHUNK_NAME_AT + 4], 'little') > 4:
         return None
-    name_at = body + _CHUNK_HEAD.size + _U32.size
-    compression = data[name_at:name_at + name_len]
-    if compression not in _COMPRESSIONS:
+    try:
+        chunk = _strict(Chunk.read, data[body:body + length])
+    except _Corrupt:
         return None
-    (csize,) = _U64.unpack_from(data, name_at + name_len)
-    if _CHUNK_FIXED + name_len + csize != length:
-        return None
-    payload = name_at + name_len + _U64.size
-    return start, end, usize, crc, compression, payload, payload + csize
+    return chunk if chunk.compression in _COMPRESSIONS else None
 
 
-def _decompress(payload: bytes, compression: bytes, usize: int) -> bytes:
+def _decompress(payload: bytes, compression: str, usize: int) -> bytes:
     """Chunk payload, decompressed to at most ``usize + 1`` bytes.
 
     Bounded: a few garbage bytes can declare gigabytes of output (zstd RLE blocks), and a
@@ -251,27 +247,26 @@ def _decompress(payload: bytes, compression: bytes, usize: int) -> bytes:
     """
     limit = usize + 1
     try:
-        if compression == b'zstd':
+        if compression == 'zstd':
             out = bytearray()
             with zstandard.ZstdDecompressor().stream_reader(payload) as reader:
                 while len(out) < limit and (block := reader.read(limit - len(out))):
                     out += block
             return bytes(out)
-        if compression == b'lz4':
+        if compression == 'lz4':
             return lz4.frame.LZ4FrameDecompressor().decompress(payload, max_length=limit)
     except Exception as exc:  # noqa: BLE001 - each codec has its own error types
         raise _Corrupt(f'cannot decompress: {exc}') from None
     return payload
 
 
-def _decode_chunk(data: bytes, header: tuple[int, int, int, int, bytes, int, int]
-                  ) -> list[Schema | Channel | Message]:
+def _decode_chunk(chunk: Chunk) -> list[Schema | Channel | Message]:
     """The records of a chunk, checked: size, CRC if written, exact framing, time range."""
-    start, end, usize, crc, compression, lo, hi = header
-    raw = _decompress(data[lo:hi], compression, usize)
-    if len(raw) != usize:
+    start, end = chunk.message_start_time, chunk.message_end_time
+    raw = _decompress(chunk.data, chunk.compression, chunk.uncompressed_size)
+    if len(raw) != chunk.uncompressed_size:
         raise _Corrupt('uncompressed size does not match the chunk header')
-    if crc and zlib.crc32(raw) != crc:
+    if chunk.uncompressed_crc and zlib.crc32(raw) != chunk.uncompressed_crc:
         raise _Corrupt('CRC mismatch')
     records: list[Schema | Channel | Message] = []
     pos = 0
@@ -301,15 +296,17 @@ def _decode_chunk(data: bytes, header: tuple[int, int, int, int, bytes, int, int
 
 def _index_count(data: bytes, pos: int) -> tuple[int, int] | None:
     """Entries and end of the message index record at ``pos``, None if there is none."""
-    if pos + _RECORD_HEAD.size + 6 > len(data):
+    if pos + _RECORD_HEAD.size > len(data):
         return None
     opcode, length = _RECORD_HEAD.unpack_from(data, pos)
-    if opcode != Opcode.MESSAGE_INDEX or pos + _RECORD_HEAD.size + length > len(data):
+    end = pos + _RECORD_HEAD.size + length
+    if opcode != Opcode.MESSAGE_INDEX or end > len(data):
         return None
-    (records_len,) = _U32.unpack_from(data, pos + _RECORD_HEAD.size + 2)
-    if records_len + 6 != length or records_len % 16:
+    try:
+        index = _strict(MessageIndex.read, data[pos + _RECORD_HEAD.size:end])
+    except _Corrupt:
         return None
-    return records_len // 16, pos + _RECORD_HEAD.size + length
+    return len(index.records), end
 
 
 def _lost_in_chunk(data: bytes, end: int) -> int | None:
@@ -352,7 +349,7 @@ def _resync(data: bytes, start: int) -> int | None:
         header = _chunk_header(data, pos)
         if header is not None:
             try:
-                _decode_chunk(data, header)
+                _decode_chunk(header)
             except _Corrupt:
                 pass
             else:
@@ -451,9 +448,9 @@ def scan_mcap(path: Path) -> McapScan:
                 header = _chunk_header(data, pos)
                 if header is None:
                     raise _Corrupt('inconsistent chunk header')
-                scan.compressed = scan.compressed or header[4] != b''
+                scan.compressed = scan.compressed or header.compression != ''
                 try:
-                    records = _decode_chunk(data, header)
+                    records = _decode_chunk(header)
                 except _Corrupt:
                     # framing intact, content not: the index after it says what is lost
                     bad_chunk, lost = True, _lost_in_chunk(data, end)
