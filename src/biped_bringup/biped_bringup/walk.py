@@ -5,6 +5,8 @@ machine never hear each other. The simulator runs lockstep for ``--duration`` si
 and exits; the others are then stopped with SIGINT. The run is recorded to an MCAP bag
 (``bags/<scenario>_<controller>_<time>/`` unless ``--bag`` says otherwise) together with a
 ``run.yaml`` describing it, and the metrics of ``biped-analyze`` are printed at the end.
+However the run ends (a node or the recorder lost, a full disk, Ctrl-C), run.yaml is written
+with its ``end``: the reason, the detail, and the command that recovers an incomplete bag.
 
 Example::
 
