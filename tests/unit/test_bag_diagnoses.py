@@ -4,7 +4,6 @@ with a recovery that then fails), a chunk checksum mismatch points to the recove
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,8 +11,7 @@ from mcap.writer import Writer
 
 from biped_bag import bag_recover, bagio
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from test_bagio import write_bag  # noqa: E402
+from test_bagio import write_bag
 
 
 def _json_mcap(bag: Path, with_schema: bool = True) -> None:

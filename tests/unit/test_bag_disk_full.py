@@ -13,15 +13,13 @@ from __future__ import annotations
 import errno
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from biped_bag import bag_recover, bagio
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from test_bagio import clock, joint_state, RELIABLE  # noqa: E402
+from test_bagio import clock, joint_state, RELIABLE
 
 TICKS = 3000
 
