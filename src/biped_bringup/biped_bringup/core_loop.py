@@ -1,8 +1,10 @@
 """The closed loop without ROS: simulator, gait-phase detector and controller called in order.
 
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
-minus DDS. Tests use it for fast acceptance checks of the control law and the benchmarks for the
-pure-core real-time factor. No rclpy import.
+minus DDS: the simulator steps through the same supervisor as its node
+(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state).
+Tests use it for fast acceptance checks of the control law and the benchmarks for the pure-core
+real-time factor. No rclpy import.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from biped_impedance_controller.gait import GaitParams
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
-from biped_sim.simulator import SimParams, Simulator
+from biped_sim.simulator import SimParams, SimulationDiverged, Simulator
+from biped_sim.supervisor import Diverged, SimSupervisor, SupervisorParams
 from biped_bringup.scenarios import Scenario
 
 
@@ -60,6 +63,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
     overrides = dict(controller_overrides or {})
     controller = WalkingController(ControllerParams(mode=mode, **overrides), scenario.gait,
                                    BipedModel())
+    # the wall clock plays no part in lockstep: every time given is 0
+    supervisor = SimSupervisor(sim, SupervisorParams(progress_period=0.0), lambda: 0.0, 0.0)
     log = CoreLog()
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -79,7 +84,9 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
             log.vertical_force.append(reading.vertical_force.copy())
             log.phase.append((phase['left'], phase['right']))
             log.tau.append(tau.copy())
-        sim.advance(tau)
+        events = supervisor.command(supervisor.k_ns, tau, 0.0)
+        if supervisor.finished:
+            raise SimulationDiverged(next(e.why for e in events if isinstance(e, Diverged)))
         t3 = perf()
         log.timing['detector'].append(t1 - t0)
         log.timing['controller'].append(t2 - t1)

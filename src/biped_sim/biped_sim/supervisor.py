@@ -366,7 +366,7 @@ class SimSupervisor:
         self.finish_wall = math.inf
         self.summary: RunSummary | None = None
         self.last_tau = np.zeros(NJ)
-        self.counters = {'steps': 0, 'rejected_commands': 0, 'stale_commands': 0,
+        self.counters = {'rejected_commands': 0, 'stale_commands': 0,
                          'overruns': 0, 'missed_deadlines': 0, 'held_steps': 0}
         self.loss = CommandLoss()
         self.watchdog = SilenceWatchdog(p.command_timeout)
@@ -456,7 +456,10 @@ class SimSupervisor:
         if self.finished:
             return _NO_EVENTS
         k_ns = self.k * self.period_ns
-        verdict = judge_command(self.params.mode, stamp_ns, k_ns, self.cmd_ns)
+        if self._realtime:
+            verdict = judge_command('realtime', stamp_ns, k_ns, self.cmd_ns)
+        else:   # judge_command's lockstep rule, inline: this is the loop's hot path
+            verdict = Verdict.STEP if stamp_ns == k_ns else Verdict.STALE
         if verdict is Verdict.STALE:
             self.counters['stale_commands'] += 1
             return _NO_EVENTS
@@ -473,10 +476,9 @@ class SimSupervisor:
             if not self.started:
                 self._start_realtime(now)
             return self._drain()
-        if not self.started:
-            self.started = True
+        self.started = True
         self._step(tau, now)
-        return self._drain()
+        return self._drain() if self._events else _NO_EVENTS
 
     def watchdog_tick(self, now: float) -> list[Event]:
         """The node's frequent wall-clock tick: collisions aside, the lockstep loss check."""
@@ -588,12 +590,11 @@ class SimSupervisor:
             return
         if self._first_step_wall is None:
             self._first_step_wall = now
-        self.k += 1
-        self.counters['steps'] += 1
+        self.k += 1   # (= steps integrated)
         now = self._publish()
-        self._last_publish_wall = now
         if not self._realtime:
-            self.watchdog.reset(now)   # the answer to this state is due within the timeout
+            # watchdog.reset(now), inline on the hot path: the answer is due within the timeout
+            self.watchdog.last_s = now
         if self._progress_every and self.k % self._progress_every == 0:
             rtf = (self.k - self._progress_k) * self.period_ns * 1e-9 / max(
                 now - self._progress_wall, 1e-9)
@@ -619,12 +620,12 @@ class SimSupervisor:
             steps, wall = self._pacer.elapsed(now, self.k)
             realtime = dict(missed_deadlines=c['missed_deadlines'],
                             missed_deadline_percent=(100.0 * c['missed_deadlines']
-                                                     / max(c['steps'], 1)),
+                                                     / max(self.k, 1)),
                             held_steps=c['held_steps'], overruns=c['overruns'],
                             paced_steps=steps, paced_wall_s=round(wall, 6))
         return RunSummary(
             mode=self.params.mode, end=self.end_text, exit_code=self.exit_code,
-            steps=c['steps'], sim_time_s=self.k * self.period_ns / 1e9,
+            steps=self.k, sim_time_s=self.k * self.period_ns / 1e9,
             wall_s=round(now - start, 6) if start is not None else 0.0,
             command_losses=loss.episodes, fallback_steps=loss.fallback_steps,
             recoveries=loss.recoveries, rejected_commands=c['rejected_commands'],
@@ -664,7 +665,7 @@ class SimSupervisor:
         counts = self.publishers.counts
         values: list[tuple[str, Any]] = [
             ('mode', self.params.mode), ('sim_time_s', self.k * self.period_ns / 1e9),
-            ('steps', c['steps']), ('timeouts', loss.episodes),
+            ('steps', self.k), ('timeouts', loss.episodes),
             ('rejected_commands', c['rejected_commands']),
             ('stale_commands', c['stale_commands']), ('overruns', c['overruns']),
             ('timeout_fallback', self.params.timeout_fallback), ('started', self.started),
