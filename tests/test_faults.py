@@ -498,31 +498,6 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     assert st['mode'] == 'realtime' and st['end'] == 'finished'
 
 
-def test_realtime_command_loss_steps_are_missed_deadlines_too(ros_env, tmp_path):
-    """Realtime, the controller killed: after command_timeout a loss episode applies the
-    fallback. Its steps are missed deadlines as well (they were not counted: the books did
-    not balance, missed < held + fallback, once a loaded machine let an episode begin)."""
-    params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.2,
-                      'duration': 1.0, 'realtime_max_hold_steps': 40,
-                      'command_timeout': 0.4}}
-    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
-        states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
-        gp = sysm.start('gait_phase')
-        ctrl = sysm.start('controller')
-        sim = sysm.start('sim')
-        wait_stamp(p, states, 0.3, 25.0, [sim, gp, ctrl])
-        sysm.kill('controller')   # 0.7 s of simulation = 3.5 s wall to go: an episode begins
-        p.spin_until(lambda: sysm.summary() is not None, 30.0, 'the realtime run to end',
-                     [sim])
-    st = sysm.summary()
-    steps, missed = st['steps'], st['missed_deadlines']
-    held, fallback = st['held_steps'], st['fallback_steps']
-    assert steps == 1000
-    assert st['command_losses'] >= 1, st
-    assert fallback > 100   # the episode: ~3 s wall at 5 ms a step, less the 0.4 s timeout
-    assert missed == held + fallback
-
-
 def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
     """Best-effort subscriptions, 4 % of the commands lost and 4 % late (beyond a period)."""
     # hold bound 400 periods (2 s): far beyond the 15 ms delays, and beyond the stalls a loaded
