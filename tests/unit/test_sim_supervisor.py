@@ -1,6 +1,6 @@
 """biped_sim.supervisor: lockstep, realtime, command loss and status with a fake wall clock.
 
-What tests/test_faults.py and tests/test_sim_node.py check through processes, here in
+What tests/system/test_faults.py and tests/system/test_sim_node.py check through processes, here in
 milliseconds: the same inputs (commands with their stamps, the wall time) give the decisions.
 """
 

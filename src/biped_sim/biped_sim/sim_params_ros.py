@@ -4,7 +4,7 @@
 (:class:`SimParams`, :class:`PadParams`, :class:`SupervisorParams`) with the ranges and
 descriptions of the tables here; ``NODE_SPECS`` are the shell's own (ground, initial pose,
 start-up, messages, summary file). ``config/biped_sim.yaml`` holds the same
-defaults (``tests/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
+defaults (``tests/unit/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
 """
 
 from __future__ import annotations
