@@ -3,7 +3,8 @@
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
 minus DDS and message conversion: the controller is the node's own core
 (:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
-gait-phase node's. Tests use it for fast acceptance checks of the control law and the
+gait-phase node's, and the simulator steps through its node's supervisor
+(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state). Tests use it for fast acceptance checks of the control law and the
 benchmarks for the pure-core real-time factor. No rclpy import.
 """
 
@@ -21,7 +22,9 @@ from biped_impedance_controller.supervisor import ControllerCore, SupervisorPara
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
-from biped_sim.simulator import SimParams, Simulator
+from biped_sim.simulator import SimParams, SimulationDiverged, Simulator
+from biped_sim.supervisor import Diverged, SimSupervisor
+from biped_sim.supervisor import SupervisorParams as SimSupervisorParams
 from biped_bringup.scenarios import Scenario
 
 
@@ -63,6 +66,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
     controller = WalkingController(params, scenario.gait, BipedModel())
     core = ControllerCore(params, scenario.gait, SupervisorParams(), controller)
     control = core.control
+    # the wall clock plays no part in lockstep: every time given is 0
+    stepper = SimSupervisor(sim, SimSupervisorParams(progress_period=0.0), lambda: 0.0, 0.0)
     log = CoreLog()
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -82,7 +87,9 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
             log.vertical_force.append(reading.vertical_force.copy())
             log.phase.append((phase['left'], phase['right']))
             log.tau.append(tau.copy())
-        sim.advance(tau)
+        events = stepper.command(stepper.k_ns, tau, 0.0)
+        if stepper.finished:
+            raise SimulationDiverged(next(e.why for e in events if isinstance(e, Diverged)))
         t3 = perf()
         log.timing['detector'].append(t1 - t0)
         log.timing['controller'].append(t2 - t1)
