@@ -1,11 +1,12 @@
 """The closed loop without ROS: simulator, gait-phase detector and controller called in order.
 
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
-minus DDS and message conversion: the simulator steps through the same supervisor as its node
-(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state), and
-the controller is its node's core (:meth:`ControllerCore.control`, the supervisor around the
-control law). Tests use it for fast acceptance checks of the control law and the benchmarks for
-the pure-core real-time factor. No rclpy import.
+minus DDS and message conversion: the controller is the node's own core
+(:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
+gait-phase node's, and the simulator steps through its node's supervisor
+(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state).
+Tests use it for fast acceptance checks of the control law and the benchmarks for the pure-core
+real-time factor. No rclpy import.
 """
 
 from __future__ import annotations
@@ -18,13 +19,13 @@ import numpy as np
 from biped_gait_phase.detector import DetectorParams, GaitPhaseDetector
 from biped_impedance_controller.controller import ControllerParams, WalkingController
 from biped_impedance_controller.gait import GaitParams
-from biped_impedance_controller.supervisor import ControllerCore
-from biped_impedance_controller.supervisor import SupervisorParams as ControllerSupervision
+from biped_impedance_controller.supervisor import ControllerCore, SupervisorParams
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
 from biped_sim.simulator import SimParams, SimulationDiverged, Simulator
-from biped_sim.supervisor import Diverged, SimSupervisor, SupervisorParams
+from biped_sim.supervisor import Diverged, SimSupervisor
+from biped_sim.supervisor import SupervisorParams as SimSupervisorParams
 from biped_bringup.scenarios import Scenario
 
 
@@ -64,9 +65,10 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
     overrides = dict(controller_overrides or {})
     params = ControllerParams(mode=mode, **overrides)
     controller = WalkingController(params, scenario.gait, BipedModel())
-    control = ControllerCore(params, scenario.gait, ControllerSupervision(), controller).control
+    core = ControllerCore(params, scenario.gait, SupervisorParams(), controller)
+    control = core.control
     # the wall clock plays no part in lockstep: every time given is 0
-    supervisor = SimSupervisor(sim, SupervisorParams(progress_period=0.0), lambda: 0.0, 0.0)
+    stepper = SimSupervisor(sim, SimSupervisorParams(progress_period=0.0), lambda: 0.0, 0.0)
     log = CoreLog()
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -77,7 +79,7 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
         t1 = perf()
         phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
-        tau = control(supervisor.k_ns, sim.q, sim.v, reading.wrench, phase, sim.t)
+        tau = control(round(sim.t * 1e9), sim.q, sim.v, reading.wrench, phase, sim.t)
         t2 = perf()
         if record:
             log.t.append(sim.t)
@@ -86,8 +88,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
             log.vertical_force.append(reading.vertical_force.copy())
             log.phase.append((phase['left'], phase['right']))
             log.tau.append(tau.copy())
-        events = supervisor.command(supervisor.k_ns, tau, 0.0)
-        if supervisor.finished:
+        events = stepper.command(stepper.k_ns, tau, 0.0)
+        if stepper.finished:
             raise SimulationDiverged(next(e.why for e in events if isinstance(e, Diverged)))
         t3 = perf()
         log.timing['detector'].append(t1 - t0)
