@@ -25,12 +25,12 @@ walk: $(STAMP)
 # everything: tests/unit (pure, in process; on both cores) and tests/system (processes over
 # DDS, one at a time, since they measure what the nodes do under their own load)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 tests/unit
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup tests/unit
 	$(BIN)/python -m pytest -q tests/system
 
 # the pure tests only, while working (no processes over DDS)
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 tests/unit
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup tests/unit
 
 # every benchmark of BENCHMARKS.md with the options quoted there (~30 min on 2 cores)
 bench: $(STAMP)

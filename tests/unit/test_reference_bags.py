@@ -5,16 +5,22 @@ detector and controller (the very functions the nodes call, through the same mes
 conversion). They must reproduce the recorded /gait_phase exactly and /joint_commands to within
 COMMAND_TOLERANCE_NM, since the loop is deterministic. The bags' metrics must keep the paper's
 result.
+
+Each bag is decoded once per test process (``decoded``: the messages of every topic a test
+here reads, in log-time order) and every test of the bag reads that list; the module is one
+xdist group, so that one worker decodes each bag once (decoding is half the module's cost).
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
+from biped_analysis import analyze
 from biped_analysis.analyze import analyze_bag
 from biped_bag.bagio import open_bag, read_messages
 from biped_common import topics
@@ -36,6 +42,13 @@ RUNS = ('flat_impedance', 'flat_computed_torque', 'uneven_impedance')
 #: torque, every phase equal). A change to the control law moves the commands by orders of
 #: magnitude more.
 COMMAND_TOLERANCE_NM = 1e-6
+REPLAY_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_WRENCH['left'],
+                 topics.FOOT_WRENCH['right'], topics.FOOT_CONTACTS, topics.GAIT_PHASE,
+                 topics.JOINT_COMMANDS)
+#: every topic a test here reads: the replay's, the clock, and what analyze_bag reads
+READ_TOPICS = frozenset(REPLAY_TOPICS + (topics.CLOCK,) + tuple(analyze.SERIES_TOPICS))
+
+pytestmark = pytest.mark.xdist_group('reference_bags')
 
 
 def bag(name: str) -> Path:
@@ -45,12 +58,23 @@ def bag(name: str) -> Path:
     return path
 
 
-def by_stamp(path: Path) -> dict[int, dict[str, object]]:
-    wanted = [topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_WRENCH['left'],
-              topics.FOOT_WRENCH['right'], topics.FOOT_CONTACTS, topics.GAIT_PHASE,
-              topics.JOINT_COMMANDS]
+@functools.lru_cache(maxsize=None)
+def decoded(name: str) -> tuple[tuple[str, int, object], ...]:
+    """``(topic, t_ns, msg)`` of READ_TOPICS in the bag ``name``, as ``read_messages`` yields
+    them (log-time order); read and decoded once per process."""
+    return tuple(read_messages(bag(name), READ_TOPICS))
+
+
+def messages(name: str, wanted) -> list[tuple[str, int, object]]:
+    """What ``read_messages(bag(name), wanted)`` yields, from the decoded bag."""
+    wanted = set(wanted)
+    assert wanted <= READ_TOPICS, wanted - READ_TOPICS
+    return [m for m in decoded(name) if m[0] in wanted]
+
+
+def by_stamp(name: str) -> dict[int, dict[str, object]]:
     steps: dict[int, dict[str, object]] = {}
-    for topic, _t, msg in read_messages(path, wanted):
+    for topic, _t, msg in messages(name, REPLAY_TOPICS):
         steps.setdefault(stamp_to_ns(msg.header.stamp), {})[topic] = msg
     return steps
 
@@ -67,10 +91,9 @@ def test_reference_bag_is_valid_rosbag2_mcap(name):
         assert counts[t] == n, f'{t}: {counts[t]} messages for {n} states'
     # /clock: state 0, then one per clock_period of simulated time (every state in the bags
     # made before the simulator had the parameter), and the last state
-    clock = sorted({stamp_to_ns(m.clock)
-                    for _, _, m in read_messages(bag(name), [topics.CLOCK])})
-    states = sorted({stamp_to_ns(m.header.stamp) for _, _, m in read_messages(
-        bag(name), [topics.JOINT_STATES])})
+    clock = sorted({stamp_to_ns(m.clock) for _, _, m in messages(name, [topics.CLOCK])})
+    states = sorted({stamp_to_ns(m.header.stamp)
+                     for _, _, m in messages(name, [topics.JOINT_STATES])})
     assert clock[0] == 0 and clock[-1] == states[-1] and set(clock) <= set(states)
     gaps = set(np.diff(clock[:-1]))
     assert len(gaps) == 1 and 0 < clock[-1] - clock[-2] <= gaps.pop()
@@ -84,7 +107,7 @@ def test_replay_reproduces_recorded_phases_and_commands(name):
     gait = GaitParams(**ctrl_params['gait'])
     controller = WalkingController(ControllerParams(mode=run['controller']), gait)
     detector = GaitPhaseDetector()
-    steps = by_stamp(path)
+    steps = by_stamp(name)
     compared = 0
     worst = 0.0
     for stamp in sorted(steps):
@@ -111,7 +134,11 @@ def test_replay_reproduces_recorded_phases_and_commands(name):
     print(f'{name}: {compared} commands, at most {worst:.3g} N m from the recorded ones')
 
 
-def test_reference_metrics_keep_the_papers_result():
+def test_reference_metrics_keep_the_papers_result(monkeypatch):
+    # analyze_bag itself, on the messages read_messages gives it, decoded once for the module
+    runs = {bag(name).resolve(): name for name in RUNS}
+    monkeypatch.setattr(analyze, 'read_messages',
+                        lambda path, wanted: iter(messages(runs[Path(path).resolve()], wanted)))
     flat = analyze_bag(bag('flat_impedance'))
     assert flat['steps'] >= 10 and not flat['fallen']
     assert all(s['liftoffs'] == 0 for s in flat['strikes'])
