@@ -1,11 +1,18 @@
 """Pure modules must not import rclpy (each checked in a fresh interpreter).
 
+One interpreter is started for all modules; it imports nothing of the project and forks one
+child per module, which imports that module alone and reports whether rclpy came with it. A
+forked child is as fresh as a new interpreter for this question (the parent holds no project
+module and no rclpy, which it checks), and it saves an interpreter start-up and the numpy import
+per module (~0.5 CPU s each).
+
 Every package is covered. Only the nodes (``*_node.py``), the rclpy adapters (``*_ros.py``) and
 the ROS executables listed in :data:`ROS_TOOLS` may import it.
 """
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +22,33 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 #: executables that are ROS processes themselves (a recorder, a player, the composed system)
 ROS_TOOLS = {'biped_bag.recorder', 'biped_bag.player', 'biped_bringup.composed'}
+#: run by the one interpreter: argv[1:] are the modules; prints {module: [exit code, rclpy
+#: imported, stderr tail]}. numpy and yaml (no rclpy, checked) are imported before the forks.
+FORK_EACH = r"""
+import importlib, json, os, sys, traceback
+import numpy, yaml  # noqa: F401 - shared by most modules; neither imports rclpy
+assert 'rclpy' not in sys.modules and not any(m.startswith('biped_') for m in sys.modules)
+out = {}
+for module in sys.argv[1:]:
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        try:
+            importlib.import_module(module)
+            msg, code = 'rclpy' in sys.modules, 0
+        except BaseException:
+            msg, code = traceback.format_exc()[-2000:], 1
+        os.write(w, json.dumps(msg).encode())
+        os.close(w)
+        os._exit(code)
+    os.close(w)
+    with os.fdopen(r, 'rb') as f:
+        msg = json.loads(f.read() or b'null')
+    code = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+    out[module] = [code, msg is True, '' if isinstance(msg, bool) else str(msg)]
+print(json.dumps(out))
+"""
 
 
 def pure_modules() -> list[str]:
@@ -45,11 +79,27 @@ def test_there_are_pure_modules():
         assert expected in mods
 
 
+@pytest.fixture(scope='module')
+def imports() -> dict[str, list]:
+    """For every pure module: [exit code of its child, rclpy imported, error text]."""
+    proc = subprocess.run([sys.executable, '-c', FORK_EACH, *pure_modules()],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+@pytest.mark.xdist_group('pure_no_rclpy')
 @pytest.mark.parametrize('module', pure_modules())
-def test_module_does_not_import_rclpy(module):
-    code = (f'import sys, importlib; importlib.import_module({module!r}); '
-            "print('rclpy' in sys.modules)")
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == 'False', f'{module} imports rclpy'
+def test_module_does_not_import_rclpy(module, imports):
+    code, has_rclpy, error = imports[module]
+    assert code == 0, error
+    assert not has_rclpy, f'{module} imports rclpy'
+
+
+def test_the_check_fails_for_a_module_that_imports_rclpy():
+    proc = subprocess.run([sys.executable, '-c', FORK_EACH, 'biped_bag.recorder', 'no_such_mod'],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out['biped_bag.recorder'][:2] == [0, True]
+    assert out['no_such_mod'][0] == 1 and 'No module named' in out['no_such_mod'][2]
