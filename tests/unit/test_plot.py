@@ -136,6 +136,12 @@ def flat_bag(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope='module')
+def ct_bag(tmp_path_factory) -> Path:
+    return write_synthetic_walk(tmp_path_factory.mktemp('bags') / 'ct',
+                                controller='computed_torque')
+
+
+@pytest.fixture(scope='module')
 def flat_run(flat_bag):
     return plot.load_run(flat_bag)
 
@@ -233,8 +239,8 @@ def test_cli_writes_the_pngs(flat_bag, tmp_path):
             assert im.format == 'PNG' and im.size[0] > 500 and im.size[1] > 250
 
 
-def test_ct_run_is_fig5_and_uneven_run_gets_fig6(tmp_path):
-    ct = write_synthetic_walk(tmp_path / 'ct', controller='computed_torque')
+def test_ct_run_is_fig5_and_uneven_run_gets_fig6(ct_bag, tmp_path):
+    ct = ct_bag
     assert plot.main([str(ct), '--out', str(tmp_path / 'ct_figs')]) == 0
     assert (tmp_path / 'ct_figs' / 'fig5_impact_computed_torque.png').is_file()
     assert not (tmp_path / 'ct_figs' / 'fig4_impact.png').exists()
@@ -248,8 +254,8 @@ def test_ct_run_is_fig5_and_uneven_run_gets_fig6(tmp_path):
     assert (tmp_path / 'u_figs' / 'fig6_uneven_walk.png').is_file()
 
 
-def test_compare_writes_one_png_with_both_runs(flat_bag, tmp_path):
-    other = write_synthetic_walk(tmp_path / 'ct', controller='computed_torque')
+def test_compare_writes_one_png_with_both_runs(flat_bag, ct_bag, tmp_path):
+    other = ct_bag
     out = tmp_path / 'cmp'
     assert plot.main(['--compare', str(flat_bag), str(other), '--out', str(out)]) == 0
     files = list(out.glob('compare_*.png'))
@@ -276,8 +282,24 @@ def test_animation_is_a_small_gif(flat_run, tmp_path):
 
 
 def _run_cli(*args: str) -> subprocess.CompletedProcess:
+    """The biped-plot executable in its own process (its entry point and exit code)."""
     exe = Path(sys.executable).parent / 'biped-plot'
     return subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture
+def run_main(capsys):
+    """``plot.main(argv)`` in this process, as a finished process: what the executable does
+    but its start-up (an exception escaping main fails the test, as a traceback would)."""
+    def run(*args: str) -> subprocess.CompletedProcess:
+        capsys.readouterr()
+        try:
+            code = plot.main(list(args))
+        except SystemExit as exc:   # argparse's own usage errors
+            code = exc.code
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(['biped-plot', *args], code, out.out, out.err)
+    return run
 
 
 def _one_clean_line(res: subprocess.CompletedProcess) -> str:
@@ -294,26 +316,26 @@ def test_missing_bag_is_one_line(tmp_path):
     assert 'no such bag directory' in line
 
 
-def test_truncated_bag_is_one_line(flat_bag, tmp_path):
+def test_truncated_bag_is_one_line(flat_bag, tmp_path, run_main):
     import shutil
     bag = tmp_path / 'broken'
     shutil.copytree(flat_bag, bag)
     mcap = next(bag.glob('*.mcap'))
     data = mcap.read_bytes()
     mcap.write_bytes(data[:len(data) // 2])
-    line = _one_clean_line(_run_cli(str(bag)))
+    line = _one_clean_line(run_main(str(bag)))
     assert 'truncated' in line
 
 
-def test_bag_without_joint_states_names_the_topic(tmp_path):
+def test_bag_without_joint_states_names_the_topic(tmp_path, run_main):
     bag = write_synthetic_walk(tmp_path / 'partial', skip_topics=(topics.JOINT_STATES,))
-    line = _one_clean_line(_run_cli(str(bag), '--out', str(tmp_path / 'o')))
+    line = _one_clean_line(run_main(str(bag), '--out', str(tmp_path / 'o')))
     assert '/joint_states' in line
 
 
-def test_run_without_strikes_still_plots_heights(tmp_path):
+def test_run_without_strikes_still_plots_heights(tmp_path, run_main):
     bag = write_synthetic_walk(tmp_path / 'nostrike', strikes=False)
-    res = _run_cli(str(bag), '--out', str(tmp_path / 'o'))
+    res = run_main(str(bag), '--out', str(tmp_path / 'o'))
     assert res.returncode == 0, res.stderr
     assert 'no heel strike' in res.stderr
     assert (tmp_path / 'o' / 'fig3_foot_heights.png').is_file()
@@ -363,9 +385,10 @@ def test_offline_markers_bag_reads_back_with_rosbags_and_mcap(flat_bag, flat_run
 
 @pytest.mark.parametrize('option', [['--fps', '1e300'], ['--speed', '1e-300'], ['--fps', '0'],
                                     ['--speed', '1e300']])
-def test_gif_rates_out_of_range_are_usage_errors_before_any_png(flat_bag, tmp_path, option):
+def test_gif_rates_out_of_range_are_usage_errors_before_any_png(flat_bag, tmp_path, option,
+                                                                run_main):
     out = tmp_path / 'o'
-    res = _run_cli(str(flat_bag), '--animate', *option, '--out', str(out))
+    res = run_main(str(flat_bag), '--animate', *option, '--out', str(out))
     assert res.returncode == 2
     line = _one_clean_line(res)
     assert option[0] in line and 'must be in' in line
@@ -380,10 +403,10 @@ def test_frame_count_is_bounded_whatever_the_rates():
         assert 1 <= len(idx) <= 600 and idx[0] == 0
 
 
-def test_existing_markers_dir_is_refused_before_any_png(flat_bag, tmp_path):
+def test_existing_markers_dir_is_refused_before_any_png(flat_bag, tmp_path, run_main):
     out = tmp_path / 'o'
     (out / 'markers').mkdir(parents=True)
-    res = _run_cli(str(flat_bag), '--markers', '--out', str(out))
+    res = run_main(str(flat_bag), '--markers', '--out', str(out))
     assert res.returncode == 2
     assert 'markers exists already' in _one_clean_line(res)
     assert [p.name for p in out.iterdir()] == ['markers']
