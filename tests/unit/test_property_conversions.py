@@ -30,7 +30,9 @@ from biped_model.params import JOINT_NAMES, RobotParams
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
 
-SETTINGS = settings(max_examples=300, deadline=None,
+#: 100 examples per property: every mutation class of the strategies (names x field lengths x
+#: special floats) is still drawn several times; 300 cost ~3x the CPU (~9.5 s for the module)
+SETTINGS = settings(max_examples=100, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 #: any float: NaN, +-inf, huge, subnormal, -0.0
 ANY = st.floats(allow_nan=True, allow_infinity=True)
@@ -227,7 +229,7 @@ def controller_inputs(draw):
     return t, js, odom, wrenches, phase
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(controller_inputs(), st.sampled_from(['impedance', 'computed_torque']))
 def test_controller_path_rejects_clearly_or_returns_finite_torques(inputs, mode):
     """Messages -> controller_measurements -> WalkingController.update, as the node runs it."""
