@@ -1,4 +1,4 @@
-"""biped-sweep: grid, command lines, and a tiny real sweep (2 cells in parallel)."""
+"""biped-sweep: grid, command lines, and a tiny real sweep (2 ros cells in parallel)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ import pytest
 
 from biped_bringup import sweep
 from biped_bringup.bagio import read_messages
-from biped_bringup.sweep import Cell, default_step_x, grid, walk_argv
+from biped_bringup.sweep import default_step_x
+from biped_bringup.sweep_cell import walk_argv
+from biped_bringup.sweep_spec import Spec, SpecError, build_axes, grid
 from biped_common import topics
 from biped_common.conversions import foot_contact_arrays, stamp_to_ns
 from ros_helpers import patient_sets
@@ -21,18 +23,31 @@ from ros_helpers import patient_sets
 VENV_BIN = Path(sys.executable).parent
 
 
+def _cells(controllers, offsets, k_vs, alphas):
+    axes = build_axes({'controller': controllers, 'ground_offset_m': offsets,
+                       'pad_k_v': k_vs, 'pad_alpha': alphas})
+    return grid(Spec(axes), 0.18, 'test')
+
+
+def _cell_spec(cell, **extra):
+    return {'overrides': cell.overrides, 'scenario': 'uneven', 'duration_s': 2.0, **extra}
+
+
 def test_grid_is_the_full_product_with_unique_names():
-    cells = grid(['impedance', 'computed_torque'], [-0.01, 0.0, 0.01], [2e4, 4e4], [0.5])
+    cells = _cells(['impedance', 'computed_torque'], [-0.01, 0.0, 0.01], [2e4, 4e4], [0.5])
     assert len(cells) == 12
-    assert len({c.name for c in cells}) == 12
-    assert cells[0] == Cell('impedance', -0.01, 2e4, 0.5)
+    assert len({c.name for c in cells}) == 12 and len({c.key for c in cells}) == 12
+    assert cells[0].values == {'controller': 'impedance', 'ground_offset_m': -0.01,
+                               'pad_k_v': 2e4, 'pad_alpha': 0.5}
+    # the directory names of the sweeps before the axis registry
+    assert cells[0].name == 'impedance_off-0.010_kv20000_a0.5'
 
 
 def test_bad_cells_are_rejected_with_the_value():
-    with pytest.raises(ValueError, match='walking'):
-        Cell('walking', 0.0, 2e4, 0.5)
-    with pytest.raises(ValueError, match='-1'):
-        Cell('impedance', 0.0, -1.0, 0.5)
+    with pytest.raises(SpecError, match='walking'):
+        _cells(['walking'], [0.0], [2e4], [0.5])
+    with pytest.raises(SpecError, match='-1'):
+        _cells(['impedance'], [0.0], [-1.0], [0.5])
 
 
 def test_step_lies_in_the_gap_between_first_and_second_foothold():
@@ -41,7 +56,9 @@ def test_step_lies_in_the_gap_between_first_and_second_foothold():
 
 
 def test_walk_argv_sets_pad_and_ground_of_the_simulator(tmp_path):
-    argv = walk_argv(Cell('impedance', -0.01, 3e4, 0.4), 'uneven', 2.0, tmp_path / 'b', 0.18)
+    cell, = _cells(['impedance'], [-0.01], [3e4], [0.4])
+    argv = walk_argv(_cell_spec(cell), tmp_path / 'b')
+    assert argv[argv.index('--controller') + 1] == 'impedance'
     sets = [argv[i + 1] for i, a in enumerate(argv) if a == '--set']
     assert 'sim:pad.k_v:=30000.0' in sets and 'sim:pad.alpha:=0.4' in sets
     assert 'sim:ground_step_x:=[0.18]' in sets and 'sim:ground_step_height:=[-0.01]' in sets
@@ -59,7 +76,7 @@ def _standing_compression(bag: Path) -> float:
 
 def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
     out = tmp_path / 'sweep'
-    argv = [str(VENV_BIN / 'biped-sweep'), '--controllers', 'impedance',
+    argv = [str(VENV_BIN / 'biped-sweep'), '--controllers', 'impedance', '--backend', 'ros',
             '--pad-k-v', '20000', '40000', '--duration', '1.6', '--workers', '2',
             '--out', str(out), '--quiet', *patient_sets()]
     res = subprocess.run(argv, capture_output=True, text=True, timeout=300,
@@ -83,53 +100,15 @@ def test_tiny_sweep_runs_two_cells_in_parallel_and_summarizes(tmp_path):
     assert stiff / soft == pytest.approx(0.5, rel=0.05)
 
 
-def test_pinned_sweep_gives_every_running_walk_a_cpu_of_its_own(tmp_path, monkeypatch):
-    """--pin: a cell takes a free CPU from the pool and returns it; two cells running at once
-    never share one (walks replaced by sleeps that note their CPU and time)."""
-    import threading
-    import time
-    spans = []
-    lock = threading.Lock()
-
-    def fake_cell(cell, *_args, cpu=None):
-        t0 = time.monotonic()
-        time.sleep(0.05)
-        with lock:
-            spans.append((cpu, t0, time.monotonic()))
-        return sweep.summarize_metrics(cell, None, 'fake')
-
-    def fake_run_cell(cell, _scenario, _duration, _out, _x, _sets, _env, cpu, alone):
-        assert not alone   # two workers
-        return fake_cell(cell, cpu=cpu)
-    monkeypatch.setattr(sweep, 'run_cell', fake_run_cell)
-    monkeypatch.setattr(sweep, 'write_outputs', lambda *_a: None)
-    cells = grid(['impedance', 'computed_torque'], [-0.01, 0.0, 0.01], [2e4], [0.5])
-    summary = sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[4, 7])
-    assert summary['pinned_cpus'] == [4, 7] and len(spans) == 6
-    assert {cpu for cpu, _, _ in spans} <= {4, 7}
-    overlaps = 0
-    for i, (cpu_a, a0, a1) in enumerate(spans):
-        for cpu_b, b0, b1 in spans[i + 1:]:
-            if a0 < b1 and b0 < a1:          # ran at the same time
-                overlaps += 1
-                assert cpu_a != cpu_b
-    assert overlaps >= 1, 'no two cells ran at once: nothing was checked'
-
-    with pytest.raises(ValueError, match='2 workers need as many CPUs'):
-        sweep.run_sweep(cells, 'uneven', 1.0, tmp_path, 2, progress=False, cpus=[0])
-
-
 def test_walk_argv_pins_a_cell_to_its_cpu(tmp_path):
-    argv = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b', 0.18,
-                     cpu=1)
+    cell, = _cells(['impedance'], [0.0], [2e4], [0.5])
+    argv = walk_argv(_cell_spec(cell, cpu=1), tmp_path / 'b')
     assert argv[argv.index('--cpus') + 1] == '1'
-    side_by_side = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b',
-                             0.18)
+    side_by_side = walk_argv(_cell_spec(cell), tmp_path / 'b')
     assert '--cpus' not in side_by_side
     # unpinned walks running side by side must not all pair onto the same two CPUs
     assert side_by_side[side_by_side.index('--placement') + 1] == 'none'
-    alone = walk_argv(Cell('impedance', 0.0, 2e4, 0.5), 'uneven', 2.0, tmp_path / 'b', 0.18,
-                      alone=True)
+    alone = walk_argv(_cell_spec(cell, alone=True), tmp_path / 'b')
     assert '--placement' not in alone and '--cpus' not in alone
     assert '--placement' not in argv   # one CPU: nothing to place
 
@@ -145,13 +124,15 @@ def no_walks(monkeypatch):
 
 
 @pytest.mark.parametrize('options, words', [
-    (['--set', 'bogus'], ["--set 'bogus'", 'NODE:PARAM:=VALUE']),
-    (['--set', 'nobody:x:=1'], ["unknown node 'nobody'"]),
-    (['--set', 'sim:pad:=3'], ["'pad' is a group"]),
+    (['--backend', 'ros', '--set', 'bogus'], ["--set 'bogus'", 'NODE:PARAM:=VALUE']),
+    (['--backend', 'ros', '--set', 'nobody:x:=1'], ["unknown node 'nobody'"]),
+    (['--backend', 'ros', '--set', 'sim:pad:=3'], ["'pad' is a group"]),
+    (['--set', 'sim:pad.k_v:=3'], ['--set applies to the ros backend']),
     (['--controllers', 'impedance', 'impedance'], ['--controllers', "'impedance' given twice"]),
     (['--ground-offsets', '0.0', '-0.0'], ['--ground-offsets', 'given twice']),
-    (['--pad-k-v', '20000', '20000.0000001'], ['--pad-k-v', 'cells/impedance_off+0.000']),
-], ids=['set-syntax', 'set-node', 'set-group', 'dup-controller', 'dup-offset', 'same-name'])
+    (['--pad-k-v', '20000', '20000.0000001'], ['pad_k_v', 'cells/impedance_off+0.000']),
+], ids=['set-syntax', 'set-node', 'set-group', 'set-core', 'dup-controller', 'dup-offset',
+        'same-name'])
 def test_bad_options_fail_before_anything_is_created(no_walks, tmp_path, capsys, options,
                                                      words):
     out = tmp_path / 'sweep'

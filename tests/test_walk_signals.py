@@ -84,8 +84,9 @@ def test_sigterm_to_biped_walk_stops_its_nodes(tmp_path):
 
 def test_sigterm_to_biped_sweep_stops_its_walks(tmp_path):
     out = tmp_path / 'sweep'
-    proc, temp = _start([str(BIN / 'biped-sweep'), '--controllers', 'impedance',
-                         'computed_torque', '--duration', '60', '--workers', '1', '--quiet',
+    proc, temp = _start([str(BIN / 'biped-sweep'), '--backend', 'ros', '--controllers',
+                         'impedance', 'computed_torque', '--duration', '60', '--workers', '1',
+                         '--quiet',
                          '--out', str(out)], tmp_path)
     err = _terminate_and_check(proc, temp, 4)
     assert proc.returncode == 128 + signal.SIGTERM, err

@@ -388,13 +388,19 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     check_topic_types(info_bag, SERIES_TOPICS)
     info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
     series = _load_series(bag)
+    return {'bag': str(bag), **analyze_series(series, info)}
+
+
+def analyze_series(series: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
+    """The metrics of :func:`analyze_bag` (without ``bag``) from a run's arrays, as
+    ``_load_series`` reads them from a bag (the sweep's core backend builds them from the pure
+    loop), and its ``run.yaml`` contents ``info`` (scenario, parameters)."""
     fall_t = fall_time(series['odom_t'], series['pose'], info)
     events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
               if fall_t is None or t < fall_t]
     strikes = [e for e in events if e['airborne_s'] >= MIN_AIRBORNE_S]
     recontacts = [e for e in events if e['airborne_s'] < MIN_AIRBORNE_S]
     metrics: dict[str, Any] = {
-        'bag': str(bag),
         'scenario': info.get('scenario'),
         'controller': info.get('controller'),
         'duration_s': round(float(series['contacts_t'][-1] - series['contacts_t'][0]), 3),

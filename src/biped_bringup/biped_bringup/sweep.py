@@ -1,150 +1,75 @@
-"""``biped-sweep``: many walks (controller mode x ground offset x pad stiffness x pad alpha) in
-parallel, one ``biped-walk`` process tree per cell, and a summary table and plot.
+"""``biped-sweep``: a grid of walks (any axes of :mod:`biped_bringup.sweep_axes`: controller,
+ground step, pad k_v and alpha, ...) run on Dask distributed, a result store, a summary table
+and plots.
 
-Every cell is an independent ``biped-walk`` run (lockstep, its own DDS domain from
-:func:`biped_common.dds.allocate_domain_id`, its own bag under ``OUT/cells/<cell>/bag``), so the
-cells cannot hear each other and each result is the deterministic lockstep result whatever the
-number of workers. ``--workers`` walks run at a time (default: the number of cores); ``--pin``
-gives each running walk a CPU of its own.
+Each cell is an independent run with the cell's node-parameter overrides, by one of two
+backends: ``--backend core`` (default) runs the pure closed loop (simulator, gait-phase
+detector and controller called in order, no ROS, ~5x faster), ``--backend ros`` the full
+``biped-walk`` (three node processes on their own DDS domain, lockstep, recorded to
+``OUT/cells/<cell>/bag``). Both give the same commands to 1e-9 N m (tested), so a map made
+with the core backend stands for the ROS system. The cells run on a
+``distributed.LocalCluster`` of ``--workers`` processes (one thread each), or on an existing
+Dask cluster with ``--scheduler tcp://HOST:8786`` (docs/sweeps.md); a cell whose worker dies is
+run again on another.
 
-The ground offset is one step of the ground, ``offset`` metres high, at ``--step-x`` (default:
-midway in the gap between the soles of the first and second footholds, so the second gait lands
-on it; the gait spacing of the ``uneven`` scenario leaves that gap, the ``flat`` one does not).
-Pad parameters are the simulator's ``pad.k_v`` [N/m] and ``pad.alpha`` [s/m].
+Axes come from the options ``--controllers``, ``--ground-offsets`` (one step of the ground,
+``offset`` metres high, at ``--step-x``: by default midway in the gap between the soles of the
+first and second footholds), ``--pad-k-v``, ``--pad-alpha``, or from a YAML spec (``--spec``,
+see :mod:`biped_bringup.sweep_spec`). Without ``--spec`` the four options are the axes, with
+their defaults; with it, the spec's axes, and each of these options given replaces its axis.
 
-Outputs in ``OUT``: ``summary.csv`` and ``summary.md`` (one row per cell: success, steps,
+Outputs in ``OUT``: ``results.jsonl`` (the result store: one JSON row per cell, written as the
+cell ends: parameters, metrics, seed, backend, code version, error; ``--resume`` skips the
+cells it holds), ``summary.csv`` and ``summary.md`` (one row per cell: success, steps,
 liftoffs during weight acceptance, peak pad force, share of commands clipped at the torque
-limit, messages the recorder missed (``biped-walk``'s ``recorder_missed``: 0 for a complete
-bag), wall time), ``sweep.json`` (the same plus the sweep's wall time and workers) and
-``sweep.png`` (success, liftoffs, peak force per cell).
+limit, messages the recorder missed (ros backend; 0 for a complete bag), wall time),
+``sweep.json`` (the same plus the sweep's settings and wall time), ``sweep.png`` (success,
+liftoffs, peak force per cell) and, per ``--plot-map X Y METRIC``, ``map_METRIC_X_Y.png``.
 
 Example::
 
     biped-sweep --scenario uneven --controllers impedance computed_torque \\
         --ground-offsets -0.01 0.0 0.01 --pad-k-v 20000 40000 --pad-alpha 0.5 \\
-        --duration 4 --workers 2 --out sweeps/demo
+        --duration 4 --workers 2 --out sweeps/demo --plot-map ground_offset_m pad_k_v liftoffs
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import itertools
 import json
+import logging
 import os
-import queue
 import signal
-import subprocess
 import sys
-import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
 from biped_bringup.cli import description, dir_location_error, finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
+from biped_bringup.sweep_axes import AXES, LEGACY_AXES
+from biped_bringup.sweep_spec import (
+    BACKENDS, CellSpec, Spec, SpecError, build_axes, grid, load_spec_file,
+)
+from biped_bringup.sweep_store import ResultStore
 from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams
 
-COLUMNS = ('cell', 'controller', 'ground_offset_m', 'pad_k_v', 'pad_alpha', 'success', 'fallen',
-           'steps', 'liftoffs', 'max_liftoffs', 'peak_force_n', 'impact_peak_force_n',
-           'clipped_fraction', 'recorder_missed', 'wall_s', 'rtf', 'error')
-
-
-@dataclass(frozen=True)
-class Cell:
-    """One point of the sweep grid (SI units)."""
-
-    controller: str
-    ground_offset_m: float
-    pad_k_v: float
-    pad_alpha: float
-
-    def __post_init__(self) -> None:
-        if self.controller not in MODES:
-            raise ValueError(f"controller {self.controller!r}: expected one of "
-                             f"{', '.join(MODES)}")
-        if not abs(self.ground_offset_m) <= 0.1:
-            raise ValueError(f'ground offset {self.ground_offset_m!r} m: beyond +-0.1 m')
-        if not self.pad_k_v > 0.0:
-            raise ValueError(f'pad k_v {self.pad_k_v!r} N/m: must be > 0')
-        if not self.pad_alpha > 0.0:
-            raise ValueError(f'pad alpha {self.pad_alpha!r} s/m: must be > 0')
-
-    @property
-    def name(self) -> str:
-        """Directory-safe id, e.g. ``impedance_off-0.010_kv20000_a0.50``."""
-        return (f'{self.controller}_off{self.ground_offset_m:+.3f}_kv{self.pad_k_v:g}'
-                f'_a{self.pad_alpha:g}')
-
-
-def grid(controllers: Sequence[str], offsets: Sequence[float], k_vs: Sequence[float],
-         alphas: Sequence[float]) -> list[Cell]:
-    """All combinations, in the order controller, offset, k_v, alpha."""
-    return [Cell(c, float(o), float(k), float(a))
-            for c, o, k, a in itertools.product(controllers, offsets, k_vs, alphas)]
-
-
-def check_grid(cells: Sequence[Cell], axes: dict[str, Sequence[Any]]) -> None:
-    """ValueError naming a value given twice on one axis (``axes``: option -> values, in the
-    order of the Cell fields), or two cells whose directory names coincide (values closer than
-    the name's rounding): both would write one ``cells/<name>`` directory and one walk would
-    find the other's bag."""
-    for option, values in axes.items():
-        seen: list[Any] = []
-        for v in values:
-            if v in seen:   # == also equates 0.0 and -0.0, which name different directories
-                raise ValueError(f'{option}: {v!r} given twice')
-            seen.append(v)
-    options = dict(zip(('controller', 'ground_offset_m', 'pad_k_v', 'pad_alpha'), axes))
-    names: dict[str, Cell] = {}
-    for cell in cells:
-        other = names.setdefault(cell.name, cell)
-        if other is not cell:
-            a, b = asdict(other), asdict(cell)
-            clash = ', '.join(f'{options.get(k, k)} {a[k]!r} and {b[k]!r}' for k in a
-                              if a[k] != b[k])
-            raise ValueError(f'{clash} both name the cell directory cells/{cell.name}; '
-                             'make them differ more')
-
-
-def check_sets(cells: Sequence[Cell], scenario: str, duration: float, step_x: float,
-               extra_sets: Sequence[str]) -> None:
-    """ValueError naming a ``--set`` that biped-walk would reject as a usage error (syntax,
-    unknown node, a group set as a value); checked with biped-walk's own rules on every cell's
-    full set list (the sweep's pad and ground settings included) before any cell starts."""
-    from biped_bringup.scenarios import scenario_params
-    from biped_bringup.walk import WalkError, apply_sets
-    for cell in cells:
-        argv = walk_argv(cell, scenario, duration, Path('bag'), step_x, extra_sets)
-        sets = [argv[i + 1] for i, a in enumerate(argv) if a == '--set']
-        params = scenario_params(get_scenario(scenario), cell.controller, duration, 'lockstep')
-        try:
-            apply_sets(params, sets)
-        except WalkError as err:
-            raise ValueError(str(err)) from None
-
-
-def check_out(out: Path, cells: Sequence[Cell]) -> None:
-    """ValueError unless ``out`` can hold a new sweep: not a file, no sweep or cell of an
-    earlier one in it (a cell's biped-walk would refuse its existing bag), and creatable and
-    writable. Creates ``out`` (the one thing made before the walks)."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f'--out {out}: exists and is not a directory')
-    if (out / 'sweep.json').exists():
-        raise ValueError(f'--out {out}: holds a sweep already; choose another --out')
-    for cell in cells:
-        if (out / 'cells' / cell.name).exists():
-            raise ValueError(f'--out {out}: holds cells/{cell.name} of an earlier sweep; '
-                             'choose another --out')
-    # probed by writing, not os.access (which says yes to root everywhere, /proc included)
-    problem = (dir_location_error('--out', out / '.probe') if out.is_dir()
-               else dir_location_error('--out', out))
-    if problem:
-        raise ValueError(problem)
-    out.mkdir(parents=True, exist_ok=True)
+#: summary columns after the cell name and the axes
+METRIC_COLUMNS = ('success', 'fallen', 'steps', 'liftoffs', 'max_liftoffs', 'peak_force_n',
+                  'impact_peak_force_n', 'clipped_fraction', 'recorder_missed', 'wall_s', 'rtf',
+                  'fall_time_s', 'backend')
+#: the summary columns of a sweep over the four option axes (earlier sweeps' columns first)
+COLUMNS = ('cell', *LEGACY_AXES, *METRIC_COLUMNS, 'error')
+#: metrics a map can show
+MAP_METRICS = ('success', 'fallen', 'steps', 'liftoffs', 'max_liftoffs', 'peak_force_n',
+               'impact_peak_force_n', 'clipped_fraction', 'fall_time_s')
+#: the legacy options' defaults (the axes of a sweep without --spec)
+OPTION_DEFAULTS = {'controller': ['impedance', 'computed_torque'], 'ground_offset_m': [0.0],
+                   'pad_k_v': [20000.0], 'pad_alpha': [0.5]}
+OPTION_OF_AXIS = {'controller': '--controllers', 'ground_offset_m': '--ground-offsets',
+                  'pad_k_v': '--pad-k-v', 'pad_alpha': '--pad-alpha'}
 
 
 def default_step_x(scenario: str) -> float:
@@ -155,292 +80,420 @@ def default_step_x(scenario: str) -> float:
     return spacing + half + 0.5 * (spacing - 2.0 * half)
 
 
-def walk_argv(cell: Cell, scenario: str, duration: float, bag: Path, step_x: float,
-              extra_sets: Sequence[str] = (), cpu: int | None = None,
-              alone: bool = False) -> list[str]:
-    """``biped-walk`` command line of one cell (on CPU ``cpu`` only, if given).
-
-    ``alone``: no other walk runs beside it (one worker); otherwise the walks are not paired
-    onto CPUs (``--placement none``), which would put every walk's simulator on one CPU.
-    """
-    exe = Path(sys.executable).parent / 'biped-walk'
-    sets = [f'sim:pad.k_v:={cell.pad_k_v!r}', f'sim:pad.alpha:={cell.pad_alpha!r}',
-            f'sim:ground_step_x:=[{step_x!r}]',
-            f'sim:ground_step_height:=[{cell.ground_offset_m!r}]', *extra_sets]
-    argv = [str(exe), '--scenario', scenario, '--controller', cell.controller,
-            '--duration', repr(float(duration)), '--bag', str(bag), '--json', '--quiet']
-    if cpu is not None:
-        argv += ['--cpus', str(cpu)]
-    elif not alone:
-        argv += ['--placement', 'none']
-    for s in sets:
-        argv += ['--set', s]
-    return argv
-
-
-def summarize_metrics(cell: Cell, metrics: dict[str, Any] | None, error: str = '') -> dict:
-    """One summary row from ``biped-walk --json`` metrics (None: the run failed)."""
-    row: dict[str, Any] = {'cell': cell.name, **asdict(cell)}
-    if metrics is None:
-        row.update(success=False, fallen=None, steps=0, liftoffs=None, max_liftoffs=None,
+def summarize_row(row: dict[str, Any], axes: Sequence[str]) -> dict[str, Any]:
+    """One summary row (``cell``, the axes, :data:`METRIC_COLUMNS`, ``error``) from a result
+    store row; the metrics are ``biped-analyze``'s."""
+    out: dict[str, Any] = {'cell': row['cell'], **{a: row['axes'].get(a) for a in axes},
+                           'key': row['key'], 'backend': row.get('backend')}
+    metrics = row.get('metrics')
+    if not metrics:
+        out.update(success=False, fallen=None, steps=0, liftoffs=None, max_liftoffs=None,
                    peak_force_n=None, impact_peak_force_n=None, clipped_fraction=None,
-                   recorder_missed=None, wall_s=None, rtf=None, error=error)
-        return row
+                   recorder_missed=None, wall_s=None, rtf=None, fall_time_s=None,
+                   error=row.get('error') or 'no metrics')
+        return out
     strikes = metrics.get('strikes', [])
     lift = [int(s.get('liftoffs', 0)) for s in strikes]
     peaks = [float(s['peak_force_n']) for s in strikes if s.get('peak_force_n') is not None]
     impacts = [float(s['impact_peak_force_n']) for s in strikes
                if s.get('impact_peak_force_n') is not None]
     fallen = bool(metrics.get('fallen', False))
-    row.update(success=not fallen and len(strikes) > 0, fallen=fallen,
+    out.update(success=not fallen and len(strikes) > 0, fallen=fallen,
                steps=int(metrics.get('steps', 0)), liftoffs=sum(lift),
                max_liftoffs=max(lift) if lift else 0,
                peak_force_n=round(max(peaks), 2) if peaks else None,
                impact_peak_force_n=round(max(impacts), 2) if impacts else None,
                clipped_fraction=metrics.get('torque_at_limit_fraction'),
                recorder_missed=metrics.get('recorder_missed'), wall_s=metrics.get('wall_s'),
-               rtf=metrics.get('real_time_factor'), error=error)
-    return row
+               rtf=metrics.get('real_time_factor'), fall_time_s=metrics.get('fall_time_s'),
+               error=row.get('error') or '')
+    return out
 
 
-class _Walks:
-    """The cells' running ``biped-walk`` processes, so that a stopped sweep stops them too."""
-
-    def __init__(self) -> None:
-        self.lock = threading.Lock()
-        self.running: set[subprocess.Popen] = set()
-        self.stopped: int | None = None   # the signal that stopped the sweep
-
-    def stop(self, signum: int, _frame: Any = None) -> None:
-        """Signal handler: start no more cells, SIGTERM the running walks (each then stops
-        its nodes and closes its bag)."""
-        with self.lock:
-            self.stopped = signum
-            for proc in self.running:
-                if proc.poll() is None:
-                    proc.send_signal(signal.SIGTERM)
-
-
-_WALKS = _Walks()
-
-
-def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: float,
-             extra_sets: Sequence[str] = (), env: dict[str, str] | None = None,
-             cpu: int | None = None, alone: bool = False) -> dict:
-    """Run one cell with ``biped-walk`` (on CPU ``cpu`` only, if given; ``alone``: no other
-    cell runs beside it) and return its summary row (never raises)."""
-    if _WALKS.stopped is not None:
-        return summarize_metrics(cell, None, 'not run: the sweep was stopped')
-    cell_dir = out / 'cells' / cell.name
-    cell_dir.mkdir(parents=True, exist_ok=True)
-    argv = walk_argv(cell, scenario, duration, cell_dir / 'bag', step_x, extra_sets, cpu,
-                     alone)
-    log = cell_dir / 'walk.log'
-    with open(log, 'w') as fh:
-        fh.write(' '.join(argv) + '\n')
-        fh.flush()
-        with _WALKS.lock:
-            if _WALKS.stopped is not None:
-                return summarize_metrics(cell, None, 'not run: the sweep was stopped')
-            proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=fh, text=True,
-                                    env=env, stdin=subprocess.DEVNULL)
-            _WALKS.running.add(proc)
+def check_sets(cells: Sequence[CellSpec], spec: Spec) -> None:
+    """ValueError naming a ``--set`` (or an axis value) that biped-walk would reject as a
+    usage error, checked with biped-walk's own rules on every cell before any cell starts."""
+    from biped_bringup.scenarios import scenario_params
+    from biped_bringup.sweep_cell import walk_argv
+    from biped_bringup.walk import WalkError, apply_sets
+    for cell in cells:
+        argv = walk_argv({'overrides': cell.overrides, 'scenario': spec.scenario,
+                          'duration_s': spec.duration, 'extra_sets': spec.extra_sets},
+                         Path('bag'))
+        sets = [argv[i + 1] for i, a in enumerate(argv) if a == '--set']
+        params = scenario_params(get_scenario(spec.scenario), cell.values['controller'],
+                                 spec.duration, 'lockstep')
         try:
-            stdout, _ = proc.communicate()
-        finally:
-            with _WALKS.lock:
-                _WALKS.running.discard(proc)
-    if proc.returncode != 0:
-        tail = log.read_text(errors='replace').strip().splitlines()[-1:]
-        return summarize_metrics(cell, None, f'exit {proc.returncode}: {" ".join(tail)}')
-    try:
-        metrics = json.loads(stdout)
-    except ValueError:
-        return summarize_metrics(cell, None, 'biped-walk printed no JSON metrics')
-    (cell_dir / 'metrics.json').write_text(json.dumps(metrics, indent=1) + '\n')
-    return summarize_metrics(cell, metrics)
+            apply_sets(params, sets)
+        except WalkError as err:
+            raise ValueError(str(err)) from None
 
 
-def run_sweep(cells: Sequence[Cell], scenario: str, duration: float, out: Path,
-              workers: int, step_x: float | None = None, extra_sets: Sequence[str] = (),
-              progress: bool = True, env: dict[str, str] | None = None,
-              cpus: Sequence[int] = ()) -> dict[str, Any]:
-    """Run every cell (``workers`` at a time), write the summary files, return the summary.
-
-    With ``cpus`` (at least ``workers`` of them) every running walk has a CPU of its own: a
-    cell takes a free one from the pool and gives it back when it ends.
-    """
-    if cpus and len(cpus) < workers:
-        raise ValueError(f'{workers} workers need as many CPUs, got {list(cpus)}')
+def check_out(out: Path, cells: Sequence[CellSpec], resume: bool) -> None:
+    """ValueError unless ``out`` can hold this sweep: not a file; without ``resume`` no sweep
+    or cell of an earlier one in it; creatable and writable. Creates ``out``."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f'--out {out}: exists and is not a directory')
+    if not resume:
+        for name in ('sweep.json', 'results.jsonl'):
+            if (out / name).exists():
+                raise ValueError(f'--out {out}: holds a sweep already; choose another --out '
+                                 'or --resume it')
+        for cell in cells:
+            if (out / 'cells' / cell.name).exists():
+                raise ValueError(f'--out {out}: holds cells/{cell.name} of an earlier sweep; '
+                                 'choose another --out')
+    # probed by writing, not os.access (which says yes to root everywhere, /proc included)
+    problem = (dir_location_error('--out', out / '.probe') if out.is_dir()
+               else dir_location_error('--out', out))
+    if problem:
+        raise ValueError(problem)
     out.mkdir(parents=True, exist_ok=True)
-    x = default_step_x(scenario) if step_x is None else step_x
-    t0 = time.monotonic()
-    rows: list[dict | None] = [None] * len(cells)
-    free: queue.SimpleQueue[int] = queue.SimpleQueue()
-    for cpu in cpus:
-        free.put(cpu)
 
-    def job(i: int) -> None:
-        cpu = free.get() if cpus else None
+
+class Progress:
+    """The sweep's one progress line: cells done, failed, elapsed, estimated time left."""
+
+    def __init__(self, total: int, skipped: int, quiet: bool) -> None:
+        self.total, self.skipped, self.quiet = total, skipped, quiet
+        self.done = self.failed = 0
+        self.t0 = time.monotonic()
+        self.submitted: float | None = None
+
+    def line(self, last: str = '') -> str:
+        now = time.monotonic()
+        elapsed = now - self.t0
+        todo = self.total - self.skipped
+        running = now - (self.submitted or now)   # the cluster's start-up not counted
+        left = (running / self.done * (todo - self.done)) if self.done else None
+        resumed = f' ({self.skipped} from the store)' if self.skipped else ''
+        eta = f'{left:.0f} s' if left is not None else '?'
+        return (f'biped-sweep: cells {self.skipped + self.done}/{self.total} done{resumed}, '
+                f'{self.failed} failed, elapsed {elapsed:.0f} s, left ~{eta}'
+                + (f' [{last}]' if last else ''))
+
+    def cell_done(self, row: dict[str, Any]) -> None:
+        self.done += 1
+        if row.get('error'):
+            self.failed += 1
+        if self.quiet:
+            return
+        if row.get('error'):
+            print(f"biped-sweep: cell {row['cell']} failed: {row['error']}", file=sys.stderr,
+                  flush=True)
+        print(self.line(row['cell']), file=sys.stderr, flush=True)
+
+
+class SweepStopped(Exception):
+    """SIGINT or SIGTERM during a sweep (``args[0]``: the signal)."""
+
+
+def _stop(signum: int, _frame: Any) -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):   # a second signal must not cut the shutdown
+        signal.signal(sig, signal.SIG_IGN)
+    raise SweepStopped(signum)
+
+
+def connect(scheduler: str | None, workers: int, timeout: float):
+    """A Dask client: on a new LocalCluster of ``workers`` processes with one thread each, or
+    on the cluster at ``scheduler`` (ConnectionError, one line, if it cannot be reached
+    within ``timeout`` seconds). Returns (client, cluster or None)."""
+    import dask
+    from distributed import Client, LocalCluster
+    dask.config.set({'distributed.comm.timeouts.connect': f'{timeout}s',
+                     'distributed.scheduler.worker-ttl': None})
+    if scheduler:
         try:
-            rows[i] = run_cell(cells[i], scenario, duration, out, x, extra_sets, env, cpu,
-                               alone=workers == 1)
-        finally:
-            if cpu is not None:
-                free.put(cpu)
-        if progress:
-            r = rows[i]
-            done = sum(r is not None for r in rows)
-            print(f'biped-sweep: [{done}/{len(cells)}] {r["cell"]}: '
-                  f'{"ok" if r["success"] else "FAILED"} liftoffs {r["liftoffs"]} peak '
-                  f'{r["peak_force_n"]} N {r["error"]}', file=sys.stderr, flush=True)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        list(pool.map(job, range(len(cells))))
-    summary = {'scenario': scenario, 'duration_s': duration, 'step_x_m': x,
-               'workers': workers, 'pinned_cpus': list(cpus) or None,
-               'wall_s': round(time.monotonic() - t0, 2), 'cells': rows}
+            return Client(scheduler, timeout=f'{timeout}s'), None
+        except (OSError, TimeoutError) as exc:
+            raise ConnectionError(f'--scheduler {scheduler}: no Dask scheduler reached within '
+                                  f'{timeout:g} s ({type(exc).__name__})') from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def run_sweep(cells: Sequence[CellSpec], spec: Spec, out: Path, workers: int,
+              step_x: float, progress: bool = True, scheduler: str | None = None,
+              resume: bool = False, retries: int = 2, pin: Sequence[int] = (),
+              connect_timeout: float = 5.0, client_cluster: tuple | None = None
+              ) -> dict[str, Any]:
+    """Run the cells not in the store yet on Dask, each row stored as its cell ends; then
+    write the summary files from the store. Returns the summary. SweepStopped on a signal
+    (after the summary files of the cells done are written)."""
+    from distributed import as_completed
+
+    from biped_bringup.sweep_cell import cell_seed, code_version, run_cell
+    store = ResultStore(out)
+    have = store.finished() if resume else {}
+    todo = [c for c in cells if c.key not in have]
+    version = code_version()
+    t0 = time.monotonic()
+    prog = Progress(len(cells), len(cells) - len(todo), not progress)
+    client, cluster = client_cluster or (None, None)
+    stopped: SweepStopped | None = None
+    n_workers = workers
+    try:
+        if todo:
+            if client is None:
+                client, cluster = connect(scheduler, workers, connect_timeout)
+            n_workers = len(client.scheduler_info().get('workers', {})) or workers
+            if pin:
+                addrs = sorted(client.scheduler_info()['workers'])
+                for addr, cpu in zip(addrs, pin):
+                    client.run(os.sched_setaffinity, 0, {cpu}, workers=[addr])
+            if progress:
+                print(prog.line(), file=sys.stderr, flush=True)
+            prog.submitted = time.monotonic()
+            futures = []
+            for cell in todo:
+                payload = {'key': cell.key, 'cell': cell.name, 'axes': cell.values,
+                           'overrides': cell.overrides, 'scenario': spec.scenario,
+                           'duration_s': float(spec.duration), 'backend': spec.backend,
+                           'seed': cell_seed(spec.seed, cell.key), 'code_version': version,
+                           'out': str(out.resolve()), 'extra_sets': list(spec.extra_sets),
+                           'pin': bool(pin), 'alone': n_workers == 1}
+                futures.append(client.submit(run_cell, payload, key=f'biped-cell-{cell.key}',
+                                             retries=retries, pure=False))
+            by_key = {f.key: c for f, c in zip(futures, todo)}
+            for fut in as_completed(futures):
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 -- e.g. KilledWorker after retries
+                    cell = by_key[fut.key]
+                    row = {'key': cell.key, 'cell': cell.name, 'axes': cell.values,
+                           'overrides': cell.overrides, 'scenario': spec.scenario,
+                           'duration_s': float(spec.duration), 'backend': spec.backend,
+                           'seed': cell_seed(spec.seed, cell.key), 'code_version': version,
+                           'metrics': None, 'error': f'{type(exc).__name__}: {exc}'}
+                store.append(row)
+                prog.cell_done(row)
+    except SweepStopped as exc:
+        stopped = exc
+    finally:
+        if client is not None and client_cluster is None:
+            try:
+                client.close(timeout=5)
+            except Exception:  # noqa: BLE001 -- closing after a signal: best effort
+                pass
+            if cluster is not None:
+                try:
+                    cluster.close(timeout=10)
+                except Exception:  # noqa: BLE001
+                    pass
+    have = store.finished()
+    axes = list(spec.axes)
+    # the summary covers every cell; one not run (the sweep was stopped) says so, but only
+    # the store's rows are results (--resume runs the others)
+    rows = [summarize_row(have[c.key] if c.key in have else
+                          {'key': c.key, 'cell': c.name, 'axes': c.values,
+                           'backend': spec.backend, 'metrics': None,
+                           'error': 'not run: the sweep was stopped'}, axes)
+            for c in cells if c.key in have or stopped is not None]
+    summary = {'scenario': spec.scenario, 'duration_s': spec.duration, 'step_x_m': step_x,
+               'backend': spec.backend, 'seed': spec.seed, 'axes': spec.axes,
+               'workers': n_workers, 'scheduler': scheduler, 'pinned_cpus': list(pin) or None,
+               'code_version': version, 'wall_s': round(time.monotonic() - t0, 2),
+               'cells_total': len(cells), 'cells': rows}
     write_outputs(summary, out)
+    if stopped is not None:
+        raise stopped
     return summary
 
 
 def write_outputs(summary: dict[str, Any], out: Path) -> None:
     """summary.csv, summary.md, sweep.json and sweep.png in ``out``."""
+    from biped_bringup.sweep_plot import plot_summary
     rows = summary['cells']
+    axes = list(summary['axes'])
+    columns = ('cell', *axes, *METRIC_COLUMNS, 'error')
     with open(out / 'summary.csv', 'w', newline='') as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w = csv.DictWriter(fh, fieldnames=columns)
         w.writeheader()
         for r in rows:
-            w.writerow({k: r.get(k) for k in COLUMNS})
+            w.writerow({k: r.get(k) for k in columns})
+    where = ('' if 'ground_offset_m' not in axes
+             else f", ground step at x = {summary['step_x_m']:.3f} m")
     lines = [f"# Sweep: scenario {summary['scenario']}, {summary['duration_s']} s per cell, "
-             f"ground step at x = {summary['step_x_m']:.3f} m",
-             '', f"{len(rows)} cells, {summary['workers']} worker(s), "
-             f"{summary['wall_s']} s wall", '',
-             '| ' + ' | '.join(COLUMNS[1:-1]) + ' |',
-             '|' + '---|' * (len(COLUMNS) - 2)]
+             f"backend {summary['backend']}{where}",
+             '', f"{len(rows)} of {summary['cells_total']} cells, {summary['workers']} "
+             f"worker(s), {summary['wall_s']} s wall, code {summary['code_version']}", '',
+             '| ' + ' | '.join(columns[1:-1]) + ' |',
+             '|' + '---|' * (len(columns) - 2)]
     for r in rows:
         lines.append('| ' + ' | '.join('' if r.get(k) is None else str(r.get(k))
-                                       for k in COLUMNS[1:-1]) + ' |')
+                                       for k in columns[1:-1]) + ' |')
     failed = [r for r in rows if r.get('error')]
     if failed:
         lines += ['', 'Errors:'] + [f"- {r['cell']}: {r['error']}" for r in failed]
     (out / 'summary.md').write_text('\n'.join(lines) + '\n')
     (out / 'sweep.json').write_text(json.dumps(summary, indent=1) + '\n')
-    plot_summary(rows, out / 'sweep.png')
-
-
-def plot_summary(rows: Sequence[dict], path: Path) -> None:
-    """Three heat maps: rows = controller x ground offset, columns = (k_v, alpha)."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    ykeys = sorted({(r['controller'], r['ground_offset_m']) for r in rows})
-    xkeys = sorted({(r['pad_k_v'], r['pad_alpha']) for r in rows})
-    panels = (('success', 'success (1 = no fall)', 'RdYlGn'),
-              ('liftoffs', 'liftoffs in weight acceptance', 'Reds'),
-              ('peak_force_n', 'peak pad force [N]', 'viridis'))
-    fig, axes = plt.subplots(1, 3, figsize=(4.0 + 2.2 * len(xkeys) * 3,
-                                            1.6 + 0.45 * len(ykeys)), squeeze=False)
-    for ax, (key, title, cmap) in zip(axes[0], panels):
-        data = np.full((len(ykeys), len(xkeys)), np.nan)
-        for r in rows:
-            v = r.get(key)
-            if v is not None:
-                data[ykeys.index((r['controller'], r['ground_offset_m'])),
-                     xkeys.index((r['pad_k_v'], r['pad_alpha']))] = float(v)
-        finite = data[np.isfinite(data)]
-        top = float(finite.max()) if len(finite) else 1.0
-        vmax = 1.0 if key == 'success' else max(top, 1.0)
-        im = ax.imshow(data, cmap=cmap, aspect='auto', vmin=0.0, vmax=vmax)
-        for (i, j), v in np.ndenumerate(data):
-            ax.text(j, i, '-' if np.isnan(v) else f'{v:.0f}', ha='center', va='center',
-                    fontsize=8, color='black',
-                    bbox=dict(boxstyle='round,pad=0.15', fc='white', ec='none', alpha=0.7))
-        ax.set_xticks(range(len(xkeys)), [f'k {k:g}\nα {a:g}' for k, a in xkeys], fontsize=7)
-        ax.set_yticks(range(len(ykeys)), [f'{c}\n{o * 100:+.1f} cm' for c, o in ykeys],
-                      fontsize=7)
-        ax.set_title(title, fontsize=9)
-        fig.colorbar(im, ax=ax, shrink=0.8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    if rows:
+        plot_summary(rows, axes, out / 'sweep.png')
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line options of ``biped-sweep``."""
     p = argparse.ArgumentParser(prog='biped-sweep', description=description(__doc__))
-    p.add_argument('--scenario', default='uneven', choices=sorted(SCENARIOS),
+    p.add_argument('--spec', type=Path, metavar='FILE',
+                   help='YAML sweep spec: axes (name -> list or range), scenario, duration, '
+                        f'backend, seed, step_x (docs/sweeps.md). Axes: {", ".join(AXES)}')
+    p.add_argument('--scenario', choices=sorted(SCENARIOS),
                    help='gait of every cell (default uneven: its feet leave a gap for a step)')
-    p.add_argument('--controllers', nargs='+', default=['impedance', 'computed_torque'],
-                   choices=MODES)
-    p.add_argument('--ground-offsets', nargs='+', type=finite_float, default=[0.0], metavar='M',
-                   help='height of the ground step under the second gait [m]')
+    p.add_argument('--controllers', nargs='+', choices=MODES,
+                   help='controller axis (default impedance computed_torque)')
+    p.add_argument('--ground-offsets', nargs='+', type=finite_float, metavar='M',
+                   help='height of the ground step under the second gait [m] (default 0)')
     p.add_argument('--step-x', type=finite_float,
                    help='x of the ground step [m] (default: between the first and second '
                         'footholds)')
-    p.add_argument('--pad-k-v', nargs='+', type=finite_float, default=[20000.0], metavar='N_PER_M')
-    p.add_argument('--pad-alpha', nargs='+', type=finite_float, default=[0.5], metavar='S_PER_M')
-    p.add_argument('--duration', type=finite_float, default=4.0, help='simulated s per cell')
+    p.add_argument('--pad-k-v', nargs='+', type=finite_float, metavar='N_PER_M',
+                   help='pad k_v axis [N/m] (default 20000)')
+    p.add_argument('--pad-alpha', nargs='+', type=finite_float, metavar='S_PER_M',
+                   help='pad alpha axis [s/m] (default 0.5)')
+    p.add_argument('--duration', type=finite_float, help='simulated s per cell (default 4)')
+    p.add_argument('--backend', choices=BACKENDS,
+                   help='core (default): the pure closed loop, no ROS; ros: the full '
+                        'three-process biped-walk with its bag per cell')
+    p.add_argument('--seed', type=int, help='sweep seed; each cell\'s random inputs are '
+                                            'seeded from it and the cell key (default 0)')
     p.add_argument('--workers', type=int, default=len(os.sched_getaffinity(0)),
-                   help='walks at a time (default: the CPUs this process may use)')
+                   help='worker processes of the local Dask cluster (default: the CPUs this '
+                        'process may use)')
+    p.add_argument('--scheduler', metavar='tcp://HOST:8786',
+                   help='run on this existing Dask cluster instead of a local one')
+    p.add_argument('--connect-timeout', type=finite_float, default=5.0, metavar='S',
+                   help='give up on --scheduler after this long (default 5 s)')
+    p.add_argument('--retries', type=int, default=2,
+                   help='times a cell whose task failed is tried again (default 2); a cell '
+                        'whose worker died is rescheduled by Dask')
+    p.add_argument('--resume', action='store_true',
+                   help='continue the sweep in --out: skip the cells its results.jsonl holds')
     p.add_argument('--pin', action='store_true',
-                   help='give every running walk a CPU of its own (biped-walk --cpus N): '
-                        'its three nodes hand over on one core and the walks do not compete; '
-                        'needs --workers <= the CPUs available')
+                   help='local cluster: each worker process (and its walk) on a CPU of its '
+                        'own; needs --workers <= the CPUs available')
     p.add_argument('--out', type=Path, help='output directory (default sweeps/<time>)')
     p.add_argument('--set', action='append', default=[], metavar='NODE:PARAM:=VALUE',
-                   help='extra biped-walk --set for every cell')
+                   help='extra biped-walk --set for every cell (ros backend)')
+    p.add_argument('--plot-map', nargs=3, action='append', default=[],
+                   metavar=('X', 'Y', 'METRIC'),
+                   help='also write map_METRIC_X_Y.png: METRIC over axes X and Y, one panel '
+                        f'per value of the other axes (metrics: {", ".join(MAP_METRICS)}); '
+                        'with --resume on a finished sweep it only plots')
     p.add_argument('--quiet', action='store_true')
     return p
+
+
+def make_spec(args: argparse.Namespace) -> Spec:
+    """The sweep's spec from ``--spec`` and the options (SpecError, one line)."""
+    raw: dict[str, Any] = load_spec_file(args.spec) if args.spec else {}
+    raw_axes = dict(raw.get('axes') or {})
+    if not args.spec:
+        raw_axes = {k: list(v) for k, v in OPTION_DEFAULTS.items()}
+    for axis, option in zip(LEGACY_AXES, ('controllers', 'ground_offsets', 'pad_k_v',
+                                          'pad_alpha')):
+        given = getattr(args, option)
+        if given is not None:
+            seen: list[Any] = []
+            for v in given:
+                if v in seen:   # == also equates 0.0 and -0.0, which name different cells
+                    raise SpecError(f'{OPTION_OF_AXIS[axis]}: {v!r} given twice')
+                seen.append(v)
+            raw_axes[axis] = list(given)
+    axes = build_axes(raw_axes)
+
+    def pick(name: str, default: Any) -> Any:
+        value = getattr(args, name)
+        return value if value is not None else raw.get(name, default)
+    spec = Spec(axes=axes, scenario=pick('scenario', 'uneven'),
+                duration=pick('duration', 4.0), backend=pick('backend', 'core'),
+                seed=pick('seed', 0), step_x=pick('step_x', None), extra_sets=list(args.set))
+    if spec.scenario not in SCENARIOS:
+        raise SpecError(f"scenario {spec.scenario!r}: expected one of {', '.join(SCENARIOS)}")
+    if spec.backend not in BACKENDS:
+        raise SpecError(f"backend {spec.backend!r}: expected one of {', '.join(BACKENDS)}")
+    if isinstance(spec.duration, bool) or not isinstance(spec.duration, (int, float)) or \
+            not 0.0 < spec.duration <= 3600.0:
+        raise SpecError(f'--duration {spec.duration}: must be in (0, 3600] s')
+    if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
+        raise SpecError(f'seed {spec.seed!r}: must be an integer >= 0')
+    if spec.extra_sets and spec.backend != 'ros':
+        raise SpecError('--set applies to the ros backend (biped-walk --set); with the core '
+                        'backend use a spec axis')
+    return spec
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point of ``biped-sweep``."""
     args = build_parser().parse_args(argv)
+
+    def usage(message: str) -> int:
+        print(f'biped-sweep: error: {message}', file=sys.stderr)
+        return 2
     if args.workers < 1:
-        print(f'biped-sweep: error: --workers {args.workers}: must be >= 1', file=sys.stderr)
-        return 2
-    if not 0.0 < args.duration <= 3600.0:
-        print(f'biped-sweep: error: --duration {args.duration}: must be in (0, 3600] s',
-              file=sys.stderr)
-        return 2
+        return usage(f'--workers {args.workers}: must be >= 1')
+    if args.retries < 0:
+        return usage(f'--retries {args.retries}: must be >= 0')
+    if not 0.0 < args.connect_timeout <= 600.0:
+        return usage(f'--connect-timeout {args.connect_timeout}: must be in (0, 600] s')
     cpus = sorted(os.sched_getaffinity(0))[:args.workers] if args.pin else []
     if args.pin and len(cpus) < args.workers:
-        print(f'biped-sweep: error: --pin with --workers {args.workers}: only {len(cpus)} '
-              f'CPU(s) available ({",".join(map(str, cpus))})', file=sys.stderr)
-        return 2
+        return usage(f'--pin with --workers {args.workers}: only {len(cpus)} CPU(s) '
+                     f'available ({",".join(map(str, cpus))})')
+    if args.pin and args.scheduler:
+        return usage('--pin places the local cluster\'s workers; a --scheduler cluster '
+                     'places its own')
     out = args.out or Path('sweeps') / time.strftime('%Y%m%d_%H%M%S')
-    # everything checkable is checked before anything is created: a bad option found by the
-    # first walk would leave a sweep directory of failed cells behind
+    # everything checkable is checked before anything is created or started: a bad option
+    # found by the first cell would leave a sweep directory of failed cells behind
     try:
-        cells = grid(args.controllers, args.ground_offsets, args.pad_k_v, args.pad_alpha)
-        check_grid(cells, {'--controllers': args.controllers,
-                           '--ground-offsets': args.ground_offsets,
-                           '--pad-k-v': args.pad_k_v, '--pad-alpha': args.pad_alpha})
-        step_x = default_step_x(args.scenario) if args.step_x is None else args.step_x
-        check_sets(cells, args.scenario, args.duration, step_x, args.set)
-        check_out(out, cells)
+        spec = make_spec(args)
+        for x, y, metric in args.plot_map:
+            for name in (x, y):
+                if name not in spec.axes:
+                    raise SpecError(f'--plot-map {x} {y} {metric}: {name!r} is not an axis '
+                                    f"of this sweep ({', '.join(spec.axes)})")
+            if x == y:
+                raise SpecError(f'--plot-map {x} {y} {metric}: two different axes needed')
+            if metric not in MAP_METRICS:
+                raise SpecError(f'--plot-map {x} {y} {metric}: unknown metric {metric!r} '
+                                f"(expected one of {', '.join(MAP_METRICS)})")
+        from biped_bringup.sweep_cell import code_version
+        step_x = default_step_x(spec.scenario) if spec.step_x is None else float(spec.step_x)
+        cells = grid(spec, step_x, code_version())
+        if spec.backend == 'ros':
+            check_sets(cells, spec)
+        check_out(out, cells, args.resume)
     except ValueError as exc:
-        print(f'biped-sweep: error: {exc}', file=sys.stderr)
-        return 2
-    # Ctrl-C reaches the walks through the terminal's process group; kill/timeout send
-    # SIGTERM to the sweep alone, which passes it on (the summary still covers every cell)
-    _WALKS.stopped = None   # (a new sweep in this process: main may be called again)
-    previous = {sig: signal.signal(sig, _WALKS.stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return usage(str(exc))
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        summary = run_sweep(cells, args.scenario, args.duration, out, args.workers, step_x,
-                            args.set, progress=not args.quiet, cpus=cpus)
+        summary = run_sweep(cells, spec, out, args.workers, step_x, progress=not args.quiet,
+                            scheduler=args.scheduler, resume=args.resume,
+                            retries=args.retries, pin=cpus,
+                            connect_timeout=args.connect_timeout)
+    except ConnectionError as exc:
+        print(f'biped-sweep: error: {exc}', file=sys.stderr)
+        return 1
+    except SweepStopped as exc:
+        signum = exc.args[0]
+        done = len(ResultStore(out).finished())
+        print(f'biped-sweep: stopped ({signal.Signals(signum).name}): {done} cell(s) in '
+              f"{out / 'results.jsonl'}; rerun with --resume to finish", file=sys.stderr)
+        return 128 + signum
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    from biped_bringup.sweep_plot import plot_map
+    maps = []
+    for x, y, metric in args.plot_map:
+        path = out / f'map_{metric}_{x}_{y}.png'
+        plot_map(summary['cells'], list(spec.axes), x, y, metric, path)
+        maps.append(str(path))
     ok = sum(bool(r['success']) for r in summary['cells'])
-    if _WALKS.stopped is not None:
-        print(f'biped-sweep: stopped ({signal.Signals(_WALKS.stopped).name}): {ok}/'
-              f"{len(cells)} cells succeeded; {out / 'summary.md'}", file=sys.stderr)
-        return 128 + _WALKS.stopped
-    print(f"biped-sweep: {ok}/{len(cells)} cells succeeded in {summary['wall_s']} s wall "
-          f"with {args.workers} worker(s); {out / 'summary.md'}, {out / 'sweep.png'}")
+    print(f"biped-sweep: {ok}/{len(cells)} cells succeeded ({spec.backend} backend) in "
+          f"{summary['wall_s']} s wall with {summary['workers']} worker(s); "
+          f"{out / 'summary.md'}, {out / 'sweep.png'}" + ''.join(f', {m}' for m in maps))
     return 0 if all(not r['error'] for r in summary['cells']) else 1
 
 
