@@ -153,6 +153,29 @@ class _Cluster:
         with Client(self.address, timeout='60s') as client:
             client.wait_for_workers(n, timeout=120)
 
+    def busy_worker(self, timeout: float) -> tuple[list[str], int]:
+        """(task keys, worker pid) of a worker that has cells (running or next), as soon as
+        one has."""
+        from distributed import Client
+        deadline = time.monotonic() + timeout
+        with Client(self.address, timeout='60s') as client:
+            while time.monotonic() < deadline:
+                for addr, keys in client.processing().items():
+                    if keys:
+                        pid = client.run(os.getpid, workers=[addr])[addr]
+                        return [str(k) for k in keys], int(pid)
+                time.sleep(0.02)
+        raise AssertionError(f'no worker took a cell within {timeout} s')
+
+    def kill_pid(self, pid: int) -> None:
+        """SIGKILL the process group of the worker process ``pid`` (its nanny and it)."""
+        group = os.getpgid(pid)
+        for proc in self.workers:
+            if proc.pid == group:
+                self.kill(proc)
+                return
+        raise AssertionError(f'worker pid {pid} is not in one of the test\'s groups')
+
     def kill(self, proc: subprocess.Popen) -> None:
         try:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -195,11 +218,8 @@ def test_a_scheduler_and_two_workers_give_the_local_clusters_results(tmp_path, c
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 300
-        while not _rows(killed) and proc.poll() is None:
-            assert time.monotonic() < deadline, 'no cell in 300 s'
-            time.sleep(0.02)
-        cluster.kill(cluster.workers[0])       # (the other cells are running or queued)
+        keys, pid = cluster.busy_worker(timeout=300)   # a worker in the middle of a cell
+        cluster.kill_pid(pid)
         _, err = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:
@@ -207,6 +227,8 @@ def test_a_scheduler_and_two_workers_give_the_local_clusters_results(tmp_path, c
     assert proc.returncode == 0, err[-2000:]
     rows = _rows(killed)
     assert len(rows) == 4 and all(r['error'] == '' for r in rows)
+    lost = [r for r in rows if f"biped-cell-{r['key']}" in keys]
+    assert lost and not any(r['worker'].endswith(f':{pid}') for r in lost)   # run elsewhere
     assert comparable(rows) == comparable(_rows(local))
 
 
