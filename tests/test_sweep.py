@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from biped_bringup import sweep
-from biped_bringup.bagio import read_messages
+from biped_bag.bagio import read_messages
 from biped_bringup.sweep import default_step_x
 from biped_bringup.sweep_cell import walk_argv
 from biped_bringup.sweep_spec import Spec, SpecError, build_axes, grid

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from biped_bringup.bagio import read_messages
+from biped_bag.bagio import read_messages
 from biped_bringup.sweep_cell import run_core
 from biped_bringup.sweep_store import ResultStore, comparable
 from biped_common import topics

@@ -46,7 +46,7 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from biped_bringup.cli import description, dir_location_error, finite_float
+from biped_common.cli import description, dir_location_error, finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
 from biped_bringup.sweep_axes import AXES, LEGACY_AXES
 from biped_bringup.sweep_spec import (

@@ -31,7 +31,7 @@ import numpy as np
 
 #: the packages whose source decides a cell's result (their code version is in every row)
 CODE_PACKAGES = ('biped_model', 'biped_sim', 'biped_gait_phase', 'biped_impedance_controller',
-                 'biped_common', 'biped_bringup')
+                 'biped_common', 'biped_bag', 'biped_analysis', 'biped_bringup')
 #: row keys that differ between two runs of one cell (ignored when rows are compared)
 TIMING_FIELDS = ('wall_s', 'finished_at', 'worker', 'attempt_started_at')
 
@@ -124,7 +124,7 @@ def run_core(overrides: dict[str, dict[str, Any]], scenario: str, duration: floa
     The same order as the lockstep nodes: state k -> phase k -> command k -> step. ``seed``
     seeds the cell's random inputs (none yet: the default sensors are noise-free).
     """
-    from biped_bringup import analyze
+    from biped_analysis import analyze
     from biped_gait_phase.detector import GaitPhaseDetector
     from biped_impedance_controller.controller import ControllerInput, WalkingController
     from biped_model.dynamics import BipedModel
