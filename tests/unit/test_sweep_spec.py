@@ -122,3 +122,32 @@ def test_map_has_a_panel_per_other_axis_value(tmp_path):
     path = tmp_path / 'map.png'
     plot_map(rows, axes, 'ground_offset_m', 'pad_k_v', 'liftoffs', path)
     assert path.stat().st_size > 10_000
+
+
+def test_a_failing_cell_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_path,
+                                                                         monkeypatch):
+    """An in-process Dask cluster (threads), the core loop replaced: one cell raises."""
+    from distributed import Client, LocalCluster
+
+    from biped_bringup import sweep, sweep_cell
+
+    def fake_core(overrides, scenario, duration, seed, record_tau=False):
+        if overrides['biped_sim']['pad.k_v'] == 30000.0:
+            raise FloatingPointError('simulation diverged at t = 0.5 s')
+        return {'steps': 2, 'fallen': False, 'strikes': [
+            {'liftoffs': 0, 'peak_force_n': 150.0, 'impact_peak_force_n': 40.0}] * 2}
+    monkeypatch.setattr(sweep_cell, 'run_core', fake_core)
+    spec = Spec(build_axes({'pad_k_v': [20000.0, 30000.0, 40000.0]}), duration=1.0)
+    cells = grid(spec, 0.18, sweep_cell.code_version())
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address='127.0.0.1:0') as cluster, Client(cluster) as client:
+        summary = sweep.run_sweep(cells, spec, tmp_path, 1, 0.18, progress=False,
+                                  client_cluster=(client, cluster))
+    rows = ResultStore(tmp_path).rows()
+    assert len(rows) == 3
+    bad, = [r for r in rows if r['error']]
+    assert bad['axes'] == {'controller': 'impedance', 'pad_k_v': 30000.0}
+    assert bad['error'] == 'FloatingPointError: simulation diverged at t = 0.5 s'
+    assert bad['metrics'] is None
+    assert [c['success'] for c in summary['cells']] == [True, False, True]
+    assert 'simulation diverged' in (tmp_path / 'summary.md').read_text()

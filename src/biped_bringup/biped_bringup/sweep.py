@@ -209,7 +209,7 @@ def connect(scheduler: str | None, workers: int, timeout: float):
             raise ConnectionError(f'--scheduler {scheduler}: no Dask scheduler reached within '
                                   f'{timeout:g} s ({type(exc).__name__})') from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
