@@ -4,6 +4,10 @@ biped_impedance_controller:
   ros__parameters:
     use_sim_time: true              # node clock = the inputs' stamps (StampClock), no /clock
     mode: impedance                 # impedance | impedance_no_modulation | computed_torque
+    # mode impedance, the foot impedance at the strike: weight_acceptance (wa_mass,
+    # wa_natural_frequency at modulation_damping_ratio) | paper_literal (swing M, K; only the
+    # damping ratio changes, Section 3.4)
+    modulation: weight_acceptance
     control_period_s: 0.001
     swing_mass: [1.0, 1.0, 0.02]
     swing_natural_frequency: [25.0, 25.0, 25.0]
@@ -26,6 +30,8 @@ biped_impedance_controller:
     min_swing_fraction: 0.3
     force_filter_hz: 20.0
     cop_margin_m: 0.01
+    # model mismatch: controller's base mass off by this much (the simulated robot unchanged) [%]
+    model_base_mass_error_pct: 0.0
     status_period_steps: 500
     max_pending_steps: 50
     fast_cdr: true                  # messages as CDR bytes (biped_common.fastcdr); false: rclpy

@@ -23,6 +23,11 @@ biped_sim:
       k_h: 150000.0             # horizontal stiffness at the toe [N/m]
       b_h: 1000.0               # horizontal damping at the toe [N s/m]
       t_pad: 0.01               # pad thickness [m]
+    # foot force sensor (on /foot_contacts loads and the foot wrenches, never the physics)
+    sensor:
+      noise_n: 0.0              # sigma of each load cell / shear reading [N]
+      delay_ms: 0.0             # delay, rounded to whole control periods [ms]
+      seed: 0                   # noise seed (a run repeats bit for bit)
     # ground: step i starts at ground_step_x[i] with height ground_step_height[i] (0 before
     # the first); empty lists = flat. Paper's uneven ground, e.g. [0.18, 0.3] / [-0.01, 0.01]
     ground_step_x: []

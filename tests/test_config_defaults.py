@@ -11,6 +11,7 @@ from biped_gait_phase.detector import DetectorParams
 from biped_impedance_controller.controller import ControllerParams
 from biped_impedance_controller.gait import GaitParams
 from biped_sim.contact import PadParams
+from biped_sim.sensors import SensorParams
 from biped_sim.simulator import SimParams
 
 
@@ -45,6 +46,7 @@ def test_controller_yaml_matches_defaults(load):
 def test_sim_yaml_matches_defaults(load):
     values = load('biped_sim.yaml', 'biped_sim')
     _check(PadParams, values['pad'])
+    _check(SensorParams, values['sensor'])
     _check(SimParams, values)
 
 

@@ -13,7 +13,9 @@ Metrics (SI units)::
     strikes[]           per heel strike: leg, t, liftoffs (contact losses during its weight
                         acceptance, from the raw pad compression: every bounce counts),
                         peak_force_n (vertical pad load) and max_compression_m in that window,
-                        impact_peak_force_n: the peak load in the first 30 ms (the impact)
+                        impact_peak_force_n: the peak load in the first 30 ms (the impact),
+                        accept_80_s: time to carry 80 % of the robot's weight for good
+                        (None if it never does; biped_bringup.footing)
 
 The weight-acceptance window of a strike runs from the strike to the moment the gait-phase node
 reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
@@ -36,20 +38,18 @@ import yaml
 from biped_bringup.bagio import BagError, BagInfo, open_bag, read_messages
 from biped_bringup.cli import EXIT_BROKEN_PIPE, description, print_stdout
 from biped_bringup.figures import ground_height
+# the metric definitions, shared with the pure loop's footing maps (one definition, two sources)
+from biped_bringup.footing import (  # noqa: F401 -- names of this module's interface
+    FALL_HEIGHT_M, FALL_PITCH_RAD, IMPACT_WINDOW_S, LEGS, MIN_AIRBORNE_S, WINDOW_MAX_S,
+    accept_time, airborne_before, classify_strikes, fall_time_on, strike_metrics,
+    wa_end as _wa_end,
+)
 from biped_common import topics
 from biped_common.conversions import (
     foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
     stamp_to_ns,
 )
 
-FALL_HEIGHT_M = 0.35
-FALL_PITCH_RAD = 0.7
-WINDOW_MAX_S = 0.3
-IMPACT_WINDOW_S = 0.03   #: the impact: the first 30 ms after the strike, before the weight comes
-#: a heel strike ends a swing: a contact after a shorter time in the air is a re-contact (a
-#: foot tapping down right after lift-off, or bouncing on after its weight acceptance)
-MIN_AIRBORNE_S = 0.1
-LEGS = ('left', 'right')
 #: message type of each topic the offline tools read (as biped-walk records them)
 TOPIC_TYPES = {
     topics.JOINT_STATES: 'sensor_msgs/msg/JointState',
@@ -192,11 +192,7 @@ def fall_time(t: np.ndarray, pose: np.ndarray, info: dict[str, Any]) -> float | 
 
     ``t`` (n,) [s], ``pose`` (n, 3) base x, z, pitch [m, m, rad]; biped-plot uses it too.
     """
-    if not len(pose):
-        return None
-    above = pose[:, 1] - ground_height(ground_steps_of_run(info), pose[:, 0])
-    down = (above < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
-    return float(t[int(np.argmax(down))]) if down.any() else None
+    return fall_time_on(t, pose, ground_steps_of_run(info))
 
 
 def _check_gait(path: Path, gait: dict[str, Any], where: str) -> None:
@@ -275,63 +271,6 @@ def load_run_info(bag: Path) -> dict[str, Any]:
     return info
 
 
-def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
-    """End of the weight acceptance that starts at ``t_strike`` (phase leaves it)."""
-    k = LEGS.index(leg)
-    times = series['phase_t']
-    end = t_strike + WINDOW_MAX_S
-    start = int(np.searchsorted(times, t_strike))
-    entered = False  # the strike time precedes its confirmation by the hold time
-    for i in range(start, len(times)):
-        if times[i] > end:
-            break
-        in_wa = series['phase'][i][k] == 'weight_acceptance'
-        if in_wa:
-            entered = True
-        elif entered:
-            return float(times[i])
-    return end
-
-
-def airborne_before(series: dict[str, Any], leg: str, t_strike: float) -> float:
-    """Time in the air before the contact that ``t_strike`` belongs to [s] (inf: first contact).
-
-    The strike is dated when the load crosses the detector's threshold; the pad touched a few
-    samples earlier. Walk back over that contact, then over the airborne spell before it.
-    """
-    k = LEGS.index(leg)
-    t = series['contacts_t']
-    touching = series['compression'][:, 2 * k:2 * k + 2].max(axis=1) > 0.0
-    i = min(int(np.searchsorted(t, t_strike)), len(t) - 1)
-    while i > 0 and touching[i - 1]:
-        i -= 1
-    start = i
-    while i > 0 and not touching[i - 1]:
-        i -= 1
-    if i == 0 and not touching[0]:
-        return float('inf')
-    return float(t[start] - t[i])
-
-
-def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[str, Any]:
-    """Liftoffs, peak load and compression of one strike's weight acceptance."""
-    k = LEGS.index(leg)
-    t = series['contacts_t']
-    t_end = _wa_end(series, leg, t_strike)
-    w = (t >= t_strike) & (t < t_end)
-    comp = series['compression'][w][:, 2 * k:2 * k + 2]
-    load = series['force'][w][:, 2 * k] + series['force'][w][:, 2 * k + 1]
-    impact = load[t[w] < t_strike + IMPACT_WINDOW_S]
-    in_contact = comp.max(axis=1) > 0.0 if len(comp) else np.zeros(0, bool)
-    liftoffs = int(np.sum(in_contact[:-1] & ~in_contact[1:])) if len(in_contact) > 1 else 0
-    return {'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
-            'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
-            'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
-            'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
-            'weight_acceptance_s': round(float(t_end - t_strike), 4),
-            'airborne_s': round(min(airborne_before(series, leg, t_strike), 1e6), 4)}
-
-
 def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
                   until: float | None) -> float | None:
     """RMS hip distance from the planned hip trajectory (x from the plan, z the hip height),
@@ -389,10 +328,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
     series = _load_series(bag)
     fall_t = fall_time(series['odom_t'], series['pose'], info)
-    events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
-              if fall_t is None or t < fall_t]
-    strikes = [e for e in events if e['airborne_s'] >= MIN_AIRBORNE_S]
-    recontacts = [e for e in events if e['airborne_s'] < MIN_AIRBORNE_S]
+    strikes, recontacts = classify_strikes(series, fall_t)
     metrics: dict[str, Any] = {
         'bag': str(bag),
         'scenario': info.get('scenario'),

@@ -1,27 +1,115 @@
 """The closed loop without ROS: simulator, gait-phase detector and controller called in order.
 
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
-minus DDS. Tests use it for fast acceptance checks of the control law and the benchmarks for the
-pure-core real-time factor. No rclpy import.
+minus DDS. Tests use it for fast acceptance checks of the control law, the benchmarks for the
+pure-core real-time factor and the sweep engine's core backend for footing maps
+(:mod:`biped_bringup.footing`). No rclpy import.
+
+Parameters: ``overrides`` takes per-node parameters in the SAME dotted names as the ROS nodes
+(``{'biped_sim': {'pad.k_v': 3e4, 'sensor.noise_n': 2.0, 'ground_step_x': [0.17], ...},
+'biped_impedance_controller': {'modulation_damping_ratio': 10.0, 'gait.touchdown_speed_m_s':
+0.3}, 'biped_gait_phase': {'make_threshold_n': 12.0}}``), checked against the same parameter
+specs the nodes declare (:mod:`biped_sim.sim_params`,
+:mod:`biped_impedance_controller.controller_params`, :mod:`biped_gait_phase.gait_phase_params`)
+and built into the same dataclasses. The defaults are the scenario's (its gait and ground). The
+simulator node's protocol, pacing and start-up parameters have no meaning here: the run starts
+standing balanced at the gait's hip height, as ``biped-walk`` starts it. A bad name or value
+raises :class:`~biped_common.params.ParameterError` (one line naming it).
+
+The foot force sensor model (:mod:`biped_sim.sensors`) sits where the simulator node applies
+it: between the simulator's exact reading and what the detector and controller read (and what
+is logged, as ``/foot_contacts`` records it).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from biped_common.params import (
+    ParameterError, build_dataclass, specs_for_dataclass, values_with_overrides,
+)
 from biped_gait_phase.detector import DetectorParams, GaitPhaseDetector
+from biped_gait_phase.gait_phase_params import PARAM_SPECS as DETECTOR_SPECS
 from biped_impedance_controller.controller import (
     ControllerInput, ControllerParams, WalkingController,
 )
+from biped_impedance_controller.controller_params import CONTROLLER_TABLE, GAIT_TABLE
 from biped_impedance_controller.gait import GaitParams
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
-from biped_sim.simulator import SimParams, Simulator
+from biped_sim.sensors import ForceSensor, SensorParams
+from biped_sim.sim_params import GROUND_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS
+from biped_sim.simulator import SimParams, Simulator, standing_state
 from biped_bringup.scenarios import Scenario
+
+#: the nodes whose parameters the pure loop takes (ROS node names)
+NODES = ('biped_sim', 'biped_impedance_controller', 'biped_gait_phase')
+
+
+@dataclass(frozen=True)
+class CoreSetup:
+    """The parameter sets of one core-loop run, as the three nodes would build them."""
+
+    sim: SimParams
+    pad: PadParams
+    sensor: SensorParams
+    ground: GroundProfile
+    controller: ControllerParams
+    gait: GaitParams
+    detector: DetectorParams
+
+
+def core_setup(scenario: Scenario, mode: str, overrides: dict | None = None,
+               controller_overrides: dict | None = None) -> CoreSetup:
+    """The dataclasses for ``scenario`` and controller ``mode`` with the per-node ``overrides``
+    (node name -> {dotted parameter name: value}) applied; ParameterError for a bad one.
+
+    ``controller_overrides`` (ControllerParams field -> value) is the older form of the
+    controller's overrides; ``overrides['biped_impedance_controller']`` wins over it.
+    """
+    overrides = dict(overrides or {})
+    unknown = sorted(set(overrides) - set(NODES))
+    if unknown:
+        raise ParameterError(unknown[0], overrides[unknown[0]],
+                             f"unknown node (expected one of {', '.join(NODES)})")
+    sim_o = dict(overrides.get('biped_sim') or {})
+    ctl_o = dict(overrides.get('biped_impedance_controller') or {})
+    det_o = dict(overrides.get('biped_gait_phase') or {})
+
+    ground_specs = [replace(s, default=tuple(float(x) for x, _ in scenario.ground.steps))
+                    if s.name == 'ground_step_x' else
+                    replace(s, default=tuple(float(h) for _, h in scenario.ground.steps))
+                    for s in GROUND_SPECS]
+    sim_specs = SIM_SPECS + PAD_SPECS + SENSOR_SPECS + ground_specs
+    values = values_with_overrides(sim_specs, sim_o, 'biped_sim in the pure loop (it takes '
+                                   'SimParams, pad.*, sensor.*, ground_step_*)')
+    xs, hs = values['ground_step_x'], values['ground_step_height']
+    if len(xs) != len(hs):
+        raise ParameterError('ground_step_height', hs, f'expected {len(xs)} elements (one per '
+                             f'ground_step_x), got {len(hs)}')
+    try:
+        ground = GroundProfile.from_lists(xs, hs)
+    except ValueError as exc:
+        raise ParameterError('ground_step_x', xs, str(exc)) from None
+    sim = build_dataclass(SimParams, SIM_SPECS, values)
+    pad = build_dataclass(PadParams, PAD_SPECS, values)
+    sensor = build_dataclass(SensorParams, SENSOR_SPECS, values)
+
+    base = ControllerParams(mode=mode, **dict(controller_overrides or {}))
+    c_specs = specs_for_dataclass(ControllerParams, CONTROLLER_TABLE, instance=base)
+    g_specs = specs_for_dataclass(GaitParams, GAIT_TABLE, prefix='gait.',
+                                  instance=scenario.gait)
+    values = values_with_overrides(c_specs + g_specs, ctl_o, 'biped_impedance_controller')
+    controller = build_dataclass(ControllerParams, c_specs, values)
+    gait = build_dataclass(GaitParams, g_specs, values)
+
+    values = values_with_overrides(DETECTOR_SPECS, det_o, 'biped_gait_phase')
+    detector = build_dataclass(DetectorParams, DETECTOR_SPECS, values)
+    return CoreSetup(sim, pad, sensor, ground, controller, gait, detector)
 
 
 @dataclass
@@ -40,6 +128,9 @@ class CoreLog:
     loop_s: float = 0.0    #: wall time of the loop itself [s]
     joint_limit_steps: int = 0   #: physics steps with a joint on its stop (Simulator's count)
     body_contact_steps: int = 0  #: physics steps with a knee, the hip or the torso on the ground
+    #: the detector's heel strikes (leg, t_strike [s], load [N]), as /heel_strike carries them
+    heel_strikes: list = field(default_factory=list)
+    setup: CoreSetup | None = None   #: the parameter sets the run used
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {'t': np.array(self.t), 'q': np.array(self.q),
@@ -49,29 +140,40 @@ class CoreLog:
 
 
 def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool = True,
-                  controller_overrides: dict | None = None) -> tuple[CoreLog, WalkingController]:
-    """Run ``scenario`` with controller ``mode`` for ``duration`` simulated seconds."""
+                  controller_overrides: dict | None = None,
+                  overrides: dict | None = None) -> tuple[CoreLog, WalkingController]:
+    """Run ``scenario`` with controller ``mode`` for ``duration`` simulated seconds.
+
+    ``overrides``: per-node parameters in the nodes' names (module docstring);
+    ``controller_overrides``: ControllerParams fields (the older form). ParameterError for a
+    bad name or value, before anything runs.
+    """
     perf = time.perf_counter
     t_setup = perf()
+    setup = core_setup(scenario, mode, overrides, controller_overrides)
     model = BipedModel()
-    sim = Simulator(model=model, pad=PadParams(), ground=scenario.ground,
-                    params=SimParams())
-    detector = GaitPhaseDetector(DetectorParams())
-    overrides = dict(controller_overrides or {})
-    controller = WalkingController(ControllerParams(mode=mode, **overrides), scenario.gait,
-                                   BipedModel())
-    log = CoreLog()
+    # biped-walk starts the simulator standing balanced at the gait's hip height
+    q0, _ = standing_state(model, setup.pad, setup.ground, hip_height=setup.gait.hip_height_m,
+                           base_x=None, gravity=setup.sim.gravity)
+    sim = Simulator(model=model, pad=setup.pad, ground=setup.ground, params=setup.sim, q0=q0)
+    sensor = ForceSensor(setup.sensor, sim.params.control_period,
+                         0.5 * model.params.foot_length)
+    detector = GaitPhaseDetector(setup.detector)
+    controller = WalkingController(setup.controller, setup.gait, BipedModel())
+    log = CoreLog(setup=setup)
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
     log.setup_s = t_loop - t_setup
-    for _ in range(n_ticks):
-        reading = sim.contact_reading()
+    for k in range(n_ticks):
+        reading = sensor.read(k, sim.contact_reading())
         t0 = perf()
         out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
         t1 = perf()
         phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
         tau = controller.update(ControllerInput(sim.t, sim.q, sim.v, reading.wrench, phase))
         t2 = perf()
+        for e in out.heel_strikes:
+            log.heel_strikes.append((e.leg, e.t_strike, e.load_n))
         if record:
             log.t.append(sim.t)
             log.q.append(sim.q)
@@ -89,4 +191,5 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
     return log, controller
 
 
-__all__ = ['run_core_loop', 'CoreLog', 'GaitParams', 'GroundProfile']
+__all__ = ['run_core_loop', 'core_setup', 'CoreLog', 'CoreSetup', 'GaitParams', 'GroundProfile',
+           'NODES']

@@ -6,10 +6,16 @@ foot touches the heel of the next in the sagittal plane, so a ground step betwee
 zero margin; the uneven scenario therefore spaces the feet 0.12 m (first gait 0.12 m, then
 0.24 m) and puts each ground edge in the middle of the 2 cm gap between soles; its planned
 weight acceptance is 0.15 s.
+
+``spaced``: the uneven scenario's gait (feet 0.12 m apart, 2 cm between soles, 0.15 s of weight
+acceptance) on flat ground. The flat scenario's gait leaves no gap between soles, so the
+footing maps' *unexpected ground step* (:func:`ground_step_before`) is defined on this one: its
+edge goes midway into the gap before the chosen footfall, under no sole.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -17,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.gait import GaitParams, foot_placements
 from biped_sim.ground import GroundProfile
 
 
@@ -29,17 +35,55 @@ class Scenario:
     description: str
 
 
-def _uneven() -> Scenario:
+#: the sole length of the robot (RobotParams.foot_length) [m]
+FOOT_LENGTH_M = 0.1
+#: the smallest gap between soles a ground step edge is put in [m]
+MIN_GAP_M = 0.005
+
+
+def footfall_x(gait: GaitParams) -> list[float]:
+    """Sole centre x [m] of footfall 1, 2, ... (the planned steps' ``x_to``)."""
+    return [x_to for _, _, x_to in foot_placements(gait)]
+
+
+def ground_step_before(gait: GaitParams, footfall: int, height: float,
+                       foot_length: float = FOOT_LENGTH_M) -> tuple[float, float]:
+    """The ground step ``(x_start, height)`` [m] that makes footfall ``footfall`` (1 = the first
+    step) and every later one land ``height`` higher (negative: lower) than the ground before.
+
+    The edge lies midway in the gap between the sole the robot stands on when the foot lands
+    (the previous footfall, or the standing feet at x = 0 for the first) and the landing sole:
+    under no sole, passed over by the swinging foot only. ValueError if ``footfall`` is not a
+    planned step or the gait leaves less than ``MIN_GAP_M`` between those soles (the flat
+    scenario's gait leaves none: use ``spaced``).
+    """
+    xs = footfall_x(gait)
+    if not (1 <= footfall <= len(xs)):
+        raise ValueError(f'footfall {footfall!r} is not a planned step (1 .. {len(xs)})')
+    if not (math.isfinite(height) and abs(height) <= 1.0):
+        raise ValueError(f'step height {height!r} m must be finite, within +-1 m')
+    rear = xs[footfall - 2] if footfall >= 2 else 0.0
+    toe, heel = rear + 0.5 * foot_length, xs[footfall - 1] - 0.5 * foot_length
+    if heel - toe < MIN_GAP_M:
+        raise ValueError(f'footfall {footfall} lands {heel - toe:.3g} m from the previous sole '
+                         f'(a step edge needs a gap of {MIN_GAP_M} m: spread the feet, e.g. '
+                         "scenario 'spaced')")
+    return 0.5 * (toe + heel), float(height)
+
+
+def _spaced_gait() -> GaitParams:
     # The strike on the lower ground comes ~40 ms late; 0.15 s of planned weight acceptance
     # leaves it the paper's 0.1 s for the load transfer (docs/gait.md).
-    gait = replace(GaitParams(), first_step_length_m=0.12, step_length_m=0.24,
+    return replace(GaitParams(), first_step_length_m=0.12, step_length_m=0.24,
                    weight_acceptance_s=0.15)
-    spacing = gait.first_step_length_m
-    half_foot = 0.05
+
+
+def _uneven() -> Scenario:
+    gait = _spaced_gait()
     # feet at 0, 0.12 (1st), 0.24 (2nd), 0.36 (3rd) ...: edges midway between toe and heel
-    edge_2 = spacing + half_foot + 0.5 * (spacing - 2 * half_foot)
-    edge_3 = edge_2 + spacing
-    ground = GroundProfile.from_lists([edge_2, edge_3], [-0.01, 0.01])
+    edge_2, low = ground_step_before(gait, 2, -0.01)
+    edge_3, _ = ground_step_before(gait, 3, 0.01)
+    ground = GroundProfile.from_lists([edge_2, edge_3], [low, 0.01])
     return Scenario('uneven', gait, ground,
                     'second gait 1 cm lower, third gait 2 cm higher than the second')
 
@@ -47,6 +91,9 @@ def _uneven() -> Scenario:
 SCENARIOS: dict[str, Scenario] = {
     'flat': Scenario('flat', GaitParams(), GroundProfile(), 'flat ground, the paper\'s gait'),
     'uneven': _uneven(),
+    'spaced': Scenario('spaced', _spaced_gait(), GroundProfile(),
+                       'flat ground, feet 0.12 m apart (2 cm between soles) for the footing '
+                       "maps' unexpected ground step"),
 }
 
 

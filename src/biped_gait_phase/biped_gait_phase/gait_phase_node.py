@@ -33,27 +33,16 @@ from biped_common.conversions import MessageError, checked_stamp_ns, foot_loads,
 from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (ParamSpec, build_dataclass, declare_parameters,
-                                     default_use_sim_time, specs_for_dataclass)
+                                     default_use_sim_time)
 from biped_common.qos_ros import (
     EVENT_QOS, LOCKSTEP_QOS, RELIABILITY_CHOICES, loop_subscription_qos,
 )
 from biped_common.stamp_clock_ros import StampClock
 from biped_gait_phase.detector import LEGS, DetectorOutput, DetectorParams, GaitPhaseDetector
+from biped_gait_phase.gait_phase_params import PARAM_SPECS, PARAM_TABLE  # noqa: F401 -- tests
 
 NODE_NAME = 'biped_gait_phase'
 
-PARAM_TABLE = {
-    'make_threshold_n': dict(description='foot load that starts a contact [N]',
-                             low=0.0, high=1.0e4),
-    'break_threshold_n': dict(description='foot load that ends a contact [N] (< make)',
-                              low=0.0, high=1.0e4),
-    'min_hold_s': dict(description='time a threshold must hold before contact changes [s]',
-                       low=0.0, high=1.0),
-    'bounce_timeout_s': dict(description='weight-accepting foot off longer than this swings '
-                                         'again [s]', low=1.0e-4, high=10.0),
-    'max_gap_s': dict(description='sample spacing counted as a gap [s]', low=1.0e-4, high=10.0),
-}
-PARAM_SPECS = specs_for_dataclass(DetectorParams, PARAM_TABLE)
 NODE_SPECS = [ParamSpec('min_phase_readers', 1, 'before the first /gait_phase, wait (up to 5 s) '
                         'until this many readers are matched (2 with a recorder)', low=0,
                         high=100),

@@ -13,16 +13,19 @@ Modulation (Section 3.4), mode ``impedance``: at the strike the foot damping bec
 height with zero velocity (the paper's ``z_c - t_pad`` for the pad bottom, i.e. the sole height at
 the strike for the sole), and the reference force ``f_0`` brings the target weight ``w_t`` onto the
 foot, ramping from 0 to ``target_weight_fraction`` of the robot weight over the weight acceptance.
-Mode ``impedance_no_modulation`` keeps the swing impedance and a position reference that settles
-``stance_compression_m`` below the strike height. Mode ``computed_torque`` (the paper's baseline)
-tracks joint trajectories from inverse kinematics of the same references with
-inverse dynamics along the references plus a joint PD, in every phase, with nominal (planned)
-contact forces.
+Which impedance the foot takes at the strike is ``modulation``: ``weight_acceptance`` (default)
+switches to the weight-acceptance mass and stiffness (``wa_mass``, ``wa_natural_frequency``) at
+that damping ratio; ``paper_literal`` keeps the swing's mass and stiffness and changes only the
+damping ratio, as Section 3.4 states. Mode ``impedance_no_modulation`` keeps the swing impedance
+and a position reference that settles ``stance_compression_m`` below the strike height. Mode
+``computed_torque`` (the paper's baseline) tracks joint trajectories from inverse kinematics of the
+same references with inverse dynamics along the references plus a joint PD, in every phase, with
+nominal (planned) contact forces.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from math import exp, isfinite, pi
 from typing import Sequence
 
@@ -44,6 +47,8 @@ from biped_impedance_controller.whole_body import (
 )
 
 MODES = ('impedance', 'impedance_no_modulation', 'computed_torque')
+#: the impedance of a weight-accepting foot in mode ``impedance`` (module docstring)
+MODULATIONS = ('weight_acceptance', 'paper_literal')
 _ZERO3 = (0.0, 0.0, 0.0)
 #: leg roles
 STANCE, SWING, WEIGHT_ACCEPTANCE, HOLD = 'stance', 'swing', 'weight_acceptance', 'hold'
@@ -54,6 +59,9 @@ class ControllerParams:
     """Control-law parameters (SI units)."""
 
     mode: str = 'impedance'
+    #: mode impedance, at the strike: weight_acceptance = wa_mass, wa_natural_frequency and
+    #: modulation_damping_ratio; paper_literal = the swing's M and K, only the damping changes
+    modulation: str = 'weight_acceptance'
     control_period_s: float = 0.001
     swing_mass: tuple[float, float, float] = (1.0, 1.0, 0.02)          # kg, kg, kg m^2
     swing_natural_frequency: tuple[float, float, float] = (25.0, 25.0, 25.0)  # rad/s
@@ -85,11 +93,20 @@ class ControllerParams:
     min_swing_fraction: float = 0.3
     force_filter_hz: float = 20.0         #: first-order low-pass of the measured pad wrenches
     cop_margin_m: float = 0.01            #: stance ankle keeps the CoP this far inside the sole
+    #: model mismatch: the controller's model has a base mass this much off the real one [%]
+    #: (the simulator's model is never changed; the base inertia follows the mass)
+    model_base_mass_error_pct: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"ControllerParams.mode must be one of {', '.join(MODES)}, "
                              f'got {self.mode!r}')
+        if self.modulation not in MODULATIONS:
+            raise ValueError('ControllerParams.modulation must be one of '
+                             f"{', '.join(MODULATIONS)}, got {self.modulation!r}")
+        if not (-90.0 <= self.model_base_mass_error_pct <= 1000.0):
+            raise ValueError('ControllerParams.model_base_mass_error_pct must be in [-90, 1000], '
+                             f'got {self.model_base_mass_error_pct!r}')
         for name in ('control_period_s', 'swing_damping_ratio', 'modulation_damping_ratio',
                      'base_damping_ratio', 'ct_damping_ratio',
                      'torque_limit', 'fall_height_m', 'fall_pitch_rad', 'strike_timeout_s',
@@ -176,15 +193,22 @@ class WalkingController:
                  model: BipedModel | None = None, plan: GaitPlan | None = None) -> None:
         self.params = params if params is not None else ControllerParams()
         self.gait = gait if gait is not None else GaitParams()
-        self.model = model if model is not None else BipedModel()
+        self.model = controller_model(model if model is not None else BipedModel(),
+                                      self.params.model_base_mass_error_pct)
         if plan is not None and plan.params != self.gait:
             raise ValueError('WalkingController: the plan was made for other gait parameters')
+        if plan is not None and plan.model.params != self.model.params:
+            raise ValueError('WalkingController: the plan was made for another robot model')
         self.plan = plan if plan is not None else GaitPlan(self.gait, self.model)
         p = self.params
         self.swing_impedance = critically_damped(p.swing_mass, p.swing_natural_frequency,
                                                  p.swing_damping_ratio)
-        self.modulated_impedance = critically_damped(p.wa_mass, p.wa_natural_frequency,
-                                                     p.modulation_damping_ratio)
+        if p.modulation == 'paper_literal':   # Section 3.4: only the damping ratio changes
+            self.modulated_impedance = critically_damped(
+                p.swing_mass, p.swing_natural_frequency, p.modulation_damping_ratio)
+        else:
+            self.modulated_impedance = critically_damped(p.wa_mass, p.wa_natural_frequency,
+                                                         p.modulation_damping_ratio)
         self.base_impedance = critically_damped(p.base_mass, p.base_natural_frequency,
                                                 p.base_damping_ratio)
         self.weight = self.model.params.total_mass * self.model.params.gravity
@@ -505,6 +529,15 @@ class WalkingController:
             for n, extra in zip(idx, np.linalg.solve(m_inv[i:k + 1, i:k + 1], pd).tolist()):
                 tau[n - 3] += extra
         return tau
+
+
+def controller_model(model: BipedModel, base_mass_error_pct: float) -> BipedModel:
+    """The controller's model: ``model`` itself, or a copy whose base mass is off by
+    ``base_mass_error_pct`` percent (its inertia, a uniform bar, follows the mass)."""
+    if base_mass_error_pct == 0.0:
+        return model
+    mass = model.params.base_mass * (1.0 + 0.01 * base_mass_error_pct)
+    return BipedModel(replace(model.params, base_mass=mass))
 
 
 def _floats(values: Sequence[float] | np.ndarray) -> list[float]:

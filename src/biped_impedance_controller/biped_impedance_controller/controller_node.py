@@ -58,7 +58,7 @@ from biped_common.intra_ros import create_loop_publisher, create_loop_subscripti
 from biped_common.main_ros import run_node, wait_for_readers
 from biped_common.params_ros import (
     EXIT_BAD_PARAMETER, ParameterError, ParamSpec, build_dataclass, declare_parameters,
-    default_use_sim_time, specs_for_dataclass,
+    default_use_sim_time,
 )
 from biped_common.qos_ros import (
     LOCKSTEP_QOS, RELIABILITY_CHOICES, STATUS_QOS, loop_subscription_qos,
@@ -68,79 +68,13 @@ from biped_model.kinematics import UnreachableError
 from biped_model.params import JOINT_NAMES
 
 from biped_impedance_controller.controller import (
-    MODES, ControllerInput, ControllerParams, WalkingController,
+    ControllerInput, ControllerParams, WalkingController,
+)
+from biped_impedance_controller.controller_params import (  # noqa: F401 -- tests import them
+    CONTROLLER_SPECS, CONTROLLER_TABLE, GAIT_SPECS, GAIT_TABLE,
 )
 from biped_impedance_controller.gait import GaitParams
 from biped_impedance_controller.step_assembly import Dropped, StatePeriodCheck, StepAssembler
-
-_POS = {'low': 1e-9, 'high': 1e6}   # positive: the dataclass rejects 0 (ROS ranges are closed)
-CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
-    'mode': {'description': 'control law: ' + ', '.join(MODES), 'choices': MODES},
-    'control_period_s': {'description': "control period T [s]: the simulator's dt x "
-                         'steps_per_control (checked on the state stamps: exit 2 otherwise)',
-                         'low': 1e-5, 'high': 1.0},
-    'swing_mass': {'description': 'swing foot impedance mass (x, z, pitch) [kg, kg, kg m^2]',
-                   'length': 3, **_POS},
-    'swing_natural_frequency': {'description': 'swing impedance sqrt(K/M) [rad/s]',
-                                'length': 3, **_POS},
-    'swing_damping_ratio': {'description': 'swing impedance damping ratio', **_POS},
-    'modulation_damping_ratio': {'description': 'damping ratio at heel strike (paper: 50)',
-                                 **_POS},
-    'wa_mass': {'description': 'weight-acceptance impedance mass [kg, kg, kg m^2]',
-                'length': 3, **_POS},
-    'wa_natural_frequency': {'description': 'weight-acceptance impedance sqrt(K/M) [rad/s]',
-                             'length': 3, **_POS},
-    'target_weight_fraction': {'description': 'w_t at the end of weight acceptance, fraction '
-                                              'of the robot weight', 'low': 0.0, 'high': 1.0},
-    'base_mass': {'description': 'base impedance mass (x, z, pitch)', 'length': 3, **_POS},
-    'base_natural_frequency': {'description': 'base impedance sqrt(K/M) [rad/s]', 'length': 3,
-                               **_POS},
-    'base_damping_ratio': {'description': 'base impedance damping ratio', **_POS},
-    'ct_natural_frequency': {'description': 'computed-torque joint PD bandwidth (hip, knee, '
-                                            'ankle) [rad/s]', 'length': 3, **_POS},
-    'ct_swing_natural_frequency': {'description': 'computed-torque joint PD bandwidth of the '
-                                                  'swinging / weight-accepting leg [rad/s]',
-                                   'length': 3, **_POS},
-    'ct_damping_ratio': {'description': 'computed-torque joint PD damping ratio', **_POS},
-    'torque_limit': {'description': 'commanded torque clip [N m]', **_POS},
-    'fall_height_m': {'description': 'hip height below which the robot has fallen [m]',
-                      **_POS},
-    'fall_pitch_rad': {'description': 'base pitch beyond which the robot has fallen [rad]',
-                       **_POS},
-    'strike_timeout_s': {'description': 'assume the strike this long after the planned '
-                                        'touchdown [s]', **_POS},
-    'min_weight_acceptance_s': {'description': 'shortest weight acceptance [s]', **_POS},
-    'min_swing_fraction': {'description': 'contacts before this fraction of the swing are not '
-                                          'strikes', 'low': 0.0, 'high': 1.0},
-    'force_filter_hz': {'description': 'low-pass cutoff of the pad wrenches [Hz]', **_POS},
-    'cop_margin_m': {'description': 'stance CoP margin inside the sole [m]', **_POS},
-}
-GAIT_TABLE: dict[str, dict[str, Any]] = {
-    'hip_height_m': {'description': 'nominal hip height [m]', 'low': 0.3, 'high': 0.7},
-    'stand_time_s': {'description': 'standing time before the first step [s]', **_POS},
-    'first_leg': {'description': 'leg lifted first', 'choices': ('left', 'right')},
-    'first_step_length_m': {'description': 'first gait foot displacement [m]', **_POS},
-    'first_swing_s': {'description': 'first gait swing duration [s]', **_POS},
-    'first_step_height_m': {'description': 'first gait foot lift [m]', **_POS},
-    'step_length_m': {'description': 'foot displacement from the second gait [m]', **_POS},
-    'swing_s': {'description': 'swing duration from the second gait [s]', **_POS},
-    'step_height_m': {'description': 'foot lift from the second gait [m]', **_POS},
-    'weight_acceptance_s': {'description': 'weight acceptance after each strike [s]', **_POS},
-    'n_steps': {'description': 'number of steps', 'low': 0, 'high': 10000},
-    'touchdown_speed_m_s': {'description': 'vertical foot speed at touchdown [m/s]', **_POS},
-    'max_reach_below_m': {'description': 'swing keeps descending this far below the '
-                                         'expected ground [m]', **_POS},
-    'horizontal_start_fraction': {'description': 'swing fraction at which the horizontal '
-                                                 'motion starts', 'low': 0.0, 'high': 0.9},
-    'horizontal_fraction': {'description': 'swing fraction at which the horizontal '
-                                           'motion ends',
-                            'low': 0.1, 'high': 1.0},
-    'pad_thickness_m': {'description': 't_pad known to the controller [m]', **_POS},
-    'stance_compression_m': {'description': 'expected pad compression under load [m]',
-                             **_POS},
-    'plan_dt_s': {'description': 'base trajectory sample period [s]', 'low': 1e-4,
-                  'high': 0.1},
-}
 
 #: plans larger than this are announced before they are made (~50 us per sample here)
 _SLOW_PLAN_SAMPLES = 100_000
@@ -226,8 +160,7 @@ class ControllerNode(Node):
         super().__init__('biped_impedance_controller')
         default_use_sim_time(self)
         self.sim_clock = StampClock(self)  # sim time from the input stamps, no /clock
-        c_specs = specs_for_dataclass(ControllerParams, CONTROLLER_TABLE)
-        g_specs = specs_for_dataclass(GaitParams, GAIT_TABLE, prefix='gait.')
+        c_specs, g_specs = CONTROLLER_SPECS, GAIT_SPECS
         values = declare_parameters(self, c_specs + g_specs + NODE_SPECS)
         self.params = build_dataclass(ControllerParams, c_specs, values)
         self.gait = build_dataclass(GaitParams, g_specs, values)

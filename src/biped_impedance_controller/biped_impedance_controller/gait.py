@@ -116,6 +116,20 @@ def other_leg(leg: str) -> str:
     return 'right' if leg == 'left' else 'left'
 
 
+def foot_placements(params: GaitParams) -> list[tuple[str, float, float]]:
+    """``(leg, x_from, x_to)`` of each planned step, sole centre x [m]: both feet start at 0,
+    the first gait moves ``first_step_length_m``, every later one ``step_length_m``."""
+    foot_x = {'left': 0.0, 'right': 0.0}
+    leg = params.first_leg
+    out = []
+    for i in range(params.n_steps):
+        length = params.first_step_length_m if i == 0 else params.step_length_m
+        out.append((leg, foot_x[leg], foot_x[leg] + length))
+        foot_x[leg] += length
+        leg = other_leg(leg)
+    return out
+
+
 def quintic(p0: float, v0: float, a0: float, p1: float, v1: float, a1: float,
             duration: float) -> tuple[float, ...]:
     """Coefficients c0..c5 of the quintic meeting position/velocity/acceleration at both ends."""
@@ -216,18 +230,13 @@ class GaitPlan:
         self.steps: list[Step] = []
         foot_x = {'left': 0.0, 'right': 0.0}
         t = params.stand_time_s
-        leg = params.first_leg
-        for i in range(params.n_steps):
+        for i, (leg, x_from, x_to) in enumerate(foot_placements(params)):
             first = i == 0
-            length = params.first_step_length_m if first else params.step_length_m
             swing = params.first_swing_s if first else params.swing_s
             height = params.first_step_height_m if first else params.step_height_m
-            x_from = foot_x[leg]
-            x_to = x_from + length
             self.steps.append(Step(i, leg, t, t + swing, x_from, x_to, height))
             foot_x[leg] = x_to
             t += swing + params.weight_acceptance_s
-            leg = other_leg(leg)
         self.final_foot_x = dict(foot_x)
         self.end_time = t + 1.0
         # for nominal_feet: the steps' lift-off times, and both feet after the first i steps

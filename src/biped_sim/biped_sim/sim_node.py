@@ -92,7 +92,10 @@ from biped_sim.contact import PadParams
 from biped_sim.fallback import fallback_damping, fallback_torque
 from biped_sim.ground import GroundProfile
 from biped_sim.realtime import StepSource, WallPacer, realtime_step_source
-from biped_sim.sim_params_ros import ALL_SPECS, NODE_NAME, NODE_SPECS, PAD_SPECS, SIM_SPECS
+from biped_sim.sensors import ForceSensor, SensorParams
+from biped_sim.sim_params_ros import (
+    ALL_SPECS, NODE_NAME, NODE_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS,
+)
 from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standing_state
 
 #: exit code of a simulator stopped because its commands were lost (on_command_loss: stop)
@@ -139,6 +142,9 @@ class SimNode(Node):
             raise ParameterError('dt', self.sim_params.dt,
                                  f'control period dt * steps_per_control = {period!r} s is not '
                                  'a whole number of nanoseconds')
+        # what the foot sensors report (noise, delay): published, never fed back to the physics
+        self.sensor = ForceSensor(build_dataclass(SensorParams, SENSOR_SPECS, values), period,
+                                  0.5 * self.model.params.foot_length)
         duration = values['duration']
         self.final_k = int(math.floor(duration / period + 1e-9)) if duration > 0.0 else None
         # last of the checks: a rejected parameter leaves no request behind
@@ -548,7 +554,7 @@ class SimNode(Node):
         ns = self.k * self.period_ns
         sim = self.sim
         q, v = sim.q, sim.v
-        reading = sim.contact_reading()
+        reading = self.sensor.read(self.k, sim.contact_reading())
         # /foot_contacts first: the gait-phase node (on the other core) computes the phase
         # while the rest goes out, and the controller waits for that phase last
         send(self._pub_contacts, 'joint_state', ns, topics.CONTACT_POINT_NAMES,
@@ -574,7 +580,7 @@ class SimNode(Node):
         ns = self.k * self.period_ns
         sim = self.sim
         q, v = sim.q, sim.v
-        reading = sim.contact_reading()
+        reading = self.sensor.read(self.k, sim.contact_reading())
         fc = self._msg_contacts   # first: see _publish_state_cdr
         set_stamp(fc.header.stamp, ns)
         fc.position = reading.compression.tolist()

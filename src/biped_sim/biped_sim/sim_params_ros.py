@@ -1,60 +1,29 @@
 """The simulator node's parameters: each one's default, range and description.
 
-``SIM_SPECS`` and ``PAD_SPECS`` come from the pure dataclasses (:class:`SimParams`,
-:class:`PadParams`) with the ranges and descriptions of the tables here; ``NODE_SPECS`` are the
-node's own (protocol, pacing, start-up, messages). ``config/biped_sim.yaml`` holds the same
-defaults (``tests/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
+``SIM_SPECS``, ``PAD_SPECS``, ``SENSOR_SPECS`` and the ground steps come from
+:mod:`biped_sim.sim_params` (the pure dataclasses' tables, shared with the pure closed loop);
+``NODE_SPECS`` are the node's own (protocol, pacing, start-up, messages; the ground steps
+too). ``config/biped_sim.yaml`` holds the same defaults (``tests/test_config_defaults.py``).
 """
 
 from __future__ import annotations
 
 from biped_common.cpu_latency import MAX_LATENCY_US
-from biped_common.params_ros import ParamSpec, specs_for_dataclass
+from biped_common.params_ros import ParamSpec
 from biped_common.qos_ros import RELIABILITY_CHOICES
-from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS
-from biped_sim.simulator import SimParams
+from biped_sim.sim_params import (  # noqa: F401 -- the node and the tests import them from here
+    GROUND_SPECS, PAD_SPECS, PAD_TABLE, SENSOR_SPECS, SENSOR_TABLE, SIM_SPECS, SIM_TABLE,
+)
 
 NODE_NAME = 'biped_sim'
 MODES = ('lockstep', 'realtime')
 ON_COMMAND_LOSS = ('continue', 'stop')
 
-SIM_TABLE = {
-    'dt': dict(description='physics step [s]', low=1.0e-6, high=0.01),
-    'steps_per_control': dict(description='physics steps per control period (torque held)',
-                              low=1, high=1000),
-    'torque_limit': dict(description='joint torque saturation |tau| <= limit [N m]',
-                         low=1.0e-3, high=1.0e4),
-    'gravity': dict(description='gravitational acceleration [m/s^2]', low=0.0, high=100.0),
-    'implicit_stiffness': dict(description='0 = symplectic pad springs, 1 = implicit Euler',
-                               low=0.0, high=1.0),
-    'joint_limit_stiffness': dict(description='stiffness of the stops enforcing the URDF joint '
-                                  'limits [N m/rad]; 0 = limits off', low=0.0, high=1.0e7),
-    'joint_limit_damping': dict(description='damping of the joint-limit stops [N m s/rad]',
-                                low=0.0, high=1.0e5),
-    'body_contact_stiffness': dict(description='ground contact of knees, hip and torso top '
-                                   '[N/m]; 0 = off (a fallen robot sinks through the ground)',
-                                   low=0.0, high=1.0e7),
-    'body_contact_damping': dict(description='damping of the body contact [N s/m]',
-                                 low=0.0, high=1.0e5),
-    'body_contact_friction': dict(description='Coulomb friction of the body contact [-]',
-                                  low=0.0, high=10.0),
-}
-PAD_TABLE = {
-    'alpha': dict(description='Eq. 1 nonlinear damping (restitution) constant [s/m]',
-                  low=1.0e-6, high=100.0),
-    'k_v': dict(description='vertical pad stiffness at heel and toe [N/m]', low=1.0, high=1.0e8),
-    'k_h': dict(description='horizontal pad stiffness at the toe [N/m]', low=1.0, high=1.0e9),
-    'b_h': dict(description='horizontal pad damping at the toe [N s/m]', low=1.0e-6, high=1.0e7),
-    't_pad': dict(description='undeformed pad thickness [m]', low=1.0e-4, high=0.1),
-}
 NODE_SPECS = [
     ParamSpec('mode', 'lockstep', 'lockstep: wait for the command answering each state; '
               'realtime: wall-clock paced, latest command held', choices=MODES),
-    ParamSpec('ground_step_x', (), 'x where each ground step starts [m], strictly increasing',
-              low=-1.0e3, high=1.0e3, element=float),
-    ParamSpec('ground_step_height', (), 'ground height from the matching ground_step_x on [m]',
-              low=-1.0, high=1.0, element=float),
+    *GROUND_SPECS,
     ParamSpec('initial.hip_height', 0.58, 'initial hip axis height above z = 0 [m]',
               low=0.05, high=2.0),
     ParamSpec('initial.foot_x', (0.0, 0.0), 'initial sole-centre x of the left, right foot [m]',
@@ -107,6 +76,4 @@ NODE_SPECS = [
               'polling, ~40 % faster lockstep in 3 processes on a VM; -1 = no request',
               low=-1, high=MAX_LATENCY_US),
 ]
-SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
-PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
-ALL_SPECS = SIM_SPECS + PAD_SPECS + NODE_SPECS
+ALL_SPECS = SIM_SPECS + PAD_SPECS + SENSOR_SPECS + NODE_SPECS

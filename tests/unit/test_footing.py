@@ -1,0 +1,70 @@
+"""biped_bringup.footing: a core-loop cell's footing metrics, as biped-analyze defines them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from biped_bringup.analyze import analyze_bag
+from biped_bringup.core_loop import run_core_loop
+from biped_bringup.footing import METRIC_KEYS, footing_metrics, run_footing_cell, summary
+from biped_bringup.scenarios import get_scenario
+from biped_common.params import ParameterError
+
+REFERENCE = Path(__file__).resolve().parents[2] / 'bags' / 'reference'
+
+
+@pytest.fixture(scope='module')
+def ct_run():
+    return run_core_loop(get_scenario('flat'), 'computed_torque', 3.0)
+
+
+def test_core_cell_metrics_equal_biped_analyze_on_the_recorded_ros_run(ct_run):
+    """The reference bag of the three-process CT walk (3 s) and the pure loop's run of the same
+    cell give the same strikes, loads and fall: one definition, two backends."""
+    bag = analyze_bag(REFERENCE / 'flat_computed_torque')
+    core = footing_metrics(*ct_run)
+    assert core['fallen'] == bag['fallen'] and core['fall_time_s'] == bag['fall_time_s']
+    assert core['strikes'] == bag['strikes']
+    assert core['steps'] == bag['steps'] == 1
+    assert {k: core[k] for k in ('bounces', 'max_peak_force_n')} == \
+        {k: summary(bag['strikes'])[k] for k in ('bounces', 'max_peak_force_n')}
+
+
+def test_metrics_have_the_documented_keys_and_no_post_fall_strike(ct_run):
+    log, controller = ct_run
+    m = footing_metrics(log, controller)
+    assert tuple(m) == METRIC_KEYS
+    assert m['fallen'] and 1.5 < m['fall_time_s'] < 1.7
+    # the detector saw a contact after the fall (the robot on the ground): not a strike
+    assert any(t > m['fall_time_s'] for _, t, _ in log.heel_strikes)
+    assert all(s['t'] < m['fall_time_s'] for s in m['strikes'])
+    assert any(s.t > m['fall_time_s'] for s in controller.strikes)
+    assert m['controller_strikes'] == sum(1 for s in controller.strikes
+                                          if s.t < m['fall_time_s']) == 1
+
+
+def test_run_footing_cell_rejects_bad_names_before_running():
+    with pytest.raises(ParameterError, match="'pad.kv'.*did you mean 'pad.k_v'"):
+        run_footing_cell({'biped_sim': {'pad.kv': 3e4}}, 'flat', 'impedance', 1.0, 0)
+    with pytest.raises(ParameterError, match='unknown node'):
+        run_footing_cell({'sim': {}}, 'flat', 'impedance', 1.0, 0)
+    with pytest.raises(ParameterError, match='footing.step_height_m.*spaced'):
+        run_footing_cell({'footing': {'step_height_m': 0.01}}, 'flat', 'impedance', 1.0, 0)
+    with pytest.raises(ValueError, match="unknown controller 'pd'"):
+        run_footing_cell({}, 'flat', 'pd', 1.0, 0)
+    with pytest.raises(ParameterError, match='out of range'):
+        run_footing_cell({'biped_impedance_controller': {'modulation_damping_ratio': -1.0}},
+                         'flat', 'impedance', 1.0, 0)
+
+
+def test_the_cell_interface_imports_no_rclpy():
+    code = ('import sys, biped_bringup.footing, biped_bringup.core_loop; '
+            "print('rclpy' in sys.modules)")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'False'
