@@ -53,11 +53,13 @@ def test_impedance_flat_ten_steps_no_fall_no_bounce(runs):
     assert {s['leg'] for s in m['strikes']} == {'left', 'right'}
 
 
-def test_computed_torque_flat_bounces_on_most_strikes(runs):
+def test_computed_torque_flat_bounces_on_its_one_strike_and_falls(runs):
+    """CT strikes once before it falls, and that strike bounces; the contacts after the fall
+    are no strikes (biped-analyze drops them)."""
     m = runs['flat_ct']
-    assert m['strikes']
-    bounced = sum(1 for s in m['strikes'] if s['liftoffs'] >= 1)
-    assert bounced > len(m['strikes']) / 2
+    assert m['steps'] == len(m['strikes']) == 1
+    assert m['strikes'][0]['liftoffs'] >= 1
+    assert all(s['t'] < m['fall_time_s'] for s in m['strikes'] + m['recontacts'])
     # "the entire supporting state becomes unstable": it falls (README: at ~1.6 s)
     assert m['fallen'] and 1.3 < m['fall_time_s'] < 2.0
     assert m['torque_at_limit_fraction'] < 0.01        # a smooth law, not a shaking one

@@ -13,11 +13,12 @@ with ``H = M[leg, leg]``, ``G = M[leg, base]``, ``Q = M[base, leg]``, ``R = M[ba
 force z, moment about +y at the sole centre, world frame).
 
 Typos resolved (docs/controller.md): under Eq. 16, ``P~ = P_c - Q_c H_c^-1 D_c`` (the text has
-``H_u^-1``), and ``g~ = g + Q_u H_u^-1 (tau_u - G_u a_0 ... - n_u) - Q_c H_c^-1 n_c`` where the
-text's
-undefined ``L_u`` is ``n_u`` (Eq. 15 substituted); with the external force of the weight-accepting
-leg it also carries ``+ Q_u H_u^-1 J_uu^T f_u - J_u0^T f_u``. Solving the base row for ``qdd_c``
-instead of forming ``(Q_c H_c^-1)^-1`` is algebraically identical and better conditioned.
+``H_u^-1``), and ``g~ = g + Q_u H_u^-1 (tau_u - L_u) - Q_c H_c^-1 n_c`` with the text's undefined
+``L_u = n_u``: Eq. 6 gives ``qdd_u = H_u^-1 (tau_u - G_u a_0 - n_u)`` and its ``G_u a_0`` part is
+already in ``R~ = Q_c H_c^-1 G_c + Q_u H_u^-1 G_u - R`` (``L_u = G_u a_0 + n_u`` would count it
+twice). With the external force of the weight-accepting leg ``g~`` also carries
+``+ Q_u H_u^-1 J_uu^T f_u - J_u0^T f_u``. Solving the base row for ``qdd_c`` instead of forming
+``(Q_c H_c^-1)^-1`` is algebraically identical and better conditioned.
 
 Plain float algebra: these run every control tick on 3-vectors and 3x3 blocks, where each small
 numpy call (1-2.5 us on the target machine) costs more than the arithmetic. ``terms`` is a
