@@ -10,7 +10,8 @@ import pytest
 
 from biped_bringup.analyze import analyze_bag
 from biped_bringup.core_loop import run_core_loop
-from biped_bringup.footing import METRIC_KEYS, footing_metrics, run_footing_cell, summary
+from biped_bringup.footing import (METRIC_KEYS, cell_parameters, footing_metrics,
+                                   metrics_from_analysis, run_footing_cell, summary)
 from biped_bringup.scenarios import get_scenario
 from biped_common.params import ParameterError
 
@@ -32,6 +33,9 @@ def test_core_cell_metrics_equal_biped_analyze_on_the_recorded_ros_run(ct_run):
     assert core['steps'] == bag['steps'] == 1
     assert {k: core[k] for k in ('bounces', 'max_peak_force_n')} == \
         {k: summary(bag['strikes'])[k] for k in ('bounces', 'max_peak_force_n')}
+    ros = metrics_from_analysis(bag)
+    assert tuple(ros) == METRIC_KEYS
+    assert {**ros, 'controller_strikes': 1} == core
 
 
 def test_metrics_have_the_documented_keys_and_no_post_fall_strike(ct_run):
@@ -68,3 +72,15 @@ def test_the_cell_interface_imports_no_rclpy():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == 'False'
+
+
+def test_cell_parameters_are_what_both_backends_run():
+    sc, mode, nodes = cell_parameters({'footing': {'step_height_m': 0.02, 'step_strike': 3},
+                                       'biped_sim': {'pad.k_v': 3e4}},
+                                      'spaced', 'paper_literal', 11)
+    assert sc.name == 'spaced' and mode == 'impedance'
+    assert nodes['biped_impedance_controller'] == {'modulation': 'paper_literal'}
+    assert nodes['biped_sim']['sensor.seed'] == 11 and nodes['biped_sim']['pad.k_v'] == 3e4
+    assert nodes['biped_sim']['ground_step_height'] == [0.02]
+    assert 0.29 < nodes['biped_sim']['ground_step_x'][0] < 0.31   # between footfalls 2 and 3
+    assert 'footing' not in nodes

@@ -55,7 +55,10 @@ between soles: ``step``). ``controller``: a key of :data:`CONTROLLERS` (the thre
              torque limit)
 
 A bad parameter raises :class:`biped_common.params.ParameterError` (one line naming it); an
-unknown scenario or controller ValueError. No rclpy import.
+unknown scenario or controller ValueError. The ros backend runs the same cell from
+:func:`cell_parameters` (scenario, mode, per-node parameters for ``biped-walk --set``) and turns
+its ``biped-analyze --json`` into the same keys with :func:`metrics_from_analysis`. No rclpy
+import.
 """
 
 from __future__ import annotations
@@ -291,21 +294,46 @@ def cell_overrides(overrides: dict | None, scenario: Any, seed: int) -> dict[str
     return nodes
 
 
-def run_footing_cell(overrides: dict, scenario: str, controller: str, duration: float,
-                     seed: int) -> dict[str, Any]:
-    """One map cell on the pure closed loop: its footing metrics (module docstring)."""
-    from biped_bringup.core_loop import run_core_loop
+def cell_parameters(overrides: dict | None, scenario: str, controller: str,
+                    seed: int) -> tuple[Any, str, dict[str, dict]]:
+    """``(scenario, mode, per-node overrides)`` of a cell: what both backends run.
+
+    The core backend passes them to :func:`~biped_bringup.core_loop.run_core_loop`; the ros
+    backend gives the same per-node parameters to ``biped-walk`` (``--set NODE:NAME:=VALUE``),
+    so a cell means the same run on both.
+    """
     from biped_bringup.scenarios import get_scenario
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller '{controller}' (expected one of "
                          f"{', '.join(CONTROLLERS)})")
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f'duration {duration!r} s must be positive and finite')
     sc = get_scenario(scenario)
     mode, variant = CONTROLLERS[controller]
     nodes = cell_overrides(overrides, sc, seed)
     ctl = nodes.setdefault('biped_impedance_controller', {})
     for key, value in variant.items():
         ctl.setdefault(key, value)
+    return sc, mode, nodes
+
+
+def metrics_from_analysis(analysis: dict[str, Any]) -> dict[str, Any]:
+    """The :data:`METRIC_KEYS` of a ``biped-analyze --json`` result (the ros backend's cell):
+    the same definitions, from the bag (``controller_strikes`` is None: the controller's own
+    strike list is not recorded)."""
+    out = {'fallen': analysis['fallen'], 'fall_time_s': analysis['fall_time_s']}
+    out.update(summary(analysis['strikes']))
+    out['recontacts'] = len(analysis.get('recontacts') or [])
+    out['strikes'] = analysis['strikes']
+    out['controller_strikes'] = None
+    out['torque_at_limit_fraction'] = analysis.get('torque_at_limit_fraction')
+    return {k: out[k] for k in METRIC_KEYS}
+
+
+def run_footing_cell(overrides: dict, scenario: str, controller: str, duration: float,
+                     seed: int) -> dict[str, Any]:
+    """One map cell on the pure closed loop: its footing metrics (module docstring)."""
+    from biped_bringup.core_loop import run_core_loop
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f'duration {duration!r} s must be positive and finite')
+    sc, mode, nodes = cell_parameters(overrides, scenario, controller, seed)
     log, ctrl = run_core_loop(sc, mode, duration, overrides=nodes)
     return footing_metrics(log, ctrl)
