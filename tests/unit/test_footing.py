@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from biped_bringup.analyze import analyze_bag
+from biped_analysis.analyze import analyze_bag
 from biped_bringup.core_loop import run_core_loop
 from biped_bringup.footing import (METRIC_KEYS, cell_parameters, footing_metrics,
                                    metrics_from_analysis, run_footing_cell, summary)
