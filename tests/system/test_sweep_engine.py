@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 from biped_bag.bagio import read_messages
-from biped_bringup.sweep_cell import run_core
+from biped_bringup.sweep_cell import core_commands, run_core
 from biped_bringup.sweep_store import ResultStore, comparable
 from biped_common import topics
 from biped_common.conversions import joint_state_arrays, stamp_to_ns
@@ -57,22 +57,21 @@ def test_core_and_ros_backends_give_the_same_commands_on_every_tick(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     row, = _rows(out)
     assert row['backend'] == 'ros' and row['error'] == ''
-    core = run_core(row['overrides'], row['scenario'], row['duration_s'], row['seed'],
-                    record_tau=True)
+    t, taus = core_commands(row['overrides'], row['scenario'], row['duration_s'], row['seed'])
+    core = run_core(row['overrides'], row['scenario'], row['duration_s'], row['seed'])
     bag = out / 'cells' / row['cell'] / 'bag'
     recorded = {}
     for _topic, _t, msg in read_messages(bag, [topics.JOINT_COMMANDS]):
         recorded[stamp_to_ns(msg.header.stamp)] = joint_state_arrays(msg, JOINT_NAMES)[2]
-    stamps = np.round(core['t'] * 1e9).astype(np.int64)
+    stamps = np.round(t * 1e9).astype(np.int64)
     assert len(recorded) >= len(stamps) > 1000
-    worst = max(float(np.max(np.abs(recorded[int(s)] - tau)))
-                for s, tau in zip(stamps, core['tau']))
+    worst = max(float(np.max(np.abs(recorded[int(s)] - tau))) for s, tau in zip(stamps, taus))
     assert worst <= 1e-9, worst
     ros = row['metrics']
-    assert core['steps'] == ros['steps'] >= 1 and core['fallen'] == ros['fallen']
-    assert [s['liftoffs'] for s in core['strikes']] == [s['liftoffs'] for s in ros['strikes']]
-    assert [s['peak_force_n'] for s in core['strikes']] == \
-        [s['peak_force_n'] for s in ros['strikes']]
+    assert ros['steps'] >= 1
+    for key in ('fallen', 'fall_time_s', 'steps', 'bounces', 'liftoffs', 'max_peak_force_n',
+                'max_impact_peak_force_n', 'accept_80_s', 'strikes'):
+        assert core[key] == ros[key], key
 
 
 # --------------------------------------------------------------------------- resume

@@ -58,6 +58,12 @@ def test_spec_file_keys_are_checked(tmp_path):
 
 
 def test_axes_map_to_node_parameters_in_ros_names():
+    assert cell_overrides({'controller': 'paper_literal'}, AxisContext(step_x=0.18)) == {
+        'biped_impedance_controller': {'mode': 'impedance', 'modulation': 'paper_literal'}}
+    assert cell_overrides({'ct_swing_wn': 25.0, 'step_height_m': 0.02, 'step_strike': 3},
+                          AxisContext(step_x=0.18)) == {
+        'biped_impedance_controller': {'ct_swing_natural_frequency': [25.0, 25.0, 400.0]},
+        'footing': {'step_height_m': 0.02, 'step_strike': 3}}
     over = cell_overrides({'controller': 'computed_torque', 'ground_offset_m': -0.01,
                            'pad_k_v': 3e4, 'modulation_damping_ratio': 20.0,
                            'touchdown_speed_m_s': 0.3}, AxisContext(step_x=0.18))
@@ -131,11 +137,11 @@ def test_a_failing_cell_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_pat
 
     from biped_bringup import sweep, sweep_cell
 
-    def fake_core(overrides, scenario, duration, seed, record_tau=False):
+    def fake_core(overrides, scenario, duration, seed):
         if overrides['biped_sim']['pad.k_v'] == 30000.0:
             raise FloatingPointError('simulation diverged at t = 0.5 s')
-        return {'steps': 2, 'fallen': False, 'strikes': [
-            {'liftoffs': 0, 'peak_force_n': 150.0, 'impact_peak_force_n': 40.0}] * 2}
+        return {'steps': 2, 'fallen': False, 'liftoffs': 0, 'max_peak_force_n': 150.0,
+                'strikes': [{'liftoffs': 0, 'peak_force_n': 150.0}] * 2}
     monkeypatch.setattr(sweep_cell, 'run_core', fake_core)
     spec = Spec(build_axes({'pad_k_v': [20000.0, 30000.0, 40000.0]}), duration=1.0)
     cells = grid(spec, 0.18, sweep_cell.code_version())

@@ -52,19 +52,20 @@ from biped_bringup.sweep_axes import AXES, LEGACY_AXES
 from biped_bringup.sweep_spec import (
     BACKENDS, CellSpec, Spec, SpecError, build_axes, grid, load_spec_file,
 )
+from biped_bringup.footing import CONTROLLERS
 from biped_bringup.sweep_store import ResultStore
-from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams
 
 #: summary columns after the cell name and the axes
 METRIC_COLUMNS = ('success', 'fallen', 'steps', 'liftoffs', 'max_liftoffs', 'peak_force_n',
                   'impact_peak_force_n', 'clipped_fraction', 'recorder_missed', 'wall_s', 'rtf',
-                  'fall_time_s', 'backend')
+                  'fall_time_s', 'bounces', 'accept_80_s', 'backend')
 #: the summary columns of a sweep over the four option axes (earlier sweeps' columns first)
 COLUMNS = ('cell', *LEGACY_AXES, *METRIC_COLUMNS, 'error')
 #: metrics a map can show
-MAP_METRICS = ('success', 'fallen', 'steps', 'liftoffs', 'max_liftoffs', 'peak_force_n',
-               'impact_peak_force_n', 'clipped_fraction', 'fall_time_s')
+MAP_METRICS = ('success', 'fallen', 'steps', 'liftoffs', 'bounces', 'max_liftoffs',
+               'peak_force_n', 'impact_peak_force_n', 'accept_80_s', 'clipped_fraction',
+               'fall_time_s')
 #: the legacy options' defaults (the axes of a sweep without --spec)
 OPTION_DEFAULTS = {'controller': ['impedance', 'computed_torque'], 'ground_offset_m': [0.0],
                    'pad_k_v': [20000.0], 'pad_alpha': [0.5]}
@@ -82,30 +83,28 @@ def default_step_x(scenario: str) -> float:
 
 def summarize_row(row: dict[str, Any], axes: Sequence[str]) -> dict[str, Any]:
     """One summary row (``cell``, the axes, :data:`METRIC_COLUMNS`, ``error``) from a result
-    store row; the metrics are ``biped-analyze``'s."""
+    store row; the metrics are :data:`biped_bringup.footing.METRIC_KEYS` (strikes before any
+    fall only)."""
     out: dict[str, Any] = {'cell': row['cell'], **{a: row['axes'].get(a) for a in axes},
                            'key': row['key'], 'backend': row.get('backend')}
     metrics = row.get('metrics')
     if not metrics:
-        out.update(success=False, fallen=None, steps=0, liftoffs=None, max_liftoffs=None,
-                   peak_force_n=None, impact_peak_force_n=None, clipped_fraction=None,
-                   recorder_missed=None, wall_s=None, rtf=None, fall_time_s=None,
-                   error=row.get('error') or 'no metrics')
+        out.update({k: None for k in METRIC_COLUMNS if k != 'backend'})
+        out.update(success=False, steps=0, error=row.get('error') or 'no metrics')
         return out
-    strikes = metrics.get('strikes', [])
+    strikes = metrics.get('strikes') or []
     lift = [int(s.get('liftoffs', 0)) for s in strikes]
-    peaks = [float(s['peak_force_n']) for s in strikes if s.get('peak_force_n') is not None]
-    impacts = [float(s['impact_peak_force_n']) for s in strikes
-               if s.get('impact_peak_force_n') is not None]
     fallen = bool(metrics.get('fallen', False))
+    peak, impact = metrics.get('max_peak_force_n'), metrics.get('max_impact_peak_force_n')
     out.update(success=not fallen and len(strikes) > 0, fallen=fallen,
-               steps=int(metrics.get('steps', 0)), liftoffs=sum(lift),
+               steps=int(metrics.get('steps', 0)), liftoffs=metrics.get('liftoffs', sum(lift)),
                max_liftoffs=max(lift) if lift else 0,
-               peak_force_n=round(max(peaks), 2) if peaks else None,
-               impact_peak_force_n=round(max(impacts), 2) if impacts else None,
+               peak_force_n=None if peak is None else round(float(peak), 2),
+               impact_peak_force_n=None if impact is None else round(float(impact), 2),
                clipped_fraction=metrics.get('torque_at_limit_fraction'),
                recorder_missed=metrics.get('recorder_missed'), wall_s=metrics.get('wall_s'),
                rtf=metrics.get('real_time_factor'), fall_time_s=metrics.get('fall_time_s'),
+               bounces=metrics.get('bounces'), accept_80_s=metrics.get('accept_80_s'),
                error=row.get('error') or '')
     return out
 
@@ -121,12 +120,29 @@ def check_sets(cells: Sequence[CellSpec], spec: Spec) -> None:
                           'duration_s': spec.duration, 'extra_sets': spec.extra_sets},
                          Path('bag'))
         sets = [argv[i + 1] for i, a in enumerate(argv) if a == '--set']
-        params = scenario_params(get_scenario(spec.scenario), cell.values['controller'],
-                                 spec.duration, 'lockstep')
+        mode = argv[argv.index('--controller') + 1]
+        params = scenario_params(get_scenario(spec.scenario), mode, spec.duration, 'lockstep')
         try:
             apply_sets(params, sets)
         except WalkError as err:
             raise ValueError(str(err)) from None
+
+
+def check_cells(cells: Sequence[CellSpec], spec: Spec) -> None:
+    """ValueError (one line) naming a parameter of some cell that the nodes and the pure loop
+    would reject (a value out of a parameter's range, a step in a scenario without gaps),
+    checked on every cell with the nodes' own parameter rules before any cell starts."""
+    from biped_bringup.core_loop import core_setup
+    from biped_bringup.sweep_cell import resolve
+    from biped_common.params import ParameterError
+    scenario = get_scenario(spec.scenario)
+    for cell in cells:
+        try:
+            mode, nodes = resolve(cell.overrides, spec.scenario, 0)
+            core_setup(scenario, mode, nodes)
+        except (ParameterError, ValueError) as exc:
+            text = str(exc).removeprefix('error: ')
+            raise ValueError(f'cell {cell.name}: {text}') from None
 
 
 def check_out(out: Path, cells: Sequence[CellSpec], resume: bool) -> None:
@@ -340,8 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
                         f'backend, seed, step_x (docs/sweeps.md). Axes: {", ".join(AXES)}')
     p.add_argument('--scenario', choices=sorted(SCENARIOS),
                    help='gait of every cell (default uneven: its feet leave a gap for a step)')
-    p.add_argument('--controllers', nargs='+', choices=MODES,
-                   help='controller axis (default impedance computed_torque)')
+    p.add_argument('--controllers', nargs='+', choices=tuple(CONTROLLERS),
+                   help='controller axis (default impedance computed_torque; paper_literal: '
+                        'impedance with only the damping ratio modulated)')
     p.add_argument('--ground-offsets', nargs='+', type=finite_float, metavar='M',
                    help='height of the ground step under the second gait [m] (default 0)')
     p.add_argument('--step-x', type=finite_float,
@@ -461,6 +478,7 @@ def main(argv: list[str] | None = None) -> int:
         from biped_bringup.sweep_cell import code_version
         step_x = default_step_x(spec.scenario) if spec.step_x is None else float(spec.step_x)
         cells = grid(spec, step_x, code_version())
+        check_cells(cells, spec)
         if spec.backend == 'ros':
             check_sets(cells, spec)
         check_out(out, cells, args.resume)

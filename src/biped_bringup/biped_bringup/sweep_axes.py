@@ -13,7 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
-from biped_impedance_controller.controller import MODES
+from biped_bringup.footing import CONTROLLERS
+from biped_impedance_controller.controller import ControllerParams
 
 #: node name -> ``biped-walk --set`` prefix (biped_bringup.walk.LOOP_NODES inverted)
 NODE_PREFIX = {'biped_sim': 'sim', 'biped_impedance_controller': 'controller',
@@ -33,9 +34,10 @@ class AxisContext:
 class Axis:
     """One sweep axis.
 
-    ``kind`` is ``float`` or ``str``; ``low`` / ``high`` bound a float axis (inclusive,
-    ``low_open``: the low bound excluded); ``choices`` are a string axis' values; ``label`` gives
-    the part of a cell's directory name; ``overrides`` maps a value to node parameters.
+    ``kind`` is ``float``, ``int`` or ``str``; ``low`` / ``high`` bound a number axis
+    (inclusive, ``low_open``: the low bound excluded); ``choices`` are a string axis' values;
+    ``label`` gives the part of a cell's directory name; ``overrides`` maps a value to node
+    parameters (the pseudo-node ``footing``: :func:`biped_bringup.footing.cell_overrides`).
     """
 
     name: str
@@ -58,6 +60,10 @@ class Axis:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f'axis {self.name}: {value!r} is not a number')
         v = float(value)
+        if self.kind is int:
+            if not (math.isfinite(v) and v == int(v)):
+                raise ValueError(f'axis {self.name}: {value!r} is not a whole number')
+            v = int(v)
         if not math.isfinite(v):
             raise ValueError(f'axis {self.name}: {value!r} is not a finite number')
         if self.low is not None and (v < self.low or (self.low_open and v == self.low)):
@@ -82,12 +88,27 @@ def _g(prefix: str) -> Callable[[Any], str]:
     return lambda v: f'{prefix}{v:g}'
 
 
+def _controller(value: str, _ctx: AxisContext) -> Overrides:
+    # a variant of biped_bringup.footing.CONTROLLERS: the mode and its controller parameters
+    mode, params = CONTROLLERS[value]
+    return {_CTL: {'mode': mode, **params}}
+
+
+def _hip_knee(name: str) -> Callable[[Any, AxisContext], Overrides]:
+    """Hip and knee natural frequency of a gain triple (hip, knee, ankle); ankle as default."""
+    def apply(value: float, _ctx: AxisContext) -> Overrides:
+        ankle = float(getattr(ControllerParams(), name)[2])
+        return {_CTL: {name: [float(value), float(value), ankle]}}
+    return apply
+
+
 _SIM, _CTL = 'biped_sim', 'biped_impedance_controller'
 
 #: every axis a sweep knows, by name (the spec file's keys)
 AXES: dict[str, Axis] = {a.name: a for a in (
-    Axis('controller', 'control mode of the controller node', str,
-         _param(_CTL, 'mode'), str, choices=tuple(MODES)),
+    Axis('controller', 'controller variant (biped_bringup.footing.CONTROLLERS): its mode and '
+         'parameters, e.g. paper_literal = impedance with modulation paper_literal', str,
+         _controller, str, choices=tuple(CONTROLLERS)),
     Axis('ground_offset_m', 'height of one ground step under the second gait (at the sweep\'s '
          'step x) [m]; replaces the scenario\'s ground', float, _ground_step,
          lambda v: f'off{v:+.3f}', low=-0.1, high=0.1),
@@ -104,6 +125,24 @@ AXES: dict[str, Axis] = {a.name: a for a in (
          low_open=True),
     Axis('touchdown_speed_m_s', 'planned touchdown speed of the swing foot [m/s]', float,
          _param(_CTL, 'gait.touchdown_speed_m_s'), _g('vtd'), low=0.0, low_open=True),
+    Axis('step_height_m', 'unexpected ground step [m] in the gap before footfall step_strike '
+         '(default 2); the scenario needs gaps between soles (spaced, uneven)', float,
+         _param('footing', 'step_height_m'), lambda v: f'step{v:+.3f}', low=-0.1, high=0.1),
+    Axis('step_strike', 'footfall whose gap gets the step of step_height_m', int,
+         _param('footing', 'step_strike'), _g('strike'), low=1, high=20),
+    Axis('sensor_noise_n', 'foot force sensor noise sigma [N] (what detector and controller '
+         'read, never the physics)', float, _param(_SIM, 'sensor.noise_n'), _g('noise'),
+         low=0.0, high=1.0e4),
+    Axis('sensor_delay_ms', 'foot force sensor delay [ms] (whole control periods)', float,
+         _param(_SIM, 'sensor.delay_ms'), _g('delay'), low=0.0, high=1000.0),
+    Axis('base_mass_error_pct', "controller model's base mass off by this much [%]", float,
+         _param(_CTL, 'model_base_mass_error_pct'), _g('mass'), low=-90.0, high=1000.0),
+    Axis('ct_stance_wn', 'computed torque: stance hip and knee natural frequency [rad/s] '
+         '(ct_natural_frequency; ankle as default)', float, _hip_knee('ct_natural_frequency'),
+         _g('ctst'), low=0.0, low_open=True),
+    Axis('ct_swing_wn', 'computed torque: swing hip and knee natural frequency [rad/s] '
+         '(ct_swing_natural_frequency; ankle as default)', float,
+         _hip_knee('ct_swing_natural_frequency'), _g('ctsw'), low=0.0, low_open=True),
 )}
 
 #: the axes of the options --controllers, --ground-offsets, --pad-k-v, --pad-alpha, in the
@@ -153,7 +192,8 @@ def check_axes(axes: Mapping[str, Sequence[Any]]) -> dict[str, list[Any]]:
 
 
 def overrides_as_sets(overrides: Overrides) -> list[str]:
-    """``biped-walk --set`` items of node-parameter overrides."""
+    """``biped-walk --set`` items of node-parameter overrides (real nodes only: resolve the
+    ``footing`` pseudo-node first, :func:`biped_bringup.footing.cell_parameters`)."""
     sets = []
     for node, params in overrides.items():
         for name, value in params.items():

@@ -1,9 +1,10 @@
 """One cell of a ``biped-sweep``: the task a Dask worker runs, with either backend.
 
 ``core``: the pure closed loop (simulator, detector, controller called in order, no ROS), with
-the cell's node-parameter overrides applied to the pure parameter sets, and the metrics of
-``biped-analyze`` computed from its arrays. ``ros``: the full ``biped-walk`` (three node
-processes over DDS, recorded), metrics from its ``--json``. Both take the same overrides
+the cell's node-parameter overrides, and its footing metrics with ``biped-analyze``'s
+definitions (:func:`biped_bringup.footing.run_footing_cell`). ``ros``: the
+full ``biped-walk`` (three node processes over DDS, recorded), the same metrics from its
+``--json`` (:func:`biped_bringup.footing.metrics_from_analysis`). Both take the same overrides
 (:mod:`biped_bringup.sweep_axes`), so a map made with the core backend stands for the ROS
 system (tests/system/test_sweep_engine.py compares their commands tick by tick).
 
@@ -14,7 +15,6 @@ rclpy import.
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import hashlib
 import json
 import os
@@ -63,120 +63,42 @@ def cell_seed(sweep_seed: int, key: str) -> int:
 
 
 # --------------------------------------------------------------------------- core backend
-def _core_params(overrides: dict[str, dict[str, Any]], scenario_name: str):
-    """The pure parameter sets of a cell: the scenario's, with the node-parameter overrides
-    (ROS names) laid on top. ValueError naming a parameter the pure loop does not have."""
-    from biped_bringup.scenarios import get_scenario
-    from biped_gait_phase.detector import DetectorParams
-    from biped_impedance_controller.controller import ControllerParams
-    from biped_sim.contact import PadParams
-    from biped_sim.ground import GroundProfile
-    from biped_sim.simulator import SimParams
-
-    scenario = get_scenario(scenario_name)
-    sim_kw: dict[str, Any] = {}
-    pad_kw: dict[str, Any] = {}
-    ground = {'ground_step_x': [x for x, _ in scenario.ground.steps],
-              'ground_step_height': [h for _, h in scenario.ground.steps]}
-    fields = {f.name for f in dataclasses.fields(SimParams)}
-    pad_fields = {f.name for f in dataclasses.fields(PadParams)}
-    for name, value in overrides.get('biped_sim', {}).items():
-        if name in ground:
-            ground[name] = list(value)
-        elif name.startswith('pad.') and name[4:] in pad_fields:
-            pad_kw[name[4:]] = value
-        elif name in fields:
-            sim_kw[name] = value
-        else:
-            raise ValueError(f'core backend: biped_sim parameter {name!r} has no pure-loop '
-                             'counterpart')
-    ctl_kw: dict[str, Any] = {}
-    gait_kw: dict[str, Any] = {}
-    ctl_fields = {f.name for f in dataclasses.fields(ControllerParams)}
-    gait_fields = set(scenario.gait.__dataclass_fields__)
-    for name, value in overrides.get('biped_impedance_controller', {}).items():
-        if name.startswith('gait.') and name[5:] in gait_fields:
-            gait_kw[name[5:]] = value
-        elif name in ctl_fields:
-            ctl_kw[name] = value
-        else:
-            raise ValueError(f'core backend: biped_impedance_controller parameter {name!r} '
-                             'has no pure-loop counterpart')
-    det_fields = {f.name for f in dataclasses.fields(DetectorParams)}
-    det_kw = {}
-    for name, value in overrides.get('biped_gait_phase', {}).items():
-        if name not in det_fields:
-            raise ValueError(f'core backend: biped_gait_phase parameter {name!r} has no '
-                             'pure-loop counterpart')
-        det_kw[name] = value
-    return (SimParams(**sim_kw), PadParams(**pad_kw),
-            GroundProfile.from_lists(ground['ground_step_x'], ground['ground_step_height']),
-            ControllerParams(**ctl_kw), dataclasses.replace(scenario.gait, **gait_kw),
-            DetectorParams(**det_kw))
+def resolve(overrides: dict[str, dict[str, Any]], scenario: str, seed: int
+            ) -> tuple[str, dict[str, dict[str, Any]]]:
+    """``(mode, per-node parameters)`` of a cell: the overrides' controller mode taken out,
+    the ``footing`` pseudo-node turned into the ground it means and ``seed`` into
+    ``sensor.seed`` (:func:`biped_bringup.footing.cell_parameters`): what both backends run."""
+    from biped_bringup.footing import cell_parameters
+    nodes = {node: dict(params) for node, params in overrides.items()}
+    mode = nodes.get('biped_impedance_controller', {}).pop('mode', 'impedance')
+    _scenario, mode, nodes = cell_parameters(nodes, scenario, mode, int(seed))
+    return mode, nodes
 
 
 def run_core(overrides: dict[str, dict[str, Any]], scenario: str, duration: float,
-             seed: int, record_tau: bool = False) -> dict[str, Any]:
-    """One cell on the pure closed loop: ``biped-analyze``'s metrics (``steps``, ``fallen``,
-    ``fall_time_s``, ``torque_at_limit_fraction``, ``strikes``, ...) plus ``wall_s`` and
-    ``real_time_factor``; with ``record_tau`` also ``tau`` (n, 6) [N m] and ``t`` (n,) [s].
-
-    The same order as the lockstep nodes: state k -> phase k -> command k -> step. ``seed``
-    seeds the cell's random inputs (none yet: the default sensors are noise-free).
-    """
-    from biped_analysis import analyze
-    from biped_gait_phase.detector import GaitPhaseDetector
-    from biped_impedance_controller.controller import ControllerInput, WalkingController
-    from biped_model.dynamics import BipedModel
-    from biped_sim.simulator import Simulator
-
-    del seed   # no random input on this path yet
+             seed: int) -> dict[str, Any]:
+    """One cell on the pure closed loop (:func:`biped_bringup.footing.run_footing_cell`): its
+    footing metrics (``biped-analyze``'s definitions) plus ``wall_s`` and
+    ``real_time_factor``. ``seed`` seeds the sensor noise."""
+    from biped_bringup.footing import run_footing_cell
+    nodes = {node: dict(params) for node, params in overrides.items()}
+    mode = nodes.get('biped_impedance_controller', {}).pop('mode', 'impedance')
     t0 = time.perf_counter()
-    sim_p, pad, ground, ctl_p, gait, det_p = _core_params(overrides, scenario)
-    sim = Simulator(model=BipedModel(), pad=pad, ground=ground, params=sim_p)
-    detector = GaitPhaseDetector(det_p)
-    controller = WalkingController(ctl_p, gait, BipedModel())
-    n = int(round(duration / sim.params.control_period))
-    t = np.empty(n)
-    comp = np.empty((n, 4))
-    force = np.empty((n, 4))
-    pose = np.empty((n, 3))
-    peak = np.empty(n)
-    taus = np.empty((n, 6)) if record_tau else None
-    phases: list[tuple[str, str]] = []
-    strikes: list[tuple[str, float, float]] = []
-    for k in range(n):
-        reading = sim.contact_reading()
-        out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
-        strikes.extend((e.leg, e.t_strike, e.load_n) for e in out.heel_strikes)
-        phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
-        q = sim.q
-        tau = controller.update(ControllerInput(sim.t, q, sim.v, reading.wrench, phase))
-        t[k] = sim.t
-        comp[k] = reading.compression
-        force[k] = reading.vertical_force
-        pose[k] = q[:3]
-        peak[k] = float(np.abs(tau).max())
-        phases.append((phase['left'], phase['right']))
-        if taus is not None:
-            taus[k] = tau
-        sim.advance(tau)
+    metrics = run_footing_cell(nodes, scenario, mode, float(duration), int(seed))
     wall = time.perf_counter() - t0
-    series = {'contacts_t': t, 'compression': comp, 'force': force, 'odom_t': t,
-              'pose': pose, 'phase_t': t, 'phase': phases, 'strikes': strikes,
-              'command_t': t, 'command_peak': peak}
-    info = {'scenario': scenario, 'controller': ctl_p.mode, 'parameters': {
-        'biped_sim': {'ros__parameters': {
-            'ground_step_x': [x for x, _ in ground.steps],
-            'ground_step_height': [h for _, h in ground.steps]}},
-        'biped_impedance_controller': {'ros__parameters': {
-            'torque_limit': ctl_p.torque_limit,
-            'gait': dataclasses.asdict(gait)}}}}
-    metrics = analyze.analyze_series(series, info)
     metrics.update(wall_s=round(wall, 2), real_time_factor=round(duration / wall, 3))
-    if taus is not None:
-        metrics['t'], metrics['tau'] = t, taus
     return metrics
+
+
+def core_commands(overrides: dict[str, dict[str, Any]], scenario: str, duration: float,
+                  seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The core backend's run of a cell as ``(t (n,) [s], tau (n, 6) [N m])``: the commands
+    the ros backend's bag must hold (the equivalence test)."""
+    from biped_bringup.core_loop import run_core_loop
+    from biped_bringup.scenarios import get_scenario
+    mode, nodes = resolve(overrides, scenario, seed)
+    log, _ = run_core_loop(get_scenario(scenario), mode, float(duration), overrides=nodes)
+    return np.asarray(log.t), np.asarray(log.tau)
 
 
 # --------------------------------------------------------------------------- ros backend
@@ -195,8 +117,7 @@ def _die_with_parent() -> None:
 def walk_argv(spec: dict[str, Any], bag: Path) -> list[str]:
     """``biped-walk`` command line of one ros cell (``spec``: see :func:`run_cell`)."""
     from biped_bringup.sweep_axes import overrides_as_sets
-    overrides = {node: dict(p) for node, p in spec['overrides'].items()}
-    controller = overrides.get('biped_impedance_controller', {}).pop('mode', 'impedance')
+    controller, nodes = resolve(spec['overrides'], spec['scenario'], spec.get('seed', 0))
     exe = Path(sys.executable).parent / 'biped-walk'
     argv = [str(exe), '--scenario', spec['scenario'], '--controller', controller,
             '--duration', repr(float(spec['duration_s'])), '--bag', str(bag), '--json',
@@ -206,7 +127,7 @@ def walk_argv(spec: dict[str, Any], bag: Path) -> list[str]:
         argv += ['--cpus', str(cpu)]
     elif not spec.get('alone', False):
         argv += ['--placement', 'none']
-    for s in [*overrides_as_sets(overrides), *spec.get('extra_sets', ())]:
+    for s in [*overrides_as_sets(nodes), *spec.get('extra_sets', ())]:
         argv += ['--set', s]
     return argv
 
@@ -234,10 +155,14 @@ def run_ros(spec: dict[str, Any]) -> dict[str, Any]:
         tail = log.read_text(errors='replace').strip().splitlines()[-1:]
         raise RuntimeError(f'biped-walk exit {proc.returncode}: {" ".join(tail)}')
     try:
-        metrics = json.loads(proc.stdout)
+        analysis = json.loads(proc.stdout)
     except ValueError:
         raise RuntimeError('biped-walk printed no JSON metrics') from None
-    (cell_dir / 'metrics.json').write_text(json.dumps(metrics, indent=1) + '\n')
+    (cell_dir / 'metrics.json').write_text(json.dumps(analysis, indent=1) + '\n')
+    from biped_bringup.footing import metrics_from_analysis
+    metrics = metrics_from_analysis(analysis)
+    metrics.update({k: analysis.get(k) for k in ('recorder_missed', 'wall_s',
+                                                 'real_time_factor', 'bag')})
     return metrics
 
 

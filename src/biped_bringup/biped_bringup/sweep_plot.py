@@ -16,6 +16,8 @@ METRIC_STYLE: dict[str, tuple[str, str, tuple[float, float] | None]] = {
     'fallen': ('fallen (1 = fell)', 'RdYlGn_r', (0.0, 1.0)),
     'steps': ('steps (strikes before any fall)', 'viridis', None),
     'liftoffs': ('liftoffs in weight acceptance (all strikes)', 'Reds', None),
+    'bounces': ('strikes that bounced (a liftoff in weight acceptance)', 'Reds', None),
+    'accept_80_s': ('time to accept 80 % of the weight [s]', 'viridis', None),
     'max_liftoffs': ('most liftoffs of one strike', 'Reds', None),
     'peak_force_n': ('peak pad load in weight acceptance [N]', 'magma_r', None),
     'impact_peak_force_n': ('peak pad load in the first 30 ms [N]', 'magma_r', None),
