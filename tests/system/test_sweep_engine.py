@@ -47,16 +47,21 @@ def _free_port() -> int:
 
 # --------------------------------------------------------------------------- equivalence
 def test_core_and_ros_backends_give_the_same_commands_on_every_tick(tmp_path):
-    """One cell (uneven ground with a 1 cm step down under the second gait, impedance) with
-    the ros backend: its bag's /joint_commands against the core backend's torques, stamp by
-    stamp, to 1e-9 N m; and the same biped-analyze metrics."""
+    """One cell (a 1 cm step down before the second footfall, foot force sensor noise seeded
+    from the cell) with the ros backend: its bag's /joint_commands against the core backend's
+    torques, stamp by stamp, to 1e-9 N m; and the same footing metrics."""
+    spec = tmp_path / 'spec.yaml'
+    spec.write_text(yaml.safe_dump({'scenario': 'spaced', 'duration': 1.5, 'seed': 3, 'axes': {
+        'controller': ['impedance'], 'step_height_m': [-0.01], 'sensor_noise_n': [2.0]}}))
     out = tmp_path / 'ros'
-    res = _sweep(['--backend', 'ros', '--controllers', 'impedance', '--ground-offsets',
-                  '-0.01', '--duration', '1.5', '--workers', '1', '--quiet', '--out',
-                  str(out), *patient_sets()])
+    res = _sweep(['--spec', str(spec), '--backend', 'ros', '--workers', '1', '--quiet',
+                  '--out', str(out), *patient_sets()])
     assert res.returncode == 0, res.stderr[-2000:]
     row, = _rows(out)
     assert row['backend'] == 'ros' and row['error'] == ''
+    run = yaml.safe_load((out / 'cells' / row['cell'] / 'bag' / 'run.yaml').read_text())
+    sim = run['parameters']['biped_sim']['ros__parameters']
+    assert sim['sensor']['seed'] == row['seed'] and sim['sensor']['noise_n'] == 2.0
     t, taus = core_commands(row['overrides'], row['scenario'], row['duration_s'], row['seed'])
     core = run_core(row['overrides'], row['scenario'], row['duration_s'], row['seed'])
     bag = out / 'cells' / row['cell'] / 'bag'
