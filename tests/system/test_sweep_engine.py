@@ -80,10 +80,11 @@ def test_core_and_ros_backends_give_the_same_commands_on_every_tick(tmp_path):
 
 
 # --------------------------------------------------------------------------- resume
-def _spec(tmp_path: Path, values: list[float], duration: float = 1.0) -> Path:
+def _spec(tmp_path: Path, values: list[float], duration: float = 1.0,
+          noise_n: float = 0.0) -> Path:
     path = tmp_path / 'spec.yaml'
     path.write_text(yaml.safe_dump({'scenario': 'flat', 'duration': duration, 'backend': 'core',
-                                    'axes': {'pad_k_v': values}}))
+                                    'axes': {'pad_k_v': values, 'sensor_noise_n': [noise_n]}}))
     return path
 
 
@@ -204,7 +205,8 @@ def cluster(tmp_path):
 
 
 def test_a_scheduler_and_two_workers_give_the_local_clusters_results(tmp_path, cluster):
-    spec = _spec(tmp_path, [15000.0, 20000.0, 30000.0, 40000.0], duration=1.5)
+    # sensor noise seeded per cell: the same numbers on any worker
+    spec = _spec(tmp_path, [15000.0, 20000.0, 30000.0, 40000.0], duration=1.5, noise_n=2.0)
     local = tmp_path / 'local'
     res = _sweep(['--spec', str(spec), '--workers', '2', '--quiet', '--out', str(local)])
     assert res.returncode == 0, res.stderr[-2000:]

@@ -157,3 +157,18 @@ def test_a_failing_cell_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_pat
     assert bad['metrics'] is None
     assert [c['success'] for c in summary['cells']] == [True, False, True]
     assert 'simulation diverged' in (tmp_path / 'summary.md').read_text()
+
+
+def test_progress_is_one_line_with_done_failed_elapsed_and_time_left(monkeypatch, capsys):
+    from biped_bringup import sweep
+    clock = iter([100.0, 110.0, 116.0])
+    monkeypatch.setattr(sweep.time, 'monotonic', lambda: next(clock))
+    prog = sweep.Progress(total=5, skipped=1, quiet=False)     # t0 = 100
+    prog.submitted = 104.0
+    prog.cell_done({'cell': 'a', 'error': ''})                 # at 110: 1 of 4 in 6 s
+    prog.cell_done({'cell': 'b', 'error': 'RuntimeError: x'})  # at 116: 2 of 4 in 12 s
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == [
+        'biped-sweep: cells 2/5 done (1 from the store), 0 failed, elapsed 10 s, left ~18 s [a]',
+        'biped-sweep: cell b failed: RuntimeError: x',
+        'biped-sweep: cells 3/5 done (1 from the store), 1 failed, elapsed 16 s, left ~12 s [b]']
