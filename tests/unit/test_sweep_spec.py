@@ -172,3 +172,15 @@ def test_progress_is_one_line_with_done_failed_elapsed_and_time_left(monkeypatch
         'biped-sweep: cells 2/5 done (1 from the store), 0 failed, elapsed 10 s, left ~18 s [a]',
         'biped-sweep: cell b failed: RuntimeError: x',
         'biped-sweep: cells 3/5 done (1 from the store), 1 failed, elapsed 16 s, left ~12 s [b]']
+
+
+def test_a_worker_with_other_code_fails_the_cell_naming_both_versions(tmp_path):
+    from biped_bringup.sweep_cell import code_version, run_cell
+    spec = {'key': 'k', 'cell': 'c', 'axes': {'pad_k_v': 2e4}, 'scenario': 'flat',
+            'overrides': {'biped_sim': {'pad.k_v': 2e4}}, 'duration_s': 1.0,
+            'backend': 'core', 'seed': 1, 'code_version': '0.0.9+000000000000',
+            'out': str(tmp_path)}
+    row = run_cell(spec)
+    assert row['metrics'] is None
+    assert row['error'] == (f'RuntimeError: the worker runs code {code_version()}, the sweep '
+                            '0.0.9+000000000000: install the same source on every worker')
