@@ -5,8 +5,9 @@ and the same sweep through a ``dask scheduler`` and two ``dask worker`` processe
 
 Every configuration runs ``biped-sweep`` as a user would (a spec over ``pad_k_v``, flat
 scenario) in a fresh directory. Two figures per run: ``cells_per_min`` end to end (the
-command's wall time: cluster start-up included) and ``steady_cells_per_min`` (cells finished
-per minute between the first and the last cell's end: what a large map runs at). Prints JSON,
+command's wall time: cluster start-up included) and ``steady_cells_per_min`` (the cells after
+the first round, one per worker, per minute from that round's end to the last cell's: what a
+large map runs at). Prints JSON,
 and checks that the scheduler's and the 2-worker LocalCluster's result rows are the same.
 Goals (issue 18): core >= 4x ros cells per minute; 2 workers >= 1.7x one.
 """
@@ -51,12 +52,16 @@ def run(spec: Path, out: Path, extra: list[str]) -> dict:
         raise SystemExit(f'bench_sweep: {spec.name} {extra} failed: {res.stderr[-500:]}')
     rows = ResultStore(out).rows()
     ends = sorted(r['finished_at'] for r in rows)
-    span = ends[-1] - ends[0]
+    workers = len({r['worker'] for r in rows})
+    # after the first round (one cell per worker, start-up included) the cells that end in
+    # the time the rest took
+    span = ends[-1] - ends[workers - 1]
+    rest = len(rows) - workers
     return {'cells': len(rows), 'wall_s': round(wall, 2),
             'cells_per_min': round(60.0 * len(rows) / wall, 2),
-            'steady_cells_per_min': (round(60.0 * (len(rows) - 1) / span, 2)
-                                     if len(rows) > 1 and span > 0 else None),
-            'workers': len({r['worker'] for r in rows})}
+            'steady_cells_per_min': round(60.0 * rest / span, 2) if rest > 0 and span > 0
+            else None,
+            'workers': workers}
 
 
 def _free_port() -> int:

@@ -4,10 +4,10 @@ and plots.
 
 Each cell is an independent run with the cell's node-parameter overrides, by one of two
 backends: ``--backend core`` (default) runs the pure closed loop (simulator, gait-phase
-detector and controller called in order, no ROS, ~5x faster), ``--backend ros`` the full
-``biped-walk`` (three node processes on their own DDS domain, lockstep, recorded to
-``OUT/cells/<cell>/bag``). Both give the same commands to 1e-9 N m (tested), so a map made
-with the core backend stands for the ROS system. The cells run on a
+detector and controller called in order, no ROS; 4.6-6.6x the cells per minute),
+``--backend ros`` the full ``biped-walk`` (three node processes on their own DDS domain,
+lockstep, recorded to ``OUT/cells/<cell>/bag``). Both give the same commands to 1e-9 N m
+(tested), so a map made with the core backend stands for the ROS system. The cells run on a
 ``distributed.LocalCluster`` of ``--workers`` processes (one thread each), or on an existing
 Dask cluster with ``--scheduler tcp://HOST:8786`` (docs/sweeps.md); a cell whose worker dies is
 run again on another.
