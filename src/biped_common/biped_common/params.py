@@ -1,16 +1,18 @@
-"""Parameter sets as data: a :class:`ParamSpec` per parameter, from frozen dataclasses (no rclpy).
+"""Parameter specifications from frozen dataclasses, validated, one-line errors; no ROS.
 
 The pure packages keep their parameter sets as frozen dataclasses with defaults and validation;
-a parameter table names each field's range and description, :func:`specs_for_dataclass` makes
-one :class:`ParamSpec` per field (defaults from the dataclass, so the YAML, the descriptor and the
-code cannot disagree on a default) and :func:`build_dataclass` makes the dataclass from values.
+a node's ``*_params.py`` lists one :class:`ParamSpec` per parameter (``specs_for_dataclass``
+takes the defaults from the dataclass, so the YAML, the descriptor and the code cannot disagree
+on a default). :mod:`biped_common.params_ros` declares them on a node (descriptors, ranges,
+unknown names) and builds the dataclass with :func:`build_dataclass`.
 
-A node declares the specs as ROS parameters (:mod:`biped_common.params_ros`); the pure closed
-loop (``biped_bringup.core_loop``) applies the same names to the same specs with
-:func:`values_with_overrides`, so a parameter means one thing with or without ROS. Any invalid
-value raises :class:`ParameterError`, whose ``str()`` is the one-line message::
+Any invalid value -- wrong type, out of range (arrays element by element), wrong array length,
+unknown enum string, or a rule of the dataclass itself -- raises :class:`ParameterError`;
+:func:`exit_on_parameter_error` prints the single line::
 
     error: parameter '<name>' = <value>: <reason>
+
+to stderr and exits with code 2 (no traceback).
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ import dataclasses
 import difflib
 import math
 import re
+import sys
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, NoReturn, Sequence
 
 from biped_common.cli import EXIT_BAD_PARAMETER  # noqa: F401  (re-exported for the nodes)
 
@@ -48,7 +51,7 @@ def format_value(value: Any) -> str:
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: name, default, documentation and the rules it must satisfy.
+    """One ROS parameter: name, default, documentation and the rules it must satisfy.
 
     Attributes
     ----------
@@ -90,27 +93,6 @@ class ParamSpec:
     @property
     def field_name(self) -> str:
         return self.field if self.field is not None else self.name.rsplit('.', 1)[-1]
-
-    @property
-    def element_type(self) -> type:
-        """Python type of the value (of each element for an array)."""
-        if not self.is_array:
-            return type(self.default)
-        if self.element is not None:
-            return self.element
-        if not self.default:
-            raise ValueError(f"ParamSpec '{self.name}': empty array default needs element")
-        return type(self.default[0])
-
-    def ros_type(self):
-        """The static ROS parameter type implied by the default (rclpy, imported on use)."""
-        from biped_common.params_ros import ros_type
-        return ros_type(self)
-
-    def descriptor(self):
-        """The ROS ParameterDescriptor (rclpy, imported on use)."""
-        from biped_common.params_ros import descriptor
-        return descriptor(self)
 
     def rule_text(self) -> str:
         """Human-readable constraints (descriptor ``additional_constraints``)."""
@@ -169,6 +151,36 @@ def validate_value(spec: ParamSpec, value: Any) -> None:
             raise ParameterError(spec.name, value, reason)
 
 
+def build_dataclass(cls: type, specs: Sequence[ParamSpec], values: dict[str, Any],
+                    **extra: Any) -> Any:
+    """Construct ``cls`` from the values of ``specs`` (plus ``extra`` keyword arguments).
+
+    A ValueError from the dataclass' own validation becomes a :class:`ParameterError` naming the
+    parameter whose field the message mentions (the first one found), or the first spec.
+    """
+    kwargs = {s.field_name: values[s.name] for s in specs}
+    kwargs.update(extra)
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as exc:
+        message = str(exc)
+        culprit = specs[0] if specs else None
+        for s in specs:
+            if re.search(r'\b' + re.escape(s.field_name) + r'\b', message):
+                culprit = s
+                break
+        if culprit is None:
+            raise ParameterError(cls.__name__, kwargs, message) from None
+        raise ParameterError(culprit.name, values[culprit.name], message) from None
+
+
+def exit_on_parameter_error(error: ParameterError) -> NoReturn:
+    """Print the one-line message to stderr and exit with :data:`EXIT_BAD_PARAMETER`."""
+    print(str(error), file=sys.stderr, flush=True)
+    raise SystemExit(EXIT_BAD_PARAMETER)
+
+
+# ------------------------------------------------------------------ overrides without ROS
 _TYPE_WORDS = {float: 'a double', int: 'an integer', str: 'a string', bool: 'a bool'}
 
 
@@ -178,7 +190,8 @@ def _typed(spec: ParamSpec, value: Any) -> Any:
     The same types a ROS parameter file accepts, except that a whole number is a valid double
     here (a sweep axis ``[1, 2, 5]`` means doubles).
     """
-    want = spec.element_type
+    want = (spec.element or (type(spec.default[0]) if spec.default else float)
+            if spec.is_array else type(spec.default))
 
     def one(v: Any) -> Any:
         if want is float and isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -216,26 +229,3 @@ def values_with_overrides(specs: Sequence[ParamSpec], overrides: Mapping[str, An
         validate_value(spec, value)
         values[name] = value
     return values
-
-
-def build_dataclass(cls: type, specs: Sequence[ParamSpec], values: dict[str, Any],
-                    **extra: Any) -> Any:
-    """Construct ``cls`` from the values of ``specs`` (plus ``extra`` keyword arguments).
-
-    A ValueError from the dataclass' own validation becomes a :class:`ParameterError` naming the
-    parameter whose field the message mentions (the first one found), or the first spec.
-    """
-    kwargs = {s.field_name: values[s.name] for s in specs}
-    kwargs.update(extra)
-    try:
-        return cls(**kwargs)
-    except (ValueError, TypeError) as exc:
-        message = str(exc)
-        culprit = specs[0] if specs else None
-        for s in specs:
-            if re.search(r'\b' + re.escape(s.field_name) + r'\b', message):
-                culprit = s
-                break
-        if culprit is None:
-            raise ParameterError(cls.__name__, kwargs, message) from None
-        raise ParameterError(culprit.name, values[culprit.name], message) from None

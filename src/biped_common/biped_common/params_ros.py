@@ -1,8 +1,7 @@
-"""Declare ROS parameters from frozen dataclasses, read them back once, validate, fail cleanly.
+"""Declare ROS parameters from their specs (:mod:`biped_common.params`), read back, validated.
 
 The pure packages keep their parameter sets as frozen dataclasses with defaults and validation;
-a node lists one :class:`ParamSpec` per parameter (:mod:`biped_common.params`, no rclpy, which
-also holds the validation; re-exported here) (``specs_for_dataclass`` takes the defaults
+a node lists one :class:`ParamSpec` per parameter (``specs_for_dataclass`` takes the defaults
 from the dataclass, so the YAML, the descriptor and the code cannot disagree on a default),
 declares them all with :func:`declare_parameters` (ParameterDescriptor with description,
 FloatingPointRange / IntegerRange on scalars, read-only since values are read once at start-up)
@@ -22,33 +21,37 @@ from __future__ import annotations
 
 import difflib
 import math
-import sys
-from typing import Any, Iterable, NoReturn
+from typing import Any, Iterable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from biped_common.params import (  # noqa: F401 -- the names nodes import from here
-    EXIT_BAD_PARAMETER, ParameterError, ParamSpec, build_dataclass, format_value,
-    specs_for_dataclass, validate_value, values_with_overrides,
+# re-exported: the nodes and tools import them from here as well
+from biped_common.params import (  # noqa: F401
+    EXIT_BAD_PARAMETER, ParameterError, ParamSpec, build_dataclass, exit_on_parameter_error,
+    format_value, specs_for_dataclass, validate_value,
 )
 
 _BIG = 1.0e300
 
 
 def ros_type(spec: ParamSpec) -> Parameter.Type:
-    """The static parameter type implied by the default of ``spec``."""
+    """The static parameter type implied by the default."""
     if spec.is_array:
+        element = spec.element
+        if element is None:
+            if not spec.default:
+                raise ValueError(f"ParamSpec '{spec.name}': empty array default needs element")
+            element = type(spec.default[0])
         return {float: Parameter.Type.DOUBLE_ARRAY, int: Parameter.Type.INTEGER_ARRAY,
-                str: Parameter.Type.STRING_ARRAY,
-                bool: Parameter.Type.BOOL_ARRAY}[spec.element_type]
+                str: Parameter.Type.STRING_ARRAY, bool: Parameter.Type.BOOL_ARRAY}[element]
     return Parameter.Type.from_parameter_value(spec.default)
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """Read-only descriptor with the description, the rules and the range of a scalar."""
+    """The read-only descriptor of ``spec``: description, rules, range of a scalar."""
     d = ParameterDescriptor(description=spec.description, read_only=True,
                             additional_constraints=spec.rule_text())
     ptype = ros_type(spec)
@@ -146,12 +149,6 @@ def reject_unknown_parameters(node: Node) -> None:
         hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ''
         raise ParameterError(name, overrides[name].value,
                              f'unknown parameter of node {node.get_name()!r}{hint}')
-
-
-def exit_on_parameter_error(error: ParameterError) -> NoReturn:
-    """Print the one-line message to stderr and exit with :data:`EXIT_BAD_PARAMETER`."""
-    print(str(error), file=sys.stderr, flush=True)
-    raise SystemExit(EXIT_BAD_PARAMETER)
 
 
 def default_use_sim_time(node: Node, value: bool = True) -> None:
