@@ -142,12 +142,14 @@ def _bound_cases():
     from biped_impedance_controller.controller import ControllerParams
     from biped_impedance_controller.controller_node import CONTROLLER_TABLE
     from biped_sim.contact import PadParams
-    from biped_sim.sim_params_ros import PAD_TABLE, SIM_TABLE
+    from biped_sim.sensors import SensorParams
+    from biped_sim.sim_params_ros import PAD_TABLE, SENSOR_TABLE, SIM_TABLE
     from biped_sim.simulator import SimParams
     # hysteresis pairs: a bound of one is fine, both at once are not the point here
     cross = {'make_threshold_n', 'break_threshold_n'}
     for cls, table in ((ControllerParams, CONTROLLER_TABLE), (SimParams, SIM_TABLE),
-                       (PadParams, PAD_TABLE), (DetectorParams, PARAM_TABLE)):
+                       (PadParams, PAD_TABLE), (DetectorParams, PARAM_TABLE),
+                       (SensorParams, SENSOR_TABLE)):
         fields = {f.name for f in dataclasses.fields(cls)}
         for name, spec in table.items():
             if name in fields and name not in cross:

@@ -221,3 +221,25 @@ def test_the_chosen_footfall_lands_on_the_step():
     assert len(z) == 2
     assert z[0] == pytest.approx(0.01, abs=3e-3)         # t_pad above z = 0
     assert z[1] == pytest.approx(0.01 - 0.02, abs=3e-3)
+
+
+# ------------------------------------------------------------------ declared node parameters
+SIM_AXES = ('pad.k_v', 'pad.alpha', 'pad.k_h', 'pad.b_h', 'sensor.noise_n', 'sensor.delay_ms',
+            'sensor.seed', 'ground_step_x', 'ground_step_height')
+CTL_AXES = ('modulation', 'modulation_damping_ratio', 'model_base_mass_error_pct',
+            'ct_natural_frequency', 'ct_swing_natural_frequency', 'ct_damping_ratio',
+            'gait.touchdown_speed_m_s')
+
+
+def test_every_axis_is_a_ranged_documented_node_parameter():
+    # the node modules import rclpy: imported here, not at the top of this pure test module
+    from biped_impedance_controller import controller_node
+    from biped_sim import sim_params_ros
+    sim = {s.name: s for s in sim_params_ros.ALL_SPECS}
+    ctl = {s.name: s for s in controller_node.CONTROLLER_SPECS + controller_node.GAIT_SPECS}
+    for specs, names in ((sim, SIM_AXES), (ctl, CTL_AXES)):
+        for name in names:
+            spec = specs[name]
+            assert spec.choices or (spec.low is not None and spec.high is not None), name
+            assert spec.choices or name.endswith(('seed', 'ratio')) or '[' in spec.description, \
+                f'{name}: no unit in {spec.description!r}'
