@@ -4,7 +4,7 @@ One table entry (description with the unit, range) per field of :class:`Controll
 :class:`GaitParams`; ``CONTROLLER_SPECS`` and ``GAIT_SPECS`` (prefix ``gait.``) are the node's
 parameters of those dataclasses, and the pure closed loop (``biped_bringup.core_loop``) takes
 overrides in the same names. ``config/biped_impedance_controller.yaml`` holds the same defaults
-(``tests/test_config_defaults.py``).
+(``tests/unit/test_config_defaults.py``).
 """
 
 from __future__ import annotations
