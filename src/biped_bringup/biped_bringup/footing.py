@@ -17,7 +17,7 @@ Interface of the sweep engine's core backend (stable)::
 ``footing`` with ``step_height_m`` (float, m) and ``step_strike`` (int, default 2): an
 unexpected ground step of that height whose edge lies in the gap before footfall
 ``step_strike`` (:func:`biped_bringup.scenarios.ground_step_before`; the scenario needs a gap
-between soles: ``step``). ``controller``: a key of :data:`CONTROLLERS` (the three modes and
+between soles: ``spaced``). ``controller``: a key of :data:`CONTROLLERS` (the three modes and
 ``paper_literal``). ``seed``: the sensor noise seed (``sensor.seed``; an explicit
 ``biped_sim: sensor.seed`` override wins). Returns a JSON-ready dict with the keys of
 :data:`METRIC_KEYS`::
@@ -26,10 +26,12 @@ between soles: ``step``). ``controller``: a key of :data:`CONTROLLERS` (the thre
     bounces (int: strikes with a liftoff in weight acceptance), liftoffs (int: total),
     max_peak_force_n (float | None), max_impact_peak_force_n (float | None),
     accept_80_s (float | None: median over the strikes that reach it),
-    accept_80_missing (int: strikes that never reach it), recontacts (int),
+    accept_80_missing (int: strikes without it), recontacts (int: contacts after
+             less than MIN_AIRBORNE_S in the air, before the fall),
     strikes (list of per-strike dicts: leg, t, liftoffs, peak_force_n, impact_peak_force_n,
              max_compression_m, weight_acceptance_s, airborne_s, accept_80_s),
-    controller_strikes (int: strikes the controller took, before its fall),
+    controller_strikes (int: strikes the controller took before the fall; None from
+             a bag),
     torque_at_limit_fraction (float: share of the ticks before the fall with a joint at the
              torque limit)
 
