@@ -84,3 +84,18 @@ def test_cell_parameters_are_what_both_backends_run():
     assert nodes['biped_sim']['ground_step_height'] == [0.02]
     assert 0.29 < nodes['biped_sim']['ground_step_x'][0] < 0.31   # between footfalls 2 and 3
     assert 'footing' not in nodes
+
+
+def test_biped_analyze_counts_no_strike_after_the_fall():
+    """The recorded CT run has a /heel_strike after its fall (the robot on the ground);
+    biped-analyze lists it neither as a strike nor as a recontact."""
+    from biped_analysis.analyze import checked_strikes
+    from biped_bag.bagio import read_messages
+    from biped_common import topics
+    bag = REFERENCE / 'flat_computed_torque'
+    events = [e for _, _, m in read_messages(bag, [topics.HEEL_STRIKE])
+              for e in checked_strikes(m)]
+    m = analyze_bag(bag)
+    assert any(t > m['fall_time_s'] for _, t, _ in events)
+    assert all(s['t'] < m['fall_time_s'] for s in m['strikes'] + m['recontacts'])
+    assert m['steps'] == 1
