@@ -99,3 +99,13 @@ def test_biped_analyze_counts_no_strike_after_the_fall():
     assert any(t > m['fall_time_s'] for _, t, _ in events)
     assert all(s['t'] < m['fall_time_s'] for s in m['strikes'] + m['recontacts'])
     assert m['steps'] == 1
+
+
+def test_the_footing_step_is_relative_to_the_ground_before_it():
+    """On the uneven scenario (-1 cm from footfall 2), a +1.5 cm step at footfall 3 puts the
+    ground 0.5 cm above the start from there on; the scenario's later steps give way."""
+    _, _, nodes = cell_parameters({'footing': {'step_height_m': 0.015, 'step_strike': 3}},
+                                  'uneven', 'impedance', 0)
+    sim = nodes['biped_sim']
+    assert sim['ground_step_x'] == [0.18, 0.3]
+    assert sim['ground_step_height'] == pytest.approx([-0.01, 0.005])

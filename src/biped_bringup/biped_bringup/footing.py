@@ -15,7 +15,8 @@ Interface of the sweep engine's core backend (stable)::
 ``biped_impedance_controller``, ``biped_gait_phase`` (as
 :func:`biped_bringup.core_loop.run_core_loop` takes them), plus an optional pseudo-node
 ``footing`` with ``step_height_m`` (float, m) and ``step_strike`` (int, default 2): an
-unexpected ground step of that height whose edge lies in the gap before footfall
+unexpected ground step of that height (relative to the ground before it; the scenario's
+later steps give way) whose edge lies in the gap before footfall
 ``step_strike`` (:func:`biped_bringup.scenarios.ground_step_before`; the scenario needs a gap
 between soles: ``spaced``). ``controller``: a key of :data:`CONTROLLERS` (the three modes and
 ``paper_literal``). ``seed``: the sensor noise seed (``sensor.seed``; an explicit
@@ -139,7 +140,9 @@ def cell_overrides(overrides: dict | None, scenario: Any, seed: int) -> dict[str
             x, h = ground_step_before(scenario.gait, int(strike), float(height))
         except (TypeError, ValueError) as exc:
             raise ParameterError('footing.step_height_m', height, str(exc)) from None
-        steps = [(sx, sh) for sx, sh in scenario.ground.steps if sx < x] + [(x, h)]
+        # relative to the ground before the edge: the scenario's steps before it stay
+        kept = [(sx, sh) for sx, sh in scenario.ground.steps if sx < x]
+        steps = kept + [(x, (kept[-1][1] if kept else 0.0) + h)]
         sim['ground_step_x'] = [float(s[0]) for s in steps]
         sim['ground_step_height'] = [float(s[1]) for s in steps]
     return nodes
