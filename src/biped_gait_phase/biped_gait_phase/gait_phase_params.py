@@ -1,15 +1,24 @@
-"""The gait-phase detector's parameters, as data (no rclpy): ranges, units and descriptions.
+"""The gait-phase node's parameters: each one's default, range and description. No rclpy.
 
-``PARAM_SPECS`` are the node's parameters of :class:`DetectorParams`; the pure closed loop
-(``biped_bringup.core_loop``) takes overrides in the same names.
+``DETECTOR_SPECS`` come from the pure dataclass :class:`DetectorParams`, ``SUPERVISOR_SPECS``
+from :class:`GaitPhaseSupervision`, with the ranges and descriptions of the tables here;
+``NODE_SPECS`` are the shell's own (start-up, messages). ``config/biped_gait_phase.yaml`` holds
+the same defaults (``tests/test_config_defaults.py``); :mod:`biped_common.params_ros` declares
+them.
 """
 
 from __future__ import annotations
 
-from biped_common.params import specs_for_dataclass
-from biped_gait_phase.detector import DetectorParams
+from typing import Any
 
-PARAM_TABLE = {
+from biped_common.params import ParamSpec, specs_for_dataclass
+from biped_common.topics import RELIABILITY_CHOICES
+from biped_gait_phase.detector import DetectorParams
+from biped_gait_phase.supervisor import GaitPhaseSupervision
+
+NODE_NAME = 'biped_gait_phase'
+
+DETECTOR_TABLE: dict[str, dict[str, Any]] = {
     'make_threshold_n': dict(description='foot load that starts a contact [N]',
                              low=0.0, high=1.0e4),
     'break_threshold_n': dict(description='foot load that ends a contact [N] (< make)',
@@ -20,4 +29,20 @@ PARAM_TABLE = {
                                          'again [s]', low=1.0e-4, high=10.0),
     'max_gap_s': dict(description='sample spacing counted as a gap [s]', low=1.0e-4, high=10.0),
 }
-PARAM_SPECS = specs_for_dataclass(DetectorParams, PARAM_TABLE)
+SUPERVISOR_TABLE: dict[str, dict[str, Any]] = {
+    'state_timeout_s': dict(description='wall time without /foot_contacts after which the '
+                            'simulator is reported gone [s]', low=1e-3, high=3600.0),
+}
+NODE_SPECS = [
+    ParamSpec('min_phase_readers', 1, 'before the first /gait_phase, wait (up to 5 s) until '
+              'this many readers are matched (2 with a recorder)', low=0, high=100),
+    ParamSpec('fast_cdr', True, 'decode /foot_contacts from raw bytes and publish /gait_phase '
+              'as CDR bytes (biped_common.fastcdr); false: rclpy message objects (same '
+              'messages, slower)'),
+    ParamSpec('qos_reliability', 'reliable', 'subscription to /foot_contacts: reliable, or '
+              'best_effort (realtime over a lossy link: lost samples are not retransmitted; '
+              'publishers stay reliable)', choices=RELIABILITY_CHOICES),
+]
+DETECTOR_SPECS = specs_for_dataclass(DetectorParams, DETECTOR_TABLE)
+SUPERVISOR_SPECS = specs_for_dataclass(GaitPhaseSupervision, SUPERVISOR_TABLE)
+ALL_SPECS = DETECTOR_SPECS + SUPERVISOR_SPECS + NODE_SPECS

@@ -1,20 +1,26 @@
-"""The controller node's control-law and gait parameters, as data (no rclpy).
+"""The controller node's parameters: each one's default, range and description. No rclpy.
 
-One table entry (description with the unit, range) per field of :class:`ControllerParams` and
-:class:`GaitParams`; ``CONTROLLER_SPECS`` and ``GAIT_SPECS`` (prefix ``gait.``) are the node's
-parameters of those dataclasses, and the pure closed loop (``biped_bringup.core_loop``) takes
-overrides in the same names. ``config/biped_impedance_controller.yaml`` holds the same defaults
-(``tests/test_config_defaults.py``).
+``CONTROLLER_SPECS`` and ``GAIT_SPECS`` (prefix ``gait.``) come from the pure dataclasses
+:class:`ControllerParams` and :class:`GaitParams`, ``SUPERVISOR_SPECS`` from
+:class:`SupervisorParams` (fault supervision, top level), with the ranges and descriptions of
+the tables here; ``NODE_SPECS`` are the shell's own (status, start-up, messages).
+``config/biped_impedance_controller.yaml`` holds the same defaults
+(``tests/unit/test_config_defaults.py``); :mod:`biped_common.params_ros` declares them;
+the pure closed loop (``biped_bringup.core_loop``) takes overrides in the same names.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from biped_common.params import specs_for_dataclass
+from biped_common.params import ParamSpec, specs_for_dataclass
+from biped_common.topics import RELIABILITY_CHOICES
 
 from biped_impedance_controller.controller import MODES, MODULATIONS, ControllerParams
 from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.supervisor import SupervisorParams
+
+NODE_NAME = 'biped_impedance_controller'
 
 _POS = {'low': 1e-9, 'high': 1e6}   # positive: the dataclass rejects 0 (ROS ranges are closed)
 CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
@@ -92,5 +98,37 @@ GAIT_TABLE: dict[str, dict[str, Any]] = {
                   'high': 0.1},
 }
 
+SUPERVISOR_TABLE: dict[str, dict[str, Any]] = {
+    'status_period_steps': {'description': 'steps between status reports', 'low': 1,
+                            'high': 10 ** 9},
+    'max_pending_steps': {'description': 'incomplete steps kept while waiting for their '
+                          'inputs', 'low': 1, 'high': 10 ** 6},
+    'state_timeout_s': {'description': 'wall time without /joint_states after which the '
+                        'simulator is reported gone [s]', 'low': 1e-3, 'high': 3600.0},
+    'phase_timeout_s': {'description': 'wall time a step with its state complete waits for '
+                        "/gait_phase before the phase fallback (keep below the simulator's "
+                        'command_timeout) [s]', 'low': 1e-3, 'high': 60.0},
+    'phase_hold_s': {'description': 'simulated time the last known gait phases stand in for a '
+                     'missing /gait_phase; then the joint hold [s]', 'low': 0.0, 'high': 60.0},
+    'join_threshold_s': {'description': 'a first state stamped later than this means the '
+                         'controller joined a running simulation: joint hold, not the gait '
+                         'plan [s]', 'low': 0.0, 'high': 1e7},
+    'hold_stiffness': {'description': 'joint hold stiffness (hip, knee, ankle) [N m/rad]',
+                       'low': 0.0, 'high': 1e5, 'length': 3},
+    'hold_damping': {'description': 'joint hold damping (hip, knee, ankle) [N m s/rad]',
+                     'low': 0.0, 'high': 1e4, 'length': 3},
+}
+NODE_SPECS = [
+    ParamSpec('min_command_readers', 1, 'before its first command, wait (up to 5 s) until this '
+              'many readers are matched on /joint_commands (2 with a recorder)', low=0, high=100),
+    ParamSpec('qos_reliability', 'reliable', 'subscriptions to the loop topics: reliable, or '
+              'best_effort (realtime over a lossy link: lost samples are not retransmitted; '
+              'publishers stay reliable)', choices=RELIABILITY_CHOICES),
+    ParamSpec('fast_cdr', True, 'decode the five inputs from raw bytes and publish '
+              '/joint_commands as CDR bytes (biped_common.fastcdr); false: rclpy message '
+              'objects (same messages, slower)'),
+]
 CONTROLLER_SPECS = specs_for_dataclass(ControllerParams, CONTROLLER_TABLE)
 GAIT_SPECS = specs_for_dataclass(GaitParams, GAIT_TABLE, prefix='gait.')
+SUPERVISOR_SPECS = specs_for_dataclass(SupervisorParams, SUPERVISOR_TABLE)
+ALL_SPECS = CONTROLLER_SPECS + GAIT_SPECS + SUPERVISOR_SPECS + NODE_SPECS

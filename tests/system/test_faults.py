@@ -1,4 +1,4 @@
-"""Issue 7: faults at process level -- a node killed, lost or late messages, colliding systems.
+"""Faults at process level -- a node killed, lost or late messages, colliding systems.
 
 Every test starts the real executables (as biped-walk does: one process per node, a private DDS
 domain from the ``ros_env`` fixture) and watches them with an in-test probe node. The facts
@@ -12,9 +12,10 @@ a second simulator or controller on one domain is warned about once. See docs/fa
 
 from __future__ import annotations
 
-import re
+import json
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any, Sequence
@@ -31,6 +32,10 @@ from biped_model.params import JOINT_NAMES
 from ros_helpers import CONFIG, NodeProcess, RosProbe, executable, reliable, ros_args, stamp_ns
 
 PERIOD_NS = 1_000_000
+CTRL = 'biped_impedance_controller'
+TESTS = Path(__file__).resolve().parent
+#: the real controller node, losing or delaying a fraction of its commands (tests only)
+LOSSY_CONTROLLER = 'lossy_controller.py'
 EXE = {'sim': 'biped_sim_node', 'gait_phase': 'biped_gait_phase_node',
        'controller': 'biped_impedance_controller_node', 'recorder': 'biped-record'}
 YAML = {'sim': 'biped_sim.yaml', 'gait_phase': 'biped_gait_phase.yaml',
@@ -48,13 +53,16 @@ class SysProc(NodeProcess):
 
     def __init__(self, label: str, exe: str, args: Sequence[str], env: dict[str, str],
                  log_dir: Path, prefix: Sequence[str] = ()) -> None:
+        # a script of this folder (the fault-injecting controller) runs in the test's Python
+        program = ([sys.executable, str(TESTS / exe)] if exe.endswith('.py')
+                   else [executable(exe)])
         self.name = label
         log_dir.mkdir(parents=True, exist_ok=True)
         self.stdout_path = log_dir / f'{label}.stdout'
         self.stderr_path = log_dir / f'{label}.stderr'
         self._out = open(self.stdout_path, 'w')
         self._err = open(self.stderr_path, 'w')
-        self.cmd = [*prefix, executable(exe), *args]
+        self.cmd = [*prefix, *program, *args]
         self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._out, stderr=self._err,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
         self.returncode = None
@@ -69,8 +77,11 @@ class System:
     def __init__(self, env: dict[str, str], tmp: Path,
                  params: dict[str, dict[str, Any]] | None = None,
                  prefix: dict[str, Sequence[str]] | None = None,
-                 envs: dict[str, dict[str, str]] | None = None) -> None:
+                 envs: dict[str, dict[str, str]] | None = None,
+                 controller_faults: Sequence[str] = ()) -> None:
         self.env = env
+        #: options of tests/lossy_controller.py: the controller then drops / delays commands
+        self.controller_faults = list(controller_faults)
         self.tmp = tmp
         self.params = params or {}
         self.prefix = prefix or {}
@@ -85,12 +96,26 @@ class System:
             self.bag = self.tmp / 'bag'
             args = ['--output', str(self.bag), '--topics', *RECORDED]
         else:
-            args = ros_args({**self.params.get(role, {}), **(extra or {})},
+            own = {'summary_file': str(self.summary_path(label))} if role == 'sim' else {}
+            args = ros_args({**self.params.get(role, {}), **own, **(extra or {})},
                             CONFIG / YAML[role])
-        proc = SysProc(label, EXE[role], args, self.envs.get(role, self.env), self.tmp,
+        exe = EXE[role]
+        if role == 'controller' and self.controller_faults:
+            exe, args = LOSSY_CONTROLLER, [*self.controller_faults, *args]
+        proc = SysProc(label, exe, args, self.envs.get(role, self.env), self.tmp,
                        self.prefix.get(role, ()))
         self.procs[label] = proc
         return proc
+
+    def summary_path(self, label: str = 'sim') -> Path:
+        return self.tmp / f'{label}_summary.json'
+
+    def summary(self, label: str = 'sim') -> dict[str, Any] | None:
+        """The simulator's end-of-run summary (its ``summary_file``), None before the end."""
+        try:
+            return json.loads(self.summary_path(label).read_text())
+        except (OSError, ValueError):
+            return None
 
     def kill(self, label: str) -> None:
         """SIGKILL, as a crash would."""
@@ -115,20 +140,6 @@ class System:
         self.close()
 
 
-_SUMMARY = re.compile(
-    r'run summary: (?P<steps>\d+) steps .*?\((?P<fallback_steps>\d+) fallback steps.*?'
-    r'stale (?P<stale_commands>\d+).*?missed deadlines (?P<missed_deadlines>\d+) .*?'
-    r'held (?P<held_steps>\d+)')
-
-
-def summary_counts(log: str) -> dict[str, str]:
-    """The realtime simulator's own end-of-run counters, from its ``run summary`` line (the
-    system's account, independent of which status messages a probe heard)."""
-    m = _SUMMARY.search(log)
-    assert m, f'no realtime run summary in the simulator log: {log[-1500:]}'
-    return m.groupdict()
-
-
 def last_values(msgs: list, name: str) -> dict[str, str]:
     """Values of the latest status called ``name`` in a list of DiagnosticArrays."""
     for m in reversed(msgs):
@@ -136,6 +147,11 @@ def last_values(msgs: list, name: str) -> dict[str, str]:
             if s.name == name:
                 return diagnostic_values(s)
     return {}
+
+
+def messages(msgs: list, name: str) -> list[str]:
+    """The messages of every status called ``name``, in order."""
+    return [s.message for m in msgs for s in m.status if s.name == name]
 
 
 def latest_stamp(msgs: list) -> int:
@@ -174,6 +190,7 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         commands = p.collect(topics.JOINT_COMMANDS, JointState, reliable(1000))
         odom = p.collect(topics.GROUND_TRUTH_ODOM, Odometry, reliable(1000))
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
         sysm.start('recorder')
         sysm.start('gait_phase')
         sysm.start('controller')
@@ -203,12 +220,13 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
                      'the probe hearing the new controller', [sim, ctrl2])
         p.spin_for(0.2)
         sim_log = sim.log()
-        ctrl2_log = ctrl2.log()
     status = last_values(sim_status, 'biped_sim')
     # noticed within the command timeout (plus the watchdog's 50 ms period and scheduling
     # slack: a CI machine once starved the simulator for 0.5 s), said once, simulated on; the
     # probe hears it later still on a loaded machine
-    quiet_s = float(re.search(r'quiet for ([0-9.]+) s wall', sim_log).group(1))
+    lost_values = next(v for v in (diagnostic_values(st) for m in sim_status for st in m.status
+                                   if st.name == 'biped_sim') if v['command_lost'] == 'true')
+    quiet_s = float(lost_values['command_loss_quiet_s'])
     assert timeout <= quiet_s < timeout + 3.0
     assert detect_s < timeout + 5.0
     assert sim_log.count('no /joint_commands stamped') == 1
@@ -216,11 +234,10 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert sim_log.count('commands are back') == 1
     assert status['timeouts'] == '1' and status['recoveries'] == '1'
     # The simulator held the answer to the state before the one it waited for in vain (its
-    # log names that one; the probe's latest state at detection may lag behind it). That
+    # status names that one; the probe's latest state at detection may lag behind it). That
     # state carries the held command as its applied torque: the command in flight when the
     # controller was killed may have reached the simulator only, not the recorder or the probe.
-    waited_ns = round(float(re.search(r'no /joint_commands stamped ([0-9.]+) s',
-                                      sim_log).group(1)) * 1e9)
+    waited_ns = round(float(lost_values['command_loss_since_s']) * 1e9)
     last_cmd_ns = waited_ns - PERIOD_NS
     assert fallback_k - waited_ns > 30 * PERIOD_NS  # simulated on while the controller was gone
     assert int(status['fallback_steps']) >= (fallback_k - waited_ns) // PERIOD_NS
@@ -260,7 +277,9 @@ def test_controller_killed_mid_walk_fallback_bag_and_takeover(ros_env, tmp_path)
     assert np.max(np.abs(fb[-1].velocity)) < np.max(np.abs(fb[0].velocity)) + 0.5
     # take-over: after the recovery every state's applied torque is the new controller's answer
     # to the state before it (lockstep again), and the controller says how it took over
-    assert 'joined a running simulation' in ctrl2_log
+    assert any(m.startswith('joint hold: joined a running simulation')
+               for m in messages(c_status, 'biped_impedance_controller'))
+    assert last_values(c_status, 'biped_impedance_controller')['holding'] == 'true'
     first_new = min(s for s in cmd if s > k_lost)
     after = sorted(s for s in by if s > max(first_new, k_back))
     assert len(after) > 100
@@ -316,13 +335,17 @@ def test_command_loss_with_on_command_loss_stop_exits_3(ros_env, tmp_path):
         p.spin_for(0.3)
         assert time.monotonic() - t_end < 5.0
         log = sim.log()
+    summary = sysm.summary()
     assert sim.poll() == 3
     assert latest_stamp(states) == 20 * PERIOD_NS     # no step after the loss
     final = last_values(status, 'biped_sim')
     assert status[-1].status[0].message == 'stopped: commands lost'
     assert final['timeouts'] == '1' and final['command_lost'] == 'true'
     assert log.count('no /joint_commands stamped 0.020000 s') == 1
-    assert 'stopping (on_command_loss=stop)' in log and 'run summary: 20 steps' in log
+    assert 'stopping (on_command_loss=stop)' in log
+    assert summary['steps'] == 20 and summary['exit_code'] == 3, summary
+    assert summary['end'] == 'stopped: commands lost' and summary['command_losses'] == 1
+    assert json.loads(final['run_summary']) == summary   # the final status carries it
     assert 'Traceback' not in log
 
 
@@ -338,6 +361,7 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
             p.collect(topic, kind, reliable(1000),
                       callback=lambda m, t=topic: arrivals.append((time.monotonic(), t,
                                                                    stamp_ns(m))))
+        c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, STATUS_QOS)
         gp = sysm.start('gait_phase')
         ctrl = sysm.start('controller')
         sim = sysm.start('sim')
@@ -348,22 +372,24 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
         t_kill = time.monotonic()
         # both nodes noticed, and the in-flight messages are through (on a loaded machine the
         # probe's own queue can take a second to drain): from here on nothing at all may come
-        p.spin_until(lambda: 'no /joint_states for' in ctrl.log()
-                     and 'no /foot_contacts for' in gp.log(), 15.0, 'both nodes noticing',
-                     [gp, ctrl])
+        lost = lambda: last_values(c_status, CTRL).get('state_lost') == 'true'  # noqa: E731
+        p.spin_until(lost, 15.0, 'the controller noticing', [gp, ctrl])
+        # (the gait-phase node's own timeout is as long: its rules are tests/unit's)
         spin_until_quiet(p, arrivals, 1.0, 15.0)
         n_quiet = len(arrivals)
         p.spin_for(0.5)
         quiet = arrivals[n_quiet:]
         last_state = latest_stamp(states)               # the dead simulator's last state
-        quiet_logs = (ctrl.log(), gp.log())
+        quiet_status = last_values(c_status, CTRL)
         t_restart = time.monotonic()
         sim2 = sysm.start('sim', 'sim_restarted')
         p.spin_until(lambda: any(t > t_restart and s >= 50 * PERIOD_NS
                                  and topic == topics.JOINT_COMMANDS
                                  for t, topic, s in arrivals), 20.0,
                      'commands for the new simulator', [sim2, gp, ctrl])
-        logs = (ctrl.log(), gp.log())
+        p.spin_until(lambda: last_values(c_status, CTRL).get('sim_restarts') == '1'
+                     and last_values(c_status, CTRL).get('state_lost') == 'false', 10.0,
+                     'the controller reporting the new run', [sim2, ctrl])
     # nothing published once the in-flight messages are through, never a stamp not sent and
     # no stamp twice (a node that re-published or extrapolated its last output would show here)
     assert [(t - t_kill, topic, s) for t, topic, s in quiet] == []
@@ -377,16 +403,16 @@ def test_simulator_killed_nodes_publish_nothing_then_resume(ros_env, tmp_path):
     last_phase = max(s for topic, s in before_restart if topic == topics.GAIT_PHASE)
     assert last_command <= last_phase
     assert last_phase <= last_state + 100 * PERIOD_NS
-    # said once each
-    assert quiet_logs[0].count('no /joint_states for 1.5 s') == 1
-    assert quiet_logs[1].count('no /foot_contacts for 1.5 s') == 1
-    # the new run is answered from its first state on: a new walk
-    for log in logs:
-        assert log.count('simulator restarted (stamp went back from') == 1
+    # one episode; then the new run, answered from its first state on by both nodes (the
+    # gait-phase node answers stamps behind its last one only after starting afresh)
+    assert quiet_status['state_timeouts'] == '1' and quiet_status['state_lost'] == 'true'
+    after = last_values(c_status, CTRL)
+    assert after['sim_restarts'] == '1' and after['state_lost'] == 'false'
     new = sorted(s for t, topic, s in arrivals if t > t_restart and
                  topic == topics.JOINT_COMMANDS)
     assert new[0] == 0 and new[-1] >= 50 * PERIOD_NS
-    assert '/joint_states are back' in logs[0] and '/foot_contacts are back' in logs[1]
+    new_phases = {s for t, topic, s in arrivals if t > t_restart and topic == topics.GAIT_PHASE}
+    assert set(range(PERIOD_NS, 50 * PERIOD_NS, PERIOD_NS)) <= new_phases
 
 
 # ------------------------------------------------------------------ gait-phase node killed
@@ -414,17 +440,18 @@ def test_gait_phase_killed_controller_bridges_then_holds(ros_env, tmp_path):
         p.spin_until(lambda: int(last_values(c_status, 'biped_impedance_controller')
                                  .get('hold_steps', 0)) > 200, 10.0, '200 steps of hold',
                      [sim, ctrl])
-        log = ctrl.log()
-    c = last_values(c_status, 'biped_impedance_controller')
-    assert c['phase_timeouts'] == '1'
+    c = last_values(c_status, CTRL)
+    assert c['phase_timeouts'] == '1'                   # one episode
     assert 45 <= int(c['phase_held_steps']) <= 52       # 0.05 s of last-known phases
     assert int(c['hold_steps']) > 200
-    assert log.count('no /gait_phase for step') == 1 and log.count('no /gait_phase since') == 1
+    assert messages(c_status, CTRL)[-1].startswith('joint hold: no /gait_phase since')
     # the simulator never lost its commands: the controller kept answering every state
     assert last_values(s_status, 'biped_sim')['timeouts'] == '0'
     stamps = sorted({stamp_ns(m) for m in states})
-    # the step the phases stopped at (the controller's account): still standing
-    assert float(re.search(r'no /gait_phase for step t = ([0-9.]+) s', log)[1]) < 1.9
+    # the phases stopped while standing: the hold latched (a status then) before the lift
+    latched = min(stamp_ns(m) for m in c_status
+                  if diagnostic_values(m.status[0]).get('holding') == 'true')
+    assert latched < 1.95e9
     missing = sorted(set(range(0, stamps[-1] + 1, PERIOD_NS)) - set(stamps))
     assert set(stamps) <= set(range(0, stamps[-1] + 1, PERIOD_NS)) and len(missing) <= 2
     # and the hold keeps the robot standing
@@ -439,8 +466,9 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     params = {'sim': {**SIM_BASE, 'mode': 'realtime', 'real_time_factor': 0.05,
                       'duration': 0.45, 'realtime_max_hold_steps': 40,
                       'command_timeout': 5.0},
-              'controller': {'test_drop_fraction': 0.05, 'status_period_steps': 20}}
-    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+              'controller': {'status_period_steps': 20}}
+    with System(ros_env, tmp_path, params, controller_faults=['--drop-fraction', '0.05']) \
+            as sysm, RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         commands = p.collect(topics.JOINT_COMMANDS, JointState, reliable(1000))
         c_status = p.collect(topics.CONTROLLER_STATUS, DiagnosticArray, reliable(100))
@@ -456,13 +484,13 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
         # (not the exit: run_node then waits for every reader's acknowledgement, and the killed
         # controller's readers stay matched until their DDS lease expires; see
         # test_simulator_exits_promptly_after_a_reader_was_killed)
-        p.spin_until(lambda: 'run summary' in sim.log(), 15.0, 'the realtime run to end',
+        p.spin_until(lambda: sysm.summary() is not None, 15.0, 'the realtime run to end',
                      [sim])
         p.spin_for(0.3)
         log = sim.log()
-    st = summary_counts(log)   # the simulator's own counters (no probe can miss them)
-    steps, missed = int(st['steps']), int(st['missed_deadlines'])
-    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    st = sysm.summary()   # the simulator's own counters (no probe can miss them)
+    steps, missed = st['steps'], st['missed_deadlines']
+    held, fallback = st['held_steps'], st['fallback_steps']
     assert steps == 450
     assert dropped >= 5 and answered > 250
     # every step either used its answer, or held the latest command (missed deadline), or,
@@ -492,7 +520,7 @@ def test_realtime_dropped_commands_held_counted_then_fallback(ros_env, tmp_path)
     assert i + n < len(ks)                          # and the fallback follows
     assert not np.array_equal(by[ks[i + n]], by[ks[i]])
     assert log.count('older than state') == 1
-    assert 'realtime: missed deadlines' in log and 'run summary: 450 steps' in log
+    assert st['mode'] == 'realtime' and st['end'] == 'finished'
 
 
 def test_realtime_command_loss_steps_are_missed_deadlines_too(ros_env, tmp_path):
@@ -509,14 +537,13 @@ def test_realtime_command_loss_steps_are_missed_deadlines_too(ros_env, tmp_path)
         sim = sysm.start('sim')
         wait_stamp(p, states, 0.3, 25.0, [sim, gp, ctrl])
         sysm.kill('controller')   # 0.7 s of simulation = 3.5 s wall to go: an episode begins
-        p.spin_until(lambda: 'run summary' in sim.log(), 30.0, 'the realtime run to end',
+        p.spin_until(lambda: sysm.summary() is not None, 30.0, 'the realtime run to end',
                      [sim])
-        log = sim.log()
-    st = summary_counts(log)
-    steps, missed = int(st['steps']), int(st['missed_deadlines'])
-    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    st = sysm.summary()
+    steps, missed = st['steps'], st['missed_deadlines']
+    held, fallback = st['held_steps'], st['fallback_steps']
     assert steps == 1000
-    assert re.search(r'command losses [1-9]', log), log[-1500:]
+    assert st['command_losses'] >= 1, st
     assert fallback > 100   # the episode: ~3 s wall at 5 ms a step, less the 0.4 s timeout
     assert missed == held + fallback
 
@@ -529,10 +556,10 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
                       'duration': 0.5, 'realtime_max_hold_steps': 400, 'command_timeout': 5.0,
                       'qos_reliability': 'best_effort'},
               'gait_phase': {'qos_reliability': 'best_effort'},
-              'controller': {'test_drop_fraction': 0.04, 'test_delay_fraction': 0.04,
-                             'test_delay_s': 0.015, 'status_period_steps': 10,
-                             'qos_reliability': 'best_effort'}}
-    with System(ros_env, tmp_path, params) as sysm, RosProbe(ros_env) as p:
+              'controller': {'status_period_steps': 10, 'qos_reliability': 'best_effort'}}
+    faults = ['--drop-fraction', '0.04', '--delay-fraction', '0.04', '--delay-s', '0.015']
+    with System(ros_env, tmp_path, params, controller_faults=faults) as sysm, \
+            RosProbe(ros_env) as p:
         states = p.collect(topics.JOINT_STATES, JointState, reliable(1000))
         # (transient local, like the publisher: on a loaded machine the probe may discover it
         # late, and the latest report is what counts; the simulator's counters come from its
@@ -541,26 +568,24 @@ def test_realtime_best_effort_with_late_and_lost_commands(ros_env, tmp_path):
         gp = sysm.start('gait_phase')
         ctrl = sysm.start('controller')
         sim = sysm.start('sim')
-        p.spin_until(lambda: 'run summary' in sim.log(), 40.0, 'the realtime run to end',
+        p.spin_until(lambda: sysm.summary() is not None, 40.0, 'the realtime run to end',
                      [sim, gp, ctrl])
         p.spin_until(lambda: bool(last_values(c_status, 'biped_impedance_controller')), 10.0,
                      'a controller status')
         p.spin_for(0.5)
-        log = sim.log()
-    st = summary_counts(log)
+    st = sysm.summary()
     c = last_values(c_status, 'biped_impedance_controller')
-    steps, missed = int(st['steps']), int(st['missed_deadlines'])
-    held, fallback = int(st['held_steps']), int(st['fallback_steps'])
+    steps, missed = st['steps'], st['missed_deadlines']
+    held, fallback = st['held_steps'], st['fallback_steps']
     dropped, delayed = int(c['dropped_for_test']), int(c['delayed_for_test'])
     assert steps == 500
     assert dropped >= 5 and delayed >= 5
     # each lost or late answer is a missed deadline, bridged by holding the latest command
     assert missed == held + fallback and missed >= dropped + delayed - 2
     # a late command arrives after a newer one: counted stale, never applied
-    assert int(st['stale_commands']) >= delayed - 2
+    assert st['stale_commands'] >= delayed - 2
     # 15 ms late at 5 ms a period: far inside the 400-period bound, so no fallback
     assert fallback == 0
-    assert 'realtime: missed deadlines' in log and 'run summary: 500 steps' in log
     assert all(np.all(np.isfinite(m.effort)) for m in states)
 
 
@@ -616,11 +641,11 @@ def test_simulator_exits_promptly_after_a_reader_was_killed(ros_env, tmp_path):
             time.sleep(0.1)
         time.sleep(0.5)                      # matched: the gait-phase node reads the contacts
         sysm.kill('gait_phase')
-        while 'run summary' not in sim.log() and time.monotonic() < end:
+        while sysm.summary() is None and time.monotonic() < end:
             time.sleep(0.1)
         t_done = time.monotonic()
         # (the acknowledgement wait is bounded at 3 s; a DDS lease runs 20 s)
         while sim.poll() is None and time.monotonic() < t_done + 10.0:
             time.sleep(0.1)
-        assert 'run summary' in sim.log()
+        assert sysm.summary() is not None
         assert sim.poll() == 0, 'still running 10 s after the end of the run'
