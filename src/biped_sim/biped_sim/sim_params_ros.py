@@ -58,6 +58,11 @@ SUPERVISOR_TABLE = {
                                     '(0 = until command_timeout)', low=0, high=10 ** 9),
     'fallback_damping': dict(description='joint damping of damped_hold [N m s/rad]',
                              low=0.0, high=1.0e3),
+    'fallback_effort_limit': dict(description='bound of the torque damped_hold holds on each '
+                                  'joint [N m]; the default, about twice what holds the '
+                                  "robot's weight on one leg, holds it and no more; the hold "
+                                  'fades out within 0.1 rad of a joint stop',
+                                  low=1.0e-3, high=1.0e4),
     'duration': dict(description='simulated time after which the node exits 0 [s]; 0 = '
                      'unlimited', low=0.0, high=1.0e7),
     'real_time_factor': dict(description='realtime mode: simulated seconds per wall second',
