@@ -14,14 +14,16 @@ parameter the node does not declare (a misspelt name, which rclpy would ignore) 
 
     error: parameter '<name>' = <value>: <reason>
 
-to stderr and exits with code 2 (no traceback).
+to stderr and exits with code 2 (no traceback). So does a ``--params-file`` of the process that
+sets nothing for the node (:mod:`biped_common.params_files`), checked first when the process
+asked for it (:func:`check_params_files_of`).
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -33,6 +35,7 @@ from biped_common.params import (  # noqa: F401
     EXIT_BAD_PARAMETER, ParameterError, ParamSpec, build_dataclass, exit_on_parameter_error,
     format_value, specs_for_dataclass, validate_value,
 )
+from biped_common.params_files import check_params_files
 
 _BIG = 1.0e300
 
@@ -83,6 +86,18 @@ def _type_word(ptype: Parameter.Type) -> str:
             Parameter.Type.BOOL_ARRAY: 'a list of bools'}.get(ptype, ptype.name)
 
 
+#: the process's arguments, whose ``--params-file`` files every node checks as it declares its
+#: parameters (:func:`check_params_files_of`; empty: no check, e.g. nodes a test creates)
+_process_argv: list[str] = []
+
+
+def check_params_files_of(argv: Sequence[str]) -> None:
+    """Make every node of this process check, in :func:`declare_parameters`, that each
+    ``--params-file`` of ``argv`` sets one of its parameters (the one-node processes:
+    :func:`biped_common.main_ros.run_node`)."""
+    _process_argv[:] = list(argv)
+
+
 def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     """Declare every spec on ``node``, read the effective values and validate them.
 
@@ -96,7 +111,11 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
     ------
     ParameterError
         For the first invalid value, with the reason.
+    ParamsFileError
+        For a ``--params-file`` that sets nothing for the node (see :func:`check_params_files_of`).
     """
+    if _process_argv:
+        check_params_files(_process_argv, [node.get_fully_qualified_name()])
     values: dict[str, Any] = {}
     for spec in specs:
         ptype = ros_type(spec)
