@@ -50,6 +50,7 @@ bench: $(STAMP)
 		--repeats 3 --record-qos best_effort,reliable --breakdown-duration 0
 	$(BIN)/python benchmarks/bench_pipeline.py --only processes --recorder on --duration 8 \
 		--repeats 4 --nack-suppression on,off --breakdown-duration 0
+	$(BIN)/python benchmarks/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) build install log

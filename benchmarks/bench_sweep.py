@@ -9,7 +9,7 @@ command's wall time: cluster start-up included) and ``steady_cells_per_min`` (th
 the first round, one per worker, per minute from that round's end to the last cell's: what a
 large map runs at). Prints JSON,
 and checks that the scheduler's and the 2-worker LocalCluster's result rows are the same.
-Goals (issue 18): core >= 4x ros cells per minute; 2 workers >= 1.7x one.
+Goals: core >= 4x ros cells per minute; 2 workers >= 1.7x one.
 """
 
 from __future__ import annotations
