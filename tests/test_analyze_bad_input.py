@@ -65,11 +65,23 @@ def _strike(ns: int, t_strike: str) -> object:
     return DiagnosticArray(_header(ns), [status])
 
 
+def _phases(ns: int, t_strike: float) -> object:
+    """/gait_phase: the left leg in weight acceptance for 0.1 s from ``t_strike``."""
+    wa = t_strike <= ns * 1e-9 < t_strike + 0.1
+    return DiagnosticArray(_header(ns), [
+        DiagnosticStatus(0, topics.LEG_STATUS_NAME['left'],
+                         'weight_acceptance' if wa else 'single_support', '', []),
+        DiagnosticStatus(0, topics.LEG_STATUS_NAME['right'], 'single_support', '', [])])
+
+
 def write_bag(path: Path, *, contacts_type: str = 'sensor_msgs/msg/JointState',
               contact_names: list[str] | None = None, t_strike: str | None = None,
-              run_yaml: object = RUN_YAML, command_effort=None) -> Path:
-    """A small run bag; the keyword arguments plant one defect each."""
+              run_yaml: object = RUN_YAML, command_effort=None, phases: bool = False) -> Path:
+    """A small run bag; the keyword arguments plant one defect each (``phases``, with
+    ``t_strike`` and ``command_effort``: a complete bag)."""
     writer = bagio.BagWriter(path)
+    if phases:
+        writer.add_topic(topics.GAIT_PHASE, DiagnosticArray.__msgtype__, [RELIABLE])
     writer.add_topic(topics.FOOT_CONTACTS, contacts_type, [RELIABLE])
     writer.add_topic(topics.GROUND_TRUTH_ODOM, 'nav_msgs/msg/Odometry', [RELIABLE])
     writer.add_topic(topics.JOINT_STATES, JointState.__msgtype__, [RELIABLE])
@@ -90,6 +102,8 @@ def write_bag(path: Path, *, contacts_type: str = 'sensor_msgs/msg/JointState',
             writer.write(topics.JOINT_COMMANDS, ns, _cdr(JointState(
                 _header(ns), list(JOINT_NAMES), np.zeros(0), np.zeros(0),
                 np.array(command_effort(k), dtype=float))))
+        if phases:
+            writer.write(topics.GAIT_PHASE, ns, _cdr(_phases(ns, float(t_strike))))
         if t_strike is not None and k == N // 2:
             writer.write(topics.HEEL_STRIKE, ns, _cdr(_strike(ns, t_strike)))
     writer.close()
@@ -119,9 +133,11 @@ def _one_line(capsys: pytest.CaptureFixture, tool: str) -> str:
 
 
 def test_a_good_small_bag_is_analysed(tmp_path, capsys):
-    bag = write_bag(tmp_path / 'good', t_strike='0.25')
+    bag = write_bag(tmp_path / 'good', t_strike='0.25', phases=True,
+                    command_effort=lambda k: [0.0] * 6)
     assert analyze.main([str(bag), '--json']) == 0
-    assert '"scenario": "flat"' in capsys.readouterr().out
+    out, err = capsys.readouterr()
+    assert '"scenario": "flat"' in out and '"complete": true' in out and err == ''
 
 
 @pytest.mark.parametrize('defect, words', [

@@ -18,6 +18,15 @@ Metrics (SI units)::
 The weight-acceptance window of a strike runs from the strike to the moment the gait-phase node
 reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
 bag; the planned trajectory is rebuilt from the gait parameters recorded in ``run.yaml``.
+
+No number is made up for what the bag does not hold (docs/recording.md, "Incomplete bags"):
+each metric needs the topics of :data:`METRIC_TOPICS`, and a bag may lack a topic, have gaps
+(a loop topic without its message every control period) or end before the run's planned
+duration. Phases and strikes missing from the bag are recomputed from /foot_contacts by the
+gait-phase node's own detector. Otherwise a metric that cannot be known is null, a strike whose
+window overlaps a gap or the bag's end has ``complete: false`` and null window metrics, and a
+line per problem is printed (``warnings`` in --json, ``complete: false``). Exit status: 0 for a
+complete bag, 3 (analysed, but incomplete) otherwise, 1 for a bag that cannot be analysed.
 """
 
 from __future__ import annotations
@@ -33,9 +42,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-from biped_bag.bagio import BagError, BagInfo, open_bag, read_messages
-from biped_common.cli import EXIT_BROKEN_PIPE, description, print_stdout
+from biped_analysis.coverage import (
+    Gap, RunSpan, find_gaps, first_overlap, merged, recorded_period, run_span,
+)
 from biped_analysis.figures import ground_height
+from biped_analysis.recompute import detector_params_of_run, recompute_phases
+from biped_bag.bagio import BagError, BagInfo, open_bag, read_messages
+from biped_common.cli import EXIT_BROKEN_PIPE, EXIT_INCOMPLETE, description, print_stdout
 from biped_common import topics
 from biped_common.conversions import (
     foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
@@ -97,21 +110,34 @@ def checked_strikes(msg: Any) -> list[tuple[str, float, float]]:
 
 SERIES_TOPICS = (topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM, topics.GAIT_PHASE,
                  topics.HEEL_STRIKE, topics.JOINT_COMMANDS)
+#: the topics each metric needs (besides /foot_contacts, without which nothing is analysed);
+#: /gait_phase and /heel_strike can be recomputed from /foot_contacts
+METRIC_TOPICS = {
+    'steps': (topics.HEEL_STRIKE,),
+    'fallen': (topics.GROUND_TRUTH_ODOM,),
+    'fall_time_s': (topics.GROUND_TRUTH_ODOM,),
+    'base_tracking_rms_m': (topics.GROUND_TRUTH_ODOM,),   # and the gait in run.yaml
+    'torque_at_limit_fraction': (topics.JOINT_COMMANDS,),
+    'strikes': (topics.HEEL_STRIKE, topics.GAIT_PHASE, topics.FOOT_CONTACTS),
+}
+#: per-strike values measured over its weight acceptance (null if that window lacks data)
+WINDOW_KEYS = ('liftoffs', 'peak_force_n', 'max_compression_m', 'weight_acceptance_s')
 
 
 def _load_series(bag: Path) -> dict[str, Any]:
     wanted = list(SERIES_TOPICS)
-    contacts_t, comp, force = [], [], []
+    contacts_ns, comp, force = [], [], []
     odom_t, pose = [], []
     phase_t, phase = [], []
     strikes: list[tuple[str, float, float]] = []
     command_t, command_peak = [], []
     for topic, _t_ns, msg in read_messages(bag, wanted):
         try:
-            stamp = stamp_to_ns(msg.header.stamp) * 1e-9
+            ns = stamp_to_ns(msg.header.stamp)
+            stamp = ns * 1e-9
             if topic == topics.FOOT_CONTACTS:
                 c, _rate, f = foot_contact_arrays(msg)
-                contacts_t.append(stamp)
+                contacts_ns.append(ns)
                 comp.append(c)
                 force.append(f)
             elif topic == topics.GROUND_TRUTH_ODOM:
@@ -130,13 +156,58 @@ def _load_series(bag: Path) -> dict[str, Any]:
                 command_peak.append(float(np.abs(effort).max()) if effort.size else 0.0)
         except CONTENT_ERRORS as err:
             raise content_error(bag, topic, err) from None
-    if not contacts_t:
+    if not contacts_ns:
         raise BagError(f'{bag}: no {topics.FOOT_CONTACTS} messages to analyse')
-    return {'contacts_t': np.array(contacts_t), 'compression': np.array(comp),
+    contacts_ns_a = np.array(contacts_ns, dtype=np.int64)
+    return {'contacts_ns': contacts_ns_a, 'contacts_t': contacts_ns_a * 1e-9,
+            'compression': np.array(comp),
             'force': np.array(force), 'odom_t': np.array(odom_t),
             'pose': np.array(pose).reshape(-1, 3), 'phase_t': np.array(phase_t),
             'phase': phase, 'strikes': strikes, 'command_t': np.array(command_t),
             'command_peak': np.array(command_peak)}
+
+
+def _names(names: Any) -> str:
+    return ', '.join(names)
+
+
+def gap_lines(gaps: list[Gap], span: RunSpan) -> list[str]:
+    """One line per time range without messages (the topics sharing it named together)."""
+    lines = []
+    for a, b, kind, names in merged(gaps):
+        if kind == 'end':
+            planned = (f'the run was planned to {span.end_s:.3f} s' if span.planned
+                       else f'other topics go on to {span.end_s:.3f} s')
+            lines.append(f'the bag has no messages on {_names(names)} after t = {a:.3f} s '
+                         f'({planned}): cut off')
+        elif kind == 'start':
+            lines.append(f'the bag has no messages on {_names(names)} before t = {b:.3f} s')
+        else:
+            lines.append(f'the bag has no messages on {_names(names)} for t = {a:.3f}..'
+                         f'{b:.3f} s (a gap of {b - a:.3f} s)')
+    return lines
+
+
+def _gap_text(g: Gap) -> str:
+    if g.kind == 'end':
+        return f'the end of {g.topic} at t = {g.after_s:.3f} s'
+    return f'the gap in {g.topic} at t = {g.after_s:.3f}..{g.before_s:.3f} s'
+
+
+def fill_phases(series: dict[str, Any], info: dict[str, Any], bag: Path,
+                have: set[str]) -> list[str]:
+    """Phases and strikes the bag lacks, recomputed from /foot_contacts by the detector the
+    gait-phase node runs (its parameters from ``run.yaml``); returns the topics recomputed."""
+    missing = [t for t in (topics.GAIT_PHASE, topics.HEEL_STRIKE) if t not in have]
+    if not missing:
+        return []
+    params = detector_params_of_run(info, bag / 'run.yaml')
+    phase_t, phase, strikes = recompute_phases(series['contacts_ns'], series['force'], params)
+    if topics.GAIT_PHASE in missing:
+        series['phase_t'], series['phase'] = phase_t, phase
+    if topics.HEEL_STRIKE in missing:
+        series['strikes'] = strikes
+    return missing
 
 
 def _show(value: Any) -> str:
@@ -266,8 +337,9 @@ def load_run_info(bag: Path) -> dict[str, Any]:
     return info
 
 
-def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
-    """End of the weight acceptance that starts at ``t_strike`` (phase leaves it)."""
+def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> tuple[float, bool]:
+    """End of the weight acceptance that starts at ``t_strike`` (phase leaves it), and whether
+    that end is seen: False when the phases run out before it (the end of the bag)."""
     k = LEGS.index(leg)
     times = series['phase_t']
     end = t_strike + WINDOW_MAX_S
@@ -275,13 +347,13 @@ def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
     entered = False  # the strike time precedes its confirmation by the hold time
     for i in range(start, len(times)):
         if times[i] > end:
-            break
+            return end, True
         in_wa = series['phase'][i][k] == 'weight_acceptance'
         if in_wa:
             entered = True
         elif entered:
-            return float(times[i])
-    return end
+            return float(times[i]), True
+    return end, bool(len(times)) and float(times[-1]) >= end
 
 
 def airborne_before(series: dict[str, Any], leg: str, t_strike: float) -> float:
@@ -305,22 +377,63 @@ def airborne_before(series: dict[str, Any], leg: str, t_strike: float) -> float:
 
 
 def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[str, Any]:
-    """Liftoffs, peak load and compression of one strike's weight acceptance."""
+    """Liftoffs, peak load and compression of one strike's weight acceptance.
+
+    With ``series['gaps']`` (topic -> :class:`Gap` list) and ``series['span']`` (the run's
+    :class:`RunSpan`), a value whose window overlaps a gap or the bag's cut-off end is None
+    and the strike has ``complete: False`` with the reason in ``incomplete``. A window that
+    runs past the run's own end (the run stopped during the weight acceptance; no data are
+    missing) keeps the values of the recorded part, marked the same way.
+    """
     k = LEGS.index(leg)
     t = series['contacts_t']
-    t_end = _wa_end(series, leg, t_strike)
+    t_end, end_seen = _wa_end(series, leg, t_strike)
     w = (t >= t_strike) & (t < t_end)
     comp = series['compression'][w][:, 2 * k:2 * k + 2]
     load = series['force'][w][:, 2 * k] + series['force'][w][:, 2 * k + 1]
     impact = load[t[w] < t_strike + IMPACT_WINDOW_S]
     in_contact = comp.max(axis=1) > 0.0 if len(comp) else np.zeros(0, bool)
     liftoffs = int(np.sum(in_contact[:-1] & ~in_contact[1:])) if len(in_contact) > 1 else 0
-    return {'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
-            'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
-            'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
-            'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
-            'weight_acceptance_s': round(float(t_end - t_strike), 4),
-            'airborne_s': round(min(airborne_before(series, leg, t_strike), 1e6), 4)}
+    airborne = airborne_before(series, leg, t_strike)
+    out: dict[str, Any] = {
+        'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
+        'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
+        'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
+        'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
+        'weight_acceptance_s': round(float(t_end - t_strike), 4),
+        'airborne_s': round(min(airborne, 1e6), 4),
+        'complete': True, 'incomplete': None}
+    gaps = series.get('gaps', {})
+    contact_gaps = gaps.get(topics.FOOT_CONTACTS, [])
+    phase_gaps = gaps.get(series.get('phase_topic', topics.GAIT_PHASE), [])
+    span: RunSpan | None = series.get('span')
+    reasons = []
+    # weight acceptance: the phases up to its end (seen or not), the contacts within it
+    gap = (first_overlap(phase_gaps, t_strike, t_end)
+           or first_overlap(contact_gaps, t_strike, t_end))
+    if gap is not None:
+        reasons.append(f'its weight acceptance overlaps {_gap_text(gap)}')
+        out.update(dict.fromkeys(WINDOW_KEYS))
+    elif not end_seen:
+        end = span.end_s if span is not None else float(t[-1])
+        reasons.append(f'the run ended {end - t_strike:.3f} s into its weight acceptance '
+                       '(values of the part recorded)')
+        out['weight_acceptance_s'] = None
+    gap = first_overlap(contact_gaps, t_strike, t_strike + IMPACT_WINDOW_S)
+    if gap is not None:
+        out['impact_peak_force_n'] = None
+        if not reasons:
+            reasons.append(f'its impact window overlaps {_gap_text(gap)}')
+    # the time in the air decides strike or re-contact: its first 0.1 s must be recorded
+    look = min(airborne, MIN_AIRBORNE_S) + 0.01
+    gap = first_overlap(contact_gaps, t_strike - look, t_strike)
+    if gap is not None:
+        out['airborne_s'] = None
+        reasons.append(f'the time in the air before it overlaps {_gap_text(gap)}')
+    if reasons:
+        out['complete'] = False
+        out['incomplete'] = '; '.join(reasons)
+    return out
 
 
 def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
@@ -360,8 +473,31 @@ def _torque_at_limit(series: dict[str, Any], info: dict[str, Any],
     return round(float(np.mean(peak >= 0.999 * limit)), 4)
 
 
+def _coverage(series: dict[str, Any], info: dict[str, Any], have: set[str],
+              recomputed: list[str]) -> None:
+    """Put the run's span and each loop topic's gaps into ``series`` (``span``, ``gaps``)."""
+    stamps = {topics.FOOT_CONTACTS: series['contacts_t']}
+    for topic, key in ((topics.GAIT_PHASE, 'phase_t'), (topics.GROUND_TRUTH_ODOM, 'odom_t'),
+                       (topics.JOINT_COMMANDS, 'command_t')):
+        if topic in have:
+            stamps[topic] = series[key]
+    span = run_span(info, stamps)
+    series['span'] = span
+    series['gaps'] = find_gaps(stamps, span, recorded_period(info))
+    # recomputed phases have the gaps of the contacts they come from
+    series['phase_topic'] = (topics.FOOT_CONTACTS if topics.GAIT_PHASE in recomputed
+                             else topics.GAIT_PHASE)
+
+
+def _before(gaps: list[Gap], until: float | None) -> list[Gap]:
+    return [g for g in gaps if until is None or g.after_s < until]
+
+
 def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     """Metrics of the run recorded in ``bag_dir`` (see the module docstring).
+
+    ``complete`` is False and ``warnings`` holds one line per problem when the bag lacks a
+    topic a metric needs, has gaps or is cut off (values that cannot be known are None).
 
     Raises
     ------
@@ -374,35 +510,115 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     check_topic_types(info_bag, SERIES_TOPICS)
     info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
     series = _load_series(bag)
-    fall_t = fall_time(series['odom_t'], series['pose'], info)
+    have = {t for t, ti in info_bag.topics.items() if ti.count > 0 or t == topics.HEEL_STRIKE}
+    warnings: list[str] = []
+    recomputed = fill_phases(series, info, bag, have)
+    if recomputed:
+        kinds = ((topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes'))
+        what = ' and '.join(w for t, w in kinds if t in recomputed)
+        warnings.append(f'no {_names(recomputed)} in the bag: {what} recomputed from '
+                        f'{topics.FOOT_CONTACTS} (the gait-phase detector, the run\'s '
+                        'parameters)')
+    _coverage(series, info, have, recomputed)
+    gaps, span = series['gaps'], series['span']
+    warnings += gap_lines([g for gs in gaps.values() for g in gs], span)
+
+    odom_gaps = gaps.get(topics.GROUND_TRUTH_ODOM, [])
+    fallen: bool | None
+    fall_t: float | None = None
+    fall_time_s: float | None = None
+    if topics.GROUND_TRUTH_ODOM not in have:
+        fallen = None
+        warnings.append(f'no {topics.GROUND_TRUTH_ODOM} in the bag: fallen, fall_time_s and '
+                        'base_tracking_rms_m unknown (null)')
+    else:
+        fall_t = fall_time(series['odom_t'], series['pose'], info)
+        fallen = fall_t is not None
+        if fall_t is not None:
+            hidden = next((g for g in odom_gaps if g.before_s == fall_t), None)
+            if hidden is None:
+                fall_time_s = round(fall_t, 3)
+            else:
+                warnings.append(f'the robot fell during {_gap_text(hidden)}: fall_time_s '
+                                'unknown (null)')
+        else:
+            cut = next((g for g in odom_gaps if g.kind == 'end'), None)
+            if cut is not None:
+                fallen = None
+                warnings.append(f'fallen unknown (null): upright up to t = {cut.after_s:.3f} s,'
+                                f' where {topics.GROUND_TRUTH_ODOM} ends')
     events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
               if fall_t is None or t < fall_t]
-    strikes = [e for e in events if e['airborne_s'] >= MIN_AIRBORNE_S]
-    recontacts = [e for e in events if e['airborne_s'] < MIN_AIRBORNE_S]
+    strikes = [e for e in events
+               if e['airborne_s'] is None or e['airborne_s'] >= MIN_AIRBORNE_S]
+    recontacts = [e for e in events
+                  if e['airborne_s'] is not None and e['airborne_s'] < MIN_AIRBORNE_S]
+    for i, e in enumerate(strikes, 1):
+        missing = [k for k in (*WINDOW_KEYS, 'impact_peak_force_n', 'airborne_s')
+                   if e[k] is None]
+        # (a run that ended during the weight acceptance lacks only its end: no data missing)
+        if set(missing) - {'weight_acceptance_s'}:
+            warnings.append(f"strike {i} ({e['leg']}, t = {e['t']:.3f} s) incomplete: "
+                            f"{e['incomplete'].split('; ')[0]}; {', '.join(missing)} null")
+
+    rms = _tracking_rms(series, info, fall_t)
+    if topics.GROUND_TRUTH_ODOM in have:
+        if _before(odom_gaps, fall_t):
+            rms = None
+            warnings.append('base_tracking_rms_m unknown (null): '
+                            f'{topics.GROUND_TRUTH_ODOM} has gaps')
+        elif rms is None:
+            warnings.append('base_tracking_rms_m unknown (null): no gait parameters in '
+                            'run.yaml (the planned trajectory)')
+    clipped = _torque_at_limit(series, info, fall_t)
+    if topics.JOINT_COMMANDS not in have:
+        warnings.append(f'no {topics.JOINT_COMMANDS} in the bag: torque_at_limit_fraction '
+                        'unknown (null)')
+    elif _before(gaps.get(topics.JOINT_COMMANDS, []), fall_t):
+        clipped = None
+        warnings.append('torque_at_limit_fraction unknown (null): '
+                        f'{topics.JOINT_COMMANDS} has gaps')
     metrics: dict[str, Any] = {
         'bag': str(bag),
         'scenario': info.get('scenario'),
         'controller': info.get('controller'),
         'duration_s': round(float(series['contacts_t'][-1] - series['contacts_t'][0]), 3),
         'steps': len(strikes),
-        'fallen': fall_t is not None,
-        'fall_time_s': None if fall_t is None else round(fall_t, 3),
-        'base_tracking_rms_m': _tracking_rms(series, info, fall_t),
-        'torque_at_limit_fraction': _torque_at_limit(series, info, fall_t),
+        'fallen': fallen,
+        'fall_time_s': fall_time_s,
+        'base_tracking_rms_m': rms,
+        'torque_at_limit_fraction': clipped,
         'strikes': strikes,
         'recontacts': recontacts,
+        'complete': not warnings,
+        'warnings': warnings,
+        'recomputed': recomputed,
+        'gaps': [{'topics': list(names), 'from_s': round(a, 4), 'to_s': round(b, 4),
+                  'kind': kind}
+                 for a, b, kind, names in merged([g for gs in gaps.values() for g in gs])],
     }
     return metrics
 
 
+def _num(value: float | None, fmt: str, width: int, scale: float = 1.0) -> str:
+    return 'n/a'.rjust(width) if value is None else format(scale * value, f'{width}{fmt}')
+
+
 def format_table(m: dict[str, Any]) -> str:
-    """The metrics as a readable text table."""
+    """The metrics as a readable text table (the warnings are printed apart, on stderr)."""
     rms = m['base_tracking_rms_m']
+    if m['fallen'] is None:
+        fallen = 'unknown'
+    elif m['fallen']:
+        fallen = ('yes at t = %.2f s' % m['fall_time_s'] if m['fall_time_s'] is not None
+                  else 'yes (time unknown)')
+    else:
+        fallen = 'no'
     lines = [
         f"run        {m.get('scenario') or '?'} / {m.get('controller') or '?'}   "
         f"({m['duration_s']:.2f} s simulated)",
         f"steps      {m['steps']}",
-        f"fallen     {'yes at t = %.2f s' % m['fall_time_s'] if m['fallen'] else 'no'}",
+        f"fallen     {fallen}",
         f"tracking   {'n/a' if rms is None else '%.4f m RMS' % rms}",
     ]
     clipped = m.get('torque_at_limit_fraction')
@@ -414,12 +630,20 @@ def format_table(m: dict[str, Any]) -> str:
         '  #  leg    t [s]  liftoffs  impact peak [N]  peak force [N]  max compression [mm]',
     ]
     for i, s in enumerate(m['strikes'], 1):
-        lines.append(f"{i:3d}  {s['leg']:<5s} {s['t']:7.3f}  {s['liftoffs']:8d}  "
-                     f"{s['impact_peak_force_n']:15.1f}  {s['peak_force_n']:14.1f}  "
-                     f"{1000 * s['max_compression_m']:20.2f}")
-    if m['strikes']:
-        bounced = sum(1 for s in m['strikes'] if s['liftoffs'] > 0)
-        lines.append(f'strikes with a bounce: {bounced} of {len(m["strikes"])}')
+        mark = '' if s.get('complete', True) else '  incomplete'
+        lifts = 'n/a'.rjust(8) if s['liftoffs'] is None else f"{s['liftoffs']:8d}"
+        lines.append(f"{i:3d}  {s['leg']:<5s} {s['t']:7.3f}  {lifts}  "
+                     f"{_num(s['impact_peak_force_n'], '.1f', 15)}  "
+                     f"{_num(s['peak_force_n'], '.1f', 14)}  "
+                     f"{_num(s['max_compression_m'], '.2f', 20, 1000.0)}{mark}")
+    whole = [s for s in m['strikes'] if s.get('complete', True)]
+    if whole:
+        bounced = sum(1 for s in whole if s['liftoffs'] > 0)
+        lines.append(f'strikes with a bounce: {bounced} of {len(whole)}'
+                     + (' complete' if len(whole) < len(m['strikes']) else ''))
+    for i, s in enumerate(m['strikes'], 1):
+        if not s.get('complete', True) and all(s[k] is not None for k in WINDOW_KEYS[:3]):
+            lines.append(f"strike {i} incomplete: {s['incomplete']}")
     if m.get('recontacts'):
         lines.append(f"re-contacts (< {MIN_AIRBORNE_S:.1f} s in the air, not steps): "
                      + ', '.join(f"{r['leg']} {r['t']:.3f} s" for r in m['recontacts']))
@@ -428,7 +652,11 @@ def format_table(m: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point of ``biped-analyze``."""
-    p = argparse.ArgumentParser(prog='biped-analyze', description=description(__doc__))
+    p = argparse.ArgumentParser(
+        prog='biped-analyze', description=description(__doc__),
+        epilog=f'Exit status: 0 a complete bag, {EXIT_INCOMPLETE} analysed but incomplete (a '
+               'topic missing, gaps, a cut-off end: one warning line each on stderr; --json: '
+               '"complete": false, "warnings"), 1 the bag cannot be analysed, 2 bad arguments.')
     p.add_argument('run', type=Path, help='bag directory of the run')
     p.add_argument('--json', action='store_true', help='print the metrics as JSON')
     args = p.parse_args(argv)
@@ -437,8 +665,12 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         print(f'biped-analyze: error: {exc}', file=sys.stderr)
         return 1
+    for line in metrics['warnings']:
+        print(f'biped-analyze: warning: {line}', file=sys.stderr)
     text = json.dumps(metrics, indent=2) if args.json else format_table(metrics)
-    return 0 if print_stdout(text) else EXIT_BROKEN_PIPE
+    if not print_stdout(text):
+        return EXIT_BROKEN_PIPE
+    return 0 if metrics['complete'] else EXIT_INCOMPLETE
 
 
 if __name__ == '__main__':

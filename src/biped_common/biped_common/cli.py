@@ -14,6 +14,9 @@ from pathlib import Path
 #: exit code of a tool or node given invalid parameters (docs/interfaces.md)
 EXIT_BAD_PARAMETER = 2
 EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, what a C tool killed by the closed pipe returns
+#: exit code of biped-analyze / biped-plot / biped-walk for a run analysed from an incomplete bag
+#: (a topic missing, gaps, a cut-off end: docs/recording.md); 0 is a complete bag only
+EXIT_INCOMPLETE = 3
 
 
 def print_stdout(text: str) -> bool:

@@ -1,0 +1,253 @@
+"""biped-analyze on incomplete bags never invents a number (pure: no ROS processes).
+
+Each damaged bag is made here from the complete reference bag ``flat_impedance`` (10 s, 11
+strikes): a topic dropped (rewritten without it through the project's bag writer), messages
+lost (a tick dropped, a chunk zeroed and the bag recovered by biped-bag-recover), the file cut
+as a kill leaves it (and recovered). Every case checks the one-line warning, exit 3, what was
+kept, and that every value printed for a strike equals the complete bag's value for it (a
+strike that overlaps the damage is marked ``complete: false`` and its values there are null).
+"""
+
+from __future__ import annotations
+
+import shutil
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biped_analysis import analyze
+from biped_analysis.recompute import detector_params_of_run, recompute_phases
+from biped_bag import bag_recover, bagio
+from biped_common import topics
+from biped_common.cli import EXIT_INCOMPLETE
+
+REF = Path(__file__).resolve().parents[2] / 'bags' / 'reference' / 'flat_impedance'
+#: what the analysis and biped-plot read (the other topics only slow the copies down)
+KEEP = (*analyze.SERIES_TOPICS, topics.JOINT_STATES)
+CHUNK_BYTES = 65536   # ~1400 messages, ~0.03 s of the run a chunk
+STRIKE_KEYS = ('liftoffs', 'peak_force_n', 'impact_peak_force_n', 'max_compression_m',
+               'weight_acceptance_s', 'airborne_s')
+
+
+@pytest.fixture(scope='module')
+def raw() -> list[tuple[str, int, bytes, str]]:
+    return list(bagio.read_raw(REF, KEEP))
+
+
+@pytest.fixture(scope='module')
+def complete() -> dict:
+    return analyze.analyze_bag(REF)
+
+
+def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP) -> Path:
+    """The reference bag's ``raw`` messages written to ``path``, without the topics ``drop``
+    and without the messages of ``topics_lost`` logged in ``lose = (t0_s, t1_s)``."""
+    info = bagio.open_bag(REF)
+    writer = bagio.BagWriter(path, chunk_bytes=CHUNK_BYTES)
+    for topic in KEEP:
+        if topic not in drop:
+            writer.add_topic(topic, info.topics[topic].msgtype, info.topics[topic].offered_qos)
+    for topic, t_ns, data, _type in raw:
+        if topic in drop:
+            continue
+        if lose is not None and topic in topics_lost and lose[0] <= t_ns * 1e-9 <= lose[1]:
+            continue
+        writer.write(topic, t_ns, data)
+    writer.close()
+    shutil.copy(REF / 'run.yaml', path / 'run.yaml')
+    return path
+
+
+def chunks(mcap: Path) -> list[tuple[int, int, int]]:
+    """``(offset, start_ns, end_ns)`` of every chunk record of an MCAP file."""
+    data = mcap.read_bytes()
+    pos, found = len(bagio.MCAP_MAGIC), []
+    while pos + 9 <= len(data):
+        opcode, length = struct.unpack_from('<BQ', data, pos)
+        if opcode == 0x0F:   # data end
+            break
+        if opcode == 0x06:
+            start, end = struct.unpack_from('<QQ', data, pos + 9)
+            found.append((pos, start, end))
+        pos += 9 + length
+    return found
+
+
+def run_main(bag: Path, capsys, *args: str) -> tuple[int, list[str], str]:
+    """Exit code, warning lines and stdout of ``biped-analyze BAG ARGS``."""
+    rc = analyze.main([str(bag), *args])
+    out, err = capsys.readouterr()
+    assert 'Traceback' not in err
+    lines = err.splitlines()
+    assert all(ln.startswith('biped-analyze: warning: ') for ln in lines), err
+    return rc, [ln[len('biped-analyze: warning: '):] for ln in lines], out
+
+
+def by_strike(metrics: dict) -> dict[tuple[str, float], dict]:
+    return {(s['leg'], s['t']): s for s in metrics['strikes']}
+
+
+def assert_nothing_invented(metrics: dict, complete: dict) -> list[dict]:
+    """Every value printed for a strike equals the complete bag's; returns the strikes marked
+    incomplete that the complete bag has as complete."""
+    ref = by_strike(complete)
+    damaged = []
+    for key, s in by_strike(metrics).items():
+        assert key in ref, f'strike {key} is not in the complete bag'
+        r = ref[key]
+        for k in STRIKE_KEYS:
+            if s['complete'] or s[k] is not None:
+                assert s[k] == r[k], (key, k, s[k], r[k])
+        if not s['complete']:
+            assert s['incomplete']
+            if r['complete']:
+                damaged.append(s)
+        else:
+            assert r['complete']
+    return damaged
+
+
+def test_the_complete_bag_is_complete(complete):
+    """Exit 0 and the old values: the last strike, which the run's end cut, is marked (its
+    values are those of the part the run recorded) but the bag is complete."""
+    assert complete['complete'] is True and complete['warnings'] == [] and not complete['gaps']
+    assert complete['steps'] == 11 and complete['fallen'] is False
+    first = complete['strikes'][0]
+    assert (first['peak_force_n'], first['max_compression_m']) == (152.16, 0.00495)
+    assert all(s['complete'] for s in complete['strikes'][:10])
+    last = complete['strikes'][10]
+    assert last['complete'] is False and 'run ended' in last['incomplete']
+    assert last['peak_force_n'] == 123.7 and last['weight_acceptance_s'] is None
+
+
+def test_recomputed_phases_and_strikes_equal_the_recorded_ones():
+    """The gait-phase node's detector over the recorded /foot_contacts gives the recorded
+    /heel_strike, bit for bit, and the recorded /gait_phase of every sample."""
+    series = analyze._load_series(REF)
+    params = detector_params_of_run(analyze.load_run_info(REF))
+    phase_t, phase, strikes = recompute_phases(series['contacts_ns'], series['force'], params)
+    assert len(strikes) == 11 and strikes == series['strikes']
+    np.testing.assert_array_equal(phase_t, series['phase_t'])
+    assert phase == series['phase']
+
+
+@pytest.mark.parametrize('dropped, what', [
+    (topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes')])
+def test_missing_phases_or_strikes_are_recomputed(raw, complete, tmp_path, capsys, dropped,
+                                                  what):
+    """Without /gait_phase the window fell back to 0.3 s (169.5 N, 6.43 mm); without
+    /heel_strike there were no steps. Now both are recomputed, said in one line, exit 3."""
+    bag = rewrite(raw, tmp_path / 'bag', drop=(dropped,))
+    rc, warnings, out = run_main(bag, capsys)
+    assert rc == EXIT_INCOMPLETE
+    assert warnings == [f'no {dropped} in the bag: {what} recomputed from /foot_contacts '
+                        "(the gait-phase detector, the run's parameters)"]
+    m = analyze.analyze_bag(bag)
+    assert m['complete'] is False and m['recomputed'] == [dropped]
+    assert m['steps'] == 11
+    assert m['strikes'] == complete['strikes']
+    assert '152.2' in out and '169.5' not in out
+
+
+def test_no_odometry_means_fallen_unknown(raw, complete, tmp_path, capsys):
+    bag = rewrite(raw, tmp_path / 'bag', drop=(topics.GROUND_TRUTH_ODOM,))
+    rc, warnings, out = run_main(bag, capsys, '--json')
+    assert rc == EXIT_INCOMPLETE
+    assert warnings == ['no /ground_truth/odom in the bag: fallen, fall_time_s and '
+                        'base_tracking_rms_m unknown (null)']
+    import json
+    m = json.loads(out)
+    assert m['fallen'] is None and m['fall_time_s'] is None
+    assert m['base_tracking_rms_m'] is None
+    assert m['complete'] is False and m['warnings'] == warnings
+    assert m['strikes'] == complete['strikes']
+    assert 'fallen     unknown' in analyze.format_table(m)
+
+
+def test_one_lost_contact_sample_marks_its_strike(raw, complete, tmp_path, capsys):
+    """One /foot_contacts message lost in strike 3's weight acceptance (a recorder miss):
+    strike 3 is incomplete, its window values null, everything else as complete."""
+    t3 = complete['strikes'][2]['t']
+    bag = rewrite(raw, tmp_path / 'bag', lose=(t3 + 0.0495, t3 + 0.0505),
+                  topics_lost=(topics.FOOT_CONTACTS,))
+    rc, warnings, _out = run_main(bag, capsys)
+    assert rc == EXIT_INCOMPLETE
+    a, b = t3 + 0.049, t3 + 0.051
+    assert warnings[0] == (f'the bag has no messages on /foot_contacts for t = {a:.3f}..{b:.3f}'
+                           ' s (a gap of 0.002 s)')
+    assert warnings[1].startswith(f'strike 3 (left, t = {t3:.3f} s) incomplete: its weight '
+                                  'acceptance overlaps the gap in /foot_contacts')
+    assert len(warnings) == 2
+    m = analyze.analyze_bag(bag)
+    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t3]
+    s3 = m['strikes'][2]
+    assert s3['peak_force_n'] is None and s3['max_compression_m'] is None
+    assert s3['impact_peak_force_n'] == complete['strikes'][2]['impact_peak_force_n']
+    assert m['steps'] == 11 and m['fallen'] is False
+
+
+def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
+    """A chunk inside strike 1's weight acceptance zeroed, the bag recovered: strike 1 was
+    44.2 N / 1.06 mm with exit 0; now the gap is named, strike 1 is incomplete, exit 3."""
+    bag = rewrite(raw, tmp_path / 'bag')
+    mcap = bag / 'bag.mcap'
+    t1 = complete['strikes'][0]['t']
+    pos, start, end = next(c for c in chunks(mcap) if c[1] * 1e-9 > t1 + 0.01)
+    data = bytearray(mcap.read_bytes())
+    body = pos + 9 + 8 + 8 + 8 + 4
+    name_len = struct.unpack_from('<I', data, body)[0]
+    records = body + 4 + name_len + 8
+    length = struct.unpack_from('<Q', data, records - 8)[0]
+    data[records:records + length] = bytes(length)   # the messages zeroed: CRC mismatch
+    mcap.write_bytes(bytes(data))
+    assert bag_recover.main([str(bag)]) == 0
+    capsys.readouterr()
+    rc, warnings, out = run_main(bag, capsys)
+    assert rc == EXIT_INCOMPLETE
+    assert warnings[0].startswith('the bag has no messages on /foot_contacts, /gait_phase, '
+                                  '/ground_truth/odom, /joint_commands for t = ')
+    assert any(w.startswith(f'strike 1 (left, t = {t1:.3f} s) incomplete: its weight '
+                            'acceptance overlaps the gap') for w in warnings)
+    m = analyze.analyze_bag(bag)
+    assert m['gaps'][0]['from_s'] < start * 1e-9 and m['gaps'][0]['to_s'] > end * 1e-9
+    damaged = assert_nothing_invented(m, complete)
+    assert [s['t'] for s in damaged] == [t1]
+    assert m['strikes'][0]['peak_force_n'] is None
+    assert len(m['strikes']) == 11 and m['fallen'] is False
+    # the odometry has the gap: no RMS over a part of the walk
+    assert m['base_tracking_rms_m'] is None and m['torque_at_limit_fraction'] is None
+
+
+def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
+    """The file cut inside strike 7's weight acceptance, as SIGKILL leaves it, recovered: its
+    last strike was 105.1 N (a cut window) with exit 0; now it is incomplete, the cut named,
+    fallen unknown, exit 3."""
+    bag = rewrite(raw, tmp_path / 'bag')
+    mcap = bag / 'bag.mcap'
+    t7 = complete['strikes'][6]['t']
+    pos = next(c[0] for c in chunks(mcap) if c[1] * 1e-9 > t7 + 0.04)
+    with mcap.open('r+b') as f:
+        f.truncate(pos + 100)   # inside the chunk after the one holding t7 + 0.04 s
+    (bag / 'metadata.yaml').unlink()
+    assert bag_recover.main([str(bag)]) == 0
+    capsys.readouterr()
+    rc, warnings, _out = run_main(bag, capsys)
+    assert rc == EXIT_INCOMPLETE
+    m = analyze.analyze_bag(bag)
+    cut = m['gaps'][-1]
+    assert cut['kind'] == 'end' and t7 + 0.03 < cut['from_s'] < t7 + 0.1
+    assert warnings[0] == (
+        'the bag has no messages on /foot_contacts, /gait_phase, /ground_truth/odom, '
+        f"/joint_commands after t = {cut['from_s']:.3f} s (the run was planned to 10.000 s): "
+        'cut off')
+    assert f'strike 7 (left, t = {t7:.3f} s) incomplete: its weight acceptance overlaps the ' \
+           'end of' in '\n'.join(warnings)
+    assert 'fallen unknown (null): upright up to t = ' in '\n'.join(warnings)
+    assert m['fallen'] is None and m['steps'] == 7
+    damaged = assert_nothing_invented(m, complete)
+    assert [s['t'] for s in damaged] == [t7]
+    s7 = m['strikes'][6]
+    assert s7['peak_force_n'] is None
+    assert s7['impact_peak_force_n'] == complete['strikes'][6]['impact_peak_force_n']
