@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from biped_common.cli import description, dir_location_error, finite_float
+from biped_common.cli import EXIT_INCOMPLETE, description, dir_location_error, finite_float
 from biped_bringup.scenarios import SCENARIOS, get_scenario
 from biped_impedance_controller.controller import MODES
 from biped_model.params import RobotParams
@@ -187,12 +187,16 @@ def summarize_metrics(cell: Cell, metrics: dict[str, Any] | None, error: str = '
                    recorder_missed=None, wall_s=None, rtf=None, error=error)
         return row
     strikes = metrics.get('strikes', [])
-    lift = [int(s.get('liftoffs', 0)) for s in strikes]
-    peaks = [float(s['peak_force_n']) for s in strikes if s.get('peak_force_n') is not None]
-    impacts = [float(s['impact_peak_force_n']) for s in strikes
+    # a strike cut by the end of the run or by a gap in the bag is no footing figure
+    whole = [s for s in strikes if s.get('complete', True)]
+    lift = [int(s['liftoffs']) for s in whole if s.get('liftoffs') is not None]
+    peaks = [float(s['peak_force_n']) for s in whole if s.get('peak_force_n') is not None]
+    impacts = [float(s['impact_peak_force_n']) for s in whole
                if s.get('impact_peak_force_n') is not None]
-    fallen = bool(metrics.get('fallen', False))
-    row.update(success=not fallen and len(strikes) > 0, fallen=fallen,
+    fallen = metrics.get('fallen', False)   # None: unknown (an incomplete bag)
+    if not error and not metrics.get('complete', True):
+        error = 'incomplete bag: ' + '; '.join(metrics.get('warnings') or [])[:300]
+    row.update(success=fallen is False and len(strikes) > 0, fallen=fallen,
                steps=int(metrics.get('steps', 0)), liftoffs=sum(lift),
                max_liftoffs=max(lift) if lift else 0,
                peak_force_n=round(max(peaks), 2) if peaks else None,
@@ -250,7 +254,7 @@ def run_cell(cell: Cell, scenario: str, duration: float, out: Path, step_x: floa
         finally:
             with _WALKS.lock:
                 _WALKS.running.discard(proc)
-    if proc.returncode != 0:
+    if proc.returncode not in (0, EXIT_INCOMPLETE):   # 3: metrics of an incomplete bag
         tail = log.read_text(errors='replace').strip().splitlines()[-1:]
         return summarize_metrics(cell, None, f'exit {proc.returncode}: {" ".join(tail)}')
     try:

@@ -30,8 +30,8 @@ from typing import Any, Iterable, NoReturn
 import yaml
 
 from biped_common.cli import (
-    EXIT_BAD_PARAMETER, EXIT_BROKEN_PIPE, cpu_list, description, dir_location_error, finite_float,
-    print_stdout,
+    EXIT_BAD_PARAMETER, EXIT_BROKEN_PIPE, EXIT_INCOMPLETE, cpu_list, description,
+    dir_location_error, finite_float, print_stdout,
 )
 from biped_bringup.paths import config_dir
 from biped_bringup.scenarios import SCENARIOS, get_scenario, scenario_params
@@ -90,7 +90,11 @@ class WalkError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='biped-walk', description=description(__doc__))
+    p = argparse.ArgumentParser(
+        prog='biped-walk', description=description(__doc__),
+        epilog=f'Exit status: 0 a run whose bag is complete, {EXIT_INCOMPLETE} a run analysed '
+               'from an incomplete bag (messages the recorder missed, a topic missing: one '
+               'warning line each, as biped-analyze), 1 a failed run, 2 bad arguments.')
     p.add_argument('--scenario', default='flat', choices=sorted(SCENARIOS),
                    help='ground and gait (default flat)')
     p.add_argument('--controller', default='impedance', choices=MODES,
@@ -763,9 +767,13 @@ def _run(args: argparse.Namespace) -> int:
     metrics['real_time_factor'] = round(args.duration / walk.wall_s, 3)
     metrics['recorder_missed'] = recorder_missed(stats)
     metrics.update(deadlines)
+    for line in metrics['warnings']:   # the bag is incomplete: what cannot be known, and why
+        print(f'biped-walk: warning: {line}', file=sys.stderr)
     text = (json.dumps(metrics, indent=2) if args.json
             else f'{format_table(metrics)}\nbag: {walk.bag}')
-    return 0 if print_stdout(text) else EXIT_BROKEN_PIPE
+    if not print_stdout(text):
+        return EXIT_BROKEN_PIPE
+    return 0 if metrics['complete'] else EXIT_INCOMPLETE
 
 
 if __name__ == '__main__':
