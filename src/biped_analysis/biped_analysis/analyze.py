@@ -473,6 +473,17 @@ def _torque_at_limit(series: dict[str, Any], info: dict[str, Any],
     return round(float(np.mean(peak >= 0.999 * limit)), 4)
 
 
+def strike_warning(number: int, e: dict[str, Any]) -> str | None:
+    """The warning line of strike ``number`` (1-based) whose values :func:`strike_metrics`
+    gave as ``e``, None if no data of it are missing (a run that ended during the weight
+    acceptance lacks only the end of it, which no bag could hold)."""
+    missing = [k for k in (*WINDOW_KEYS, 'impact_peak_force_n', 'airborne_s') if e[k] is None]
+    if not set(missing) - {'weight_acceptance_s'}:
+        return None
+    return (f"strike {number} ({e['leg']}, t = {e['t']:.3f} s) incomplete: "
+            f"{e['incomplete'].split('; ')[0]}; {', '.join(missing)} null")
+
+
 def _coverage(series: dict[str, Any], info: dict[str, Any], have: set[str],
               recomputed: list[str]) -> None:
     """Put the run's span and each loop topic's gaps into ``series`` (``span``, ``gaps``)."""
@@ -553,13 +564,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
                if e['airborne_s'] is None or e['airborne_s'] >= MIN_AIRBORNE_S]
     recontacts = [e for e in events
                   if e['airborne_s'] is not None and e['airborne_s'] < MIN_AIRBORNE_S]
-    for i, e in enumerate(strikes, 1):
-        missing = [k for k in (*WINDOW_KEYS, 'impact_peak_force_n', 'airborne_s')
-                   if e[k] is None]
-        # (a run that ended during the weight acceptance lacks only its end: no data missing)
-        if set(missing) - {'weight_acceptance_s'}:
-            warnings.append(f"strike {i} ({e['leg']}, t = {e['t']:.3f} s) incomplete: "
-                            f"{e['incomplete'].split('; ')[0]}; {', '.join(missing)} null")
+    warnings += [w for w in (strike_warning(i, e) for i, e in enumerate(strikes, 1)) if w]
 
     rms = _tracking_rms(series, info, fall_t)
     if topics.GROUND_TRUTH_ODOM in have:

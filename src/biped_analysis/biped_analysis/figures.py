@@ -48,6 +48,9 @@ class Strike:
     leg: str          #: 'left' or 'right'
     t: float          #: time of the strike [s]
     load_n: float     #: foot load when it was confirmed [N]
+    #: False if its window overlaps a gap or the end of the bag (biped-analyze's rule)
+    complete: bool = True
+    incomplete: str = ''   #: why not complete
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +83,10 @@ class RunSeries:
         Undeformed pad thickness t_pad: a sole point touches the ground below this height.
     fall_time_s : float or None
         When the robot fell (hip too low or base pitched over), if it did.
+    gaps : tuple of (t_from [s], t_to [s])
+        Time ranges in which the bag lacks messages of a topic read (shaded on time axes).
+    complete : bool
+        False if the bag lacks data the figures need (a topic recomputed, gaps, a cut-off end).
     """
 
     t: np.ndarray
@@ -97,6 +104,8 @@ class RunSeries:
     scenario: str = ''
     controller: str = ''
     name: str = ''
+    gaps: tuple[tuple[float, float], ...] = ()
+    complete: bool = True
 
     @property
     def label(self) -> str:
@@ -268,6 +277,19 @@ def _mark_strikes(ax: Any, run: RunSeries, t0: float | None = None,
                         color=LEG_COLORS[s.leg])
 
 
+GAP_STYLE = dict(facecolor='0.55', alpha=0.35, hatch='///', edgecolor='0.35', linewidth=0)
+
+
+def _shade_gaps(ax: Any, run: RunSeries, t0: float | None = None, t1: float | None = None,
+                origin: float = 0.0, scale: float = 1.0) -> None:
+    """Grey hatched spans where the bag has no data (x = (t - origin) * scale)."""
+    for i, (a, b) in enumerate(run.gaps):
+        if (t1 is not None and a > t1) or (t0 is not None and b < t0):
+            continue
+        ax.axvspan((a - origin) * scale, (b - origin) * scale, **GAP_STYLE,
+                   label='no data in the bag' if i == 0 else None)
+
+
 def _mark_fall(ax: Any, run: RunSeries) -> None:
     if run.fall_time_s is not None:
         ax.axvline(run.fall_time_s, color='k', linewidth=1.2)
@@ -349,6 +371,8 @@ def figure_foot_heights(run: RunSeries, title: str | None = None) -> Figure:
             ax.plot(run.t, g * MM_PER_M, color=LEG_COLORS[leg], linestyle='--', linewidth=0.8,
                     label=f'ground under {leg} foot')
     _pad_line(ax, run)
+    _shade_gaps(ax, run)
+    _shade_gaps(strip, run)
     t_lo, t_hi = _time_view(ax, run)
     _mark_strikes(ax, run, t_lo, t_hi)
     _mark_fall(ax, run)
@@ -412,10 +436,14 @@ def _impact_axes(fig: Figure, spec: Any, run: RunSeries, strike_no: int, strike:
     if ylim_force is not None:
         ax_f.set_ylim(-5.0, ylim_force)
     ax_f.legend(loc='upper right', fontsize=7, ncol=2)
-    liftoffs = count_liftoffs(run, strike)
-    peak = peak_load(run, strike)
-    ax_f.annotate(f'peak {peak:.0f} N, liftoffs {liftoffs}', (0.01, 0.95),
-                  xycoords='axes fraction', va='top', fontsize=8)
+    if strike.complete:
+        note = f'peak {peak_load(run, strike):.0f} N, liftoffs {count_liftoffs(run, strike)}'
+    else:
+        note = f'incomplete: {strike.incomplete}'
+    ax_f.annotate(note, (0.01, 0.95), xycoords='axes fraction', va='top', fontsize=8,
+                  wrap=True)
+    for ax in (ax_h, ax_f, strip):
+        _shade_gaps(ax, run, t0, t1)
     for ax in (ax_h, ax_f):
         ax.axvline(strike.t, color=color, linestyle=':', linewidth=1.0)
         ax.grid(True, alpha=0.3)
@@ -464,6 +492,8 @@ def figure_uneven_walk(run: RunSeries, title: str | None = None) -> Figure:
         ax.plot(run.t, ground_height(run.ground_steps, sole[:, 0]) * MM_PER_M,
                 color=LEG_COLORS[leg], linestyle='--', linewidth=0.8,
                 label=f'ground under {leg} foot')
+    _shade_gaps(ax, run)
+    _shade_gaps(strip, run)
     _mark_strikes(ax, run)
     _mark_fall(ax, run)
     _headroom(ax)
@@ -534,10 +564,13 @@ def figure_strike_forces(run: RunSeries, before_s: float = 0.05, after_s: float 
         ax.axvline(0.0, color='0.5', linestyle=':', linewidth=0.8)
         ax.axvspan(0.0, (weight_acceptance_end(run, s) - s.t) * MM_PER_M,
                    color=PHASE_COLORS['weight_acceptance'], alpha=0.25, linewidth=0)
+        _shade_gaps(ax, run, s.t - before_s, s.t + after_s, s.t, MM_PER_M)
         fallen = run.fall_time_s is not None and s.t >= run.fall_time_s
-        ax.set_title(f'#{i + 1} {s.leg}, t = {s.t:.2f} s, peak {peaks[i]:.0f} N, '
-                     f'{count_liftoffs(run, s)} liftoffs' + (' (fallen)' if fallen else ''),
-                     fontsize=7, color='0.5' if fallen else 'k')
+        what = (f'peak {peaks[i]:.0f} N, {count_liftoffs(run, s)} liftoffs' if s.complete
+                else 'incomplete')
+        ax.set_title(f'#{i + 1} {s.leg}, t = {s.t:.2f} s, {what}'
+                     + (' (fallen)' if fallen else ''), fontsize=7,
+                     color='0.5' if fallen or not s.complete else 'k')
         ax.grid(True, alpha=0.3)
     for ax in axes[len(strikes):]:
         if strikes:
@@ -583,6 +616,14 @@ def figure_compare(run_a: RunSeries, run_b: RunSeries, strike_index: int = 2,
                          f't = {run.fall_time_s:.2f} s left out')
     peaks_a = peaks_a[:len(strikes_before_fall(run_a))]
     peaks_b = peaks_b[:len(strikes_before_fall(run_b))]
+    # an incomplete strike (its window cut by a gap or the end) is no bar: NaN draws none
+    for run, peaks in ((run_a, peaks_a), (run_b, peaks_b)):
+        left_out = [i for i, s in enumerate(run.strikes[:len(peaks)], 1) if not s.complete]
+        for i in left_out:
+            peaks[i - 1] = float('nan')
+        if left_out:
+            notes.append(f"{run.label}: incomplete strike{'s' if len(left_out) > 1 else ''} "
+                         f"{', '.join(map(str, left_out))} left out")
     n = max(len(peaks_a), len(peaks_b), 1)
     idx = np.arange(1, n + 1)
     width = 0.4
@@ -590,7 +631,7 @@ def figure_compare(run_a: RunSeries, run_b: RunSeries, strike_index: int = 2,
     ax.bar(idx[:len(peaks_b)] + width / 2, peaks_b, width, color='#dd8452', label=run_b.label)
     for run, peaks, off in ((run_a, peaks_a, -width / 2), (run_b, peaks_b, width / 2)):
         for i, (s, pk) in enumerate(zip(run.strikes, peaks), 1):
-            lo = count_liftoffs(run, s)
+            lo = count_liftoffs(run, s) if s.complete else 0
             if lo:
                 ax.annotate(f'{lo}x', (i + off, pk), xytext=(0, 2), textcoords='offset points',
                             ha='center', fontsize=7)

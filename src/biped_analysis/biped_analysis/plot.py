@@ -25,6 +25,11 @@ The feet come from the kinematics of the recorded ``/joint_states`` and ``/groun
 A missing or corrupt bag, one without the needed topics, a message or a ``run.yaml`` that cannot
 be read gives one line on stderr and exit 1; a bad option value one line and exit 2, before
 anything is written.
+
+An incomplete bag is drawn by biped-analyze's rules: missing phases and strikes are recomputed
+from ``/foot_contacts``, time ranges without data are shaded (grey, hatched) on the time axes,
+a strike whose window overlaps them or the end of the bag is marked incomplete (no peak in its
+title, left out of the peak bars of ``--compare``), a warning line per problem; exit 3.
 """
 
 from __future__ import annotations
@@ -38,20 +43,22 @@ from typing import Any, Callable
 import numpy as np
 
 from biped_analysis.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
-                                    content_error, fall_time, ground_steps_of_run,
-                                    load_run_info, run_params)
+                                    content_error, fall_time, gap_lines, ground_steps_of_run,
+                                    load_run_info, run_params, strike_metrics, strike_warning)
+from biped_analysis.coverage import find_gaps, merged, recorded_period, run_span
+from biped_analysis.recompute import detector_params_of_run, recompute_phases
 from biped_bag.bagio import BagError, open_bag, read_messages
-from biped_common.cli import description, finite_float
-from biped_analysis.figures import (RunSeries, Strike, figure_compare, figure_foot_heights,
-                                    figure_impact, figure_strike_forces, figure_uneven_walk,
-                                    phase_code, save_figure)
+from biped_common.cli import EXIT_INCOMPLETE, description, finite_float
+from biped_analysis.figures import (PHASES, RunSeries, Strike, figure_compare,
+                                    figure_foot_heights, figure_impact, figure_strike_forces,
+                                    figure_uneven_walk, phase_code, save_figure)
 from biped_common import topics
 from biped_common.conversions import (foot_contact_arrays, gait_phase_from_msg,
                                       joint_state_arrays, odom_planar, stamp_to_ns)
 
 #: topics without which no figure can be drawn
 REQUIRED_TOPICS = (topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_CONTACTS)
-#: topics that add phases and strikes (figures are drawn without them, with a warning)
+#: phases and strikes (recomputed from /foot_contacts, with a warning, if the bag lacks them)
 OPTIONAL_TOPICS = (topics.GAIT_PHASE, topics.HEEL_STRIKE)
 DEFAULT_PAD_THICKNESS_M = 0.01
 CT_CONTROLLER = 'computed_torque'
@@ -99,9 +106,7 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
         raise BagError(f'{bag}: the bag lacks {", ".join(missing)} (needed for the figures)')
     check_topic_types(info_bag, REQUIRED_TOPICS + OPTIONAL_TOPICS)
     info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
-    for t in OPTIONAL_TOPICS:
-        if t not in info_bag.topics and warn is not None:
-            warn(f'{bag}: no {t} in the bag; figures are drawn without it')
+    have = {t for t, ti in info_bag.topics.items() if ti.count > 0 or t == topics.HEEL_STRIKE}
     joints: dict[int, np.ndarray] = {}
     odom: dict[int, np.ndarray] = {}
     contacts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -135,14 +140,58 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
     per_state = [model.joint_positions(row) for row in q]
     points = {name: np.array([p[name] for p in per_state]) for name in per_state[0]}
     tc, cvals = _sorted_unique(contacts)
+    compression = np.array([c for c, _ in cvals]).reshape(-1, 4)
+    force = np.array([f for _, f in cvals]).reshape(-1, 4)
     tp, pvals = _sorted_unique(phases)
+    t_phase = tp * 1e-9
+    problems = []
+    # the same rules as biped-analyze: missing phases and strikes recomputed, gaps found
+    recomputed = [t for t in OPTIONAL_TOPICS if t not in have]
+    if recomputed:
+        params = detector_params_of_run(info, bag / 'run.yaml')
+        ph_t, ph, found = recompute_phases(tc, force, params)
+        if topics.GAIT_PHASE in recomputed:
+            t_phase = ph_t
+            pvals = [tuple(phase_code(name) for name in row) for row in ph]
+        if topics.HEEL_STRIKE in recomputed:
+            strikes = {(leg, round(t_s, 6)): Strike(leg, t_s, load) for leg, t_s, load in found}
+        kinds = ((topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes'))
+        what = ' and '.join(w for tp_, w in kinds if tp_ in recomputed)
+        problems.append(f'no {", ".join(recomputed)} in the bag: {what} recomputed from '
+                        f"{topics.FOOT_CONTACTS} (the gait-phase detector, the run's "
+                        'parameters)')
+    stamps = {topics.JOINT_STATES: np.array(sorted(joints)) * 1e-9,
+              topics.GROUND_TRUTH_ODOM: np.array(sorted(odom)) * 1e-9,
+              topics.FOOT_CONTACTS: tc * 1e-9}
+    if topics.GAIT_PHASE not in recomputed:
+        stamps[topics.GAIT_PHASE] = t_phase
+    span = run_span(info, stamps)
+    gaps = find_gaps(stamps, span, recorded_period(info))
+    every_gap = [g for gs in gaps.values() for g in gs]
+    problems += gap_lines(every_gap, span)
+    series = {'contacts_t': tc * 1e-9, 'compression': compression, 'force': force,
+              'phase_t': t_phase, 'phase': [tuple(PHASES[c] if c >= 0 else '' for c in row)
+                                            for row in pvals],
+              'gaps': gaps, 'span': span,
+              'phase_topic': (topics.FOOT_CONTACTS if topics.GAIT_PHASE in recomputed
+                              else topics.GAIT_PHASE)}
+    marked = []
+    for i, s in enumerate(sorted(strikes.values(), key=lambda s: s.t), 1):
+        e = strike_metrics(series, s.leg, s.t)
+        line = strike_warning(i, e)
+        if line:
+            problems.append(line)
+        marked.append(Strike(s.leg, s.t, s.load_n, e['complete'], e['incomplete'] or ''))
+    if warn is not None:
+        for line in problems:
+            warn(f'{bag}: {line}')
     return RunSeries(
         t=t, q=q, points=points,
-        t_contact=tc * 1e-9,
-        compression=np.array([c for c, _ in cvals]).reshape(-1, 4),
-        force=np.array([f for _, f in cvals]).reshape(-1, 4),
-        t_phase=tp * 1e-9, phase=np.array(pvals, dtype=int).reshape(-1, 2),
-        strikes=tuple(sorted(strikes.values(), key=lambda s: s.t)),
+        t_contact=tc * 1e-9, compression=compression, force=force,
+        t_phase=t_phase, phase=np.array(pvals, dtype=int).reshape(-1, 2),
+        strikes=tuple(marked),
+        gaps=tuple((a, min(b, span.end_s)) for a, b, _kind, _names in merged(every_gap)),
+        complete=not problems,
         ground_steps=ground_steps_of_run(info),
         pad_thickness_m=_pad_thickness(info),
         fall_time_s=fall_time(t, q[:, :3], info),
@@ -281,7 +330,11 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
     matplotlib.use('Agg')  # never a display, even if a GUI backend is configured
 
-    p = argparse.ArgumentParser(prog='biped-plot', description=description(__doc__))
+    p = argparse.ArgumentParser(
+        prog='biped-plot', description=description(__doc__),
+        epilog=f'Exit status: 0 figures of a complete bag, {EXIT_INCOMPLETE} figures of an '
+               'incomplete one (gaps shaded, incomplete strikes marked, a warning line per '
+               'problem), 1 the bag cannot be read, 2 bad arguments.')
     p.add_argument('bag', type=Path, nargs='?', help='bag directory of the run')
     p.add_argument('--out', type=Path, help='output directory (default BAG/figures)')
     p.add_argument('--strike', type=int, default=2,
@@ -338,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
             save_figure(figure_compare(run_a, run_b, args.strike), path)
             print(path)
-            return 0
+            return 0 if run_a.complete and run_b.complete else EXIT_INCOMPLETE
         run = load_run(args.bag, warn)
         out = args.out or args.bag / 'figures'
         for path in write_figures(run, out, args.strike, warn):
@@ -356,7 +409,7 @@ def main(argv: list[str] | None = None) -> int:
         return fail(str(err))
     except OSError as err:
         return fail(f'cannot write the figures: {err}')
-    return 0
+    return 0 if run.complete else EXIT_INCOMPLETE
 
 
 if __name__ == '__main__':
