@@ -155,6 +155,7 @@ def test_load_recovers_prescribed_foot_heights(flat_run):
     n = int(round(DURATION / DT)) + 1
     assert len(run.t) == n, 're-published state 0 must count once'
     assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(DURATION)
+    assert run.complete and run.gaps == ()
     for prefix, leg in (('l', 'left'), ('r', 'right')):
         want = np.array([sole_height(leg, t) for t in run.t])
         np.testing.assert_allclose(run.points[f'{prefix}_sole'][:, 1], want, atol=1e-9)

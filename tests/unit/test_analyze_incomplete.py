@@ -10,69 +10,30 @@ strike that overlaps the damage is marked ``complete: false`` and its values the
 
 from __future__ import annotations
 
-import shutil
-import struct
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from damaged_bags import REF, cut_and_recover, read_reference, rewrite, zero_chunk_and_recover
 
 from biped_analysis import analyze
 from biped_analysis.recompute import detector_params_of_run, recompute_phases
-from biped_bag import bag_recover, bagio
 from biped_common import topics
 from biped_common.cli import EXIT_INCOMPLETE
 
-REF = Path(__file__).resolve().parents[2] / 'bags' / 'reference' / 'flat_impedance'
-#: what the analysis and biped-plot read (the other topics only slow the copies down)
-KEEP = (*analyze.SERIES_TOPICS, topics.JOINT_STATES)
-CHUNK_BYTES = 65536   # ~1400 messages, ~0.03 s of the run a chunk
 STRIKE_KEYS = ('liftoffs', 'peak_force_n', 'impact_peak_force_n', 'max_compression_m',
                'weight_acceptance_s', 'airborne_s')
 
 
 @pytest.fixture(scope='module')
 def raw() -> list[tuple[str, int, bytes, str]]:
-    return list(bagio.read_raw(REF, KEEP))
+    return read_reference()
 
 
 @pytest.fixture(scope='module')
 def complete() -> dict:
     return analyze.analyze_bag(REF)
-
-
-def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP) -> Path:
-    """The reference bag's ``raw`` messages written to ``path``, without the topics ``drop``
-    and without the messages of ``topics_lost`` logged in ``lose = (t0_s, t1_s)``."""
-    info = bagio.open_bag(REF)
-    writer = bagio.BagWriter(path, chunk_bytes=CHUNK_BYTES)
-    for topic in KEEP:
-        if topic not in drop:
-            writer.add_topic(topic, info.topics[topic].msgtype, info.topics[topic].offered_qos)
-    for topic, t_ns, data, _type in raw:
-        if topic in drop:
-            continue
-        if lose is not None and topic in topics_lost and lose[0] <= t_ns * 1e-9 <= lose[1]:
-            continue
-        writer.write(topic, t_ns, data)
-    writer.close()
-    shutil.copy(REF / 'run.yaml', path / 'run.yaml')
-    return path
-
-
-def chunks(mcap: Path) -> list[tuple[int, int, int]]:
-    """``(offset, start_ns, end_ns)`` of every chunk record of an MCAP file."""
-    data = mcap.read_bytes()
-    pos, found = len(bagio.MCAP_MAGIC), []
-    while pos + 9 <= len(data):
-        opcode, length = struct.unpack_from('<BQ', data, pos)
-        if opcode == 0x0F:   # data end
-            break
-        if opcode == 0x06:
-            start, end = struct.unpack_from('<QQ', data, pos + 9)
-            found.append((pos, start, end))
-        pos += 9 + length
-    return found
 
 
 def run_main(bag: Path, capsys, *args: str) -> tuple[int, list[str], str]:
@@ -157,7 +118,6 @@ def test_no_odometry_means_fallen_unknown(raw, complete, tmp_path, capsys):
     assert rc == EXIT_INCOMPLETE
     assert warnings == ['no /ground_truth/odom in the bag: fallen, fall_time_s and '
                         'base_tracking_rms_m unknown (null)']
-    import json
     m = json.loads(out)
     assert m['fallen'] is None and m['fall_time_s'] is None
     assert m['base_tracking_rms_m'] is None
@@ -192,17 +152,8 @@ def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
     """A chunk inside strike 1's weight acceptance zeroed, the bag recovered: strike 1 was
     44.2 N / 1.06 mm with exit 0; now the gap is named, strike 1 is incomplete, exit 3."""
     bag = rewrite(raw, tmp_path / 'bag')
-    mcap = bag / 'bag.mcap'
     t1 = complete['strikes'][0]['t']
-    pos, start, end = next(c for c in chunks(mcap) if c[1] * 1e-9 > t1 + 0.01)
-    data = bytearray(mcap.read_bytes())
-    body = pos + 9 + 8 + 8 + 8 + 4
-    name_len = struct.unpack_from('<I', data, body)[0]
-    records = body + 4 + name_len + 8
-    length = struct.unpack_from('<Q', data, records - 8)[0]
-    data[records:records + length] = bytes(length)   # the messages zeroed: CRC mismatch
-    mcap.write_bytes(bytes(data))
-    assert bag_recover.main([str(bag)]) == 0
+    start, end = zero_chunk_and_recover(bag, t1 + 0.01)
     capsys.readouterr()
     rc, warnings, out = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
@@ -225,13 +176,8 @@ def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
     last strike was 105.1 N (a cut window) with exit 0; now it is incomplete, the cut named,
     fallen unknown, exit 3."""
     bag = rewrite(raw, tmp_path / 'bag')
-    mcap = bag / 'bag.mcap'
     t7 = complete['strikes'][6]['t']
-    pos = next(c[0] for c in chunks(mcap) if c[1] * 1e-9 > t7 + 0.04)
-    with mcap.open('r+b') as f:
-        f.truncate(pos + 100)   # inside the chunk after the one holding t7 + 0.04 s
-    (bag / 'metadata.yaml').unlink()
-    assert bag_recover.main([str(bag)]) == 0
+    cut_and_recover(bag, t7 + 0.04)
     capsys.readouterr()
     rc, warnings, _out = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
