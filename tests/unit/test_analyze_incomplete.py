@@ -83,13 +83,16 @@ def test_the_complete_bag_is_complete(complete):
     assert last['peak_force_n'] == 123.7 and last['weight_acceptance_s'] is None
 
 
-def test_recomputed_phases_and_strikes_equal_the_recorded_ones():
+@pytest.mark.parametrize('name, count', [('flat_impedance', 11), ('flat_computed_torque', 2)])
+def test_recomputed_phases_and_strikes_equal_the_recorded_ones(name, count):
     """The gait-phase node's detector over the recorded /foot_contacts gives the recorded
-    /heel_strike, bit for bit, and the recorded /gait_phase of every sample."""
-    series = analyze._load_series(REF)
-    params = detector_params_of_run(analyze.load_run_info(REF))
+    /heel_strike, bit for bit, and the recorded /gait_phase of every sample (the computed-
+    torque run bounces: liftoffs in weight acceptance, a fall)."""
+    bag = REF.parent / name
+    series = analyze._load_series(bag)
+    params = detector_params_of_run(analyze.load_run_info(bag))
     phase_t, phase, strikes = recompute_phases(series['contacts_ns'], series['force'], params)
-    assert len(strikes) == 11 and strikes == series['strikes']
+    assert len(strikes) == count and strikes == series['strikes']
     np.testing.assert_array_equal(phase_t, series['phase_t'])
     assert phase == series['phase']
 
