@@ -13,7 +13,9 @@ Metrics (SI units)::
     strikes[]           per heel strike: leg, t, liftoffs (contact losses during its weight
                         acceptance, from the raw pad compression: every bounce counts),
                         peak_force_n (vertical pad load) and max_compression_m in that window,
-                        impact_peak_force_n: the peak load in the first 30 ms (the impact)
+                        impact_peak_force_n: the peak load in the first 30 ms (the impact),
+                        accept_80_s: time to carry 80 % of the robot's weight for good
+                        (None if it never does; biped_analysis.strikes)
 
 The weight-acceptance window of a strike runs from the strike to the moment the gait-phase node
 reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
@@ -43,10 +45,16 @@ import numpy as np
 import yaml
 
 from biped_analysis.coverage import (
-    Gap, RunSpan, find_gaps, first_overlap, merged, recorded_period, run_span,
+    Gap, RunSpan, find_gaps, merged, recorded_period, run_span,
 )
 from biped_analysis.figures import ground_height
 from biped_analysis.recompute import detector_params_of_run, recompute_phases
+# the metric definitions, shared with the pure loop's footing maps (one definition, two sources)
+from biped_analysis.strikes import (  # noqa: F401 -- names of this module's interface
+    FALL_HEIGHT_M, FALL_PITCH_RAD, IMPACT_WINDOW_S, LEGS, MIN_AIRBORNE_S, WINDOW_KEYS,
+    WINDOW_MAX_S, accept_time, airborne_before, classify_strikes, fall_time_on, gap_text,
+    strike_metrics, wa_end as _wa_end,
+)
 from biped_bag.bagio import BagError, BagInfo, open_bag, read_messages
 from biped_common.cli import EXIT_BROKEN_PIPE, EXIT_INCOMPLETE, description, print_stdout
 from biped_common import topics
@@ -55,14 +63,6 @@ from biped_common.conversions import (
     stamp_to_ns,
 )
 
-FALL_HEIGHT_M = 0.35
-FALL_PITCH_RAD = 0.7
-WINDOW_MAX_S = 0.3
-IMPACT_WINDOW_S = 0.03   #: the impact: the first 30 ms after the strike, before the weight comes
-#: a heel strike ends a swing: a contact after a shorter time in the air is a re-contact (a
-#: foot tapping down right after lift-off, or bouncing on after its weight acceptance)
-MIN_AIRBORNE_S = 0.1
-LEGS = ('left', 'right')
 #: message type of each topic the offline tools read (as biped-walk records them)
 TOPIC_TYPES = {
     topics.JOINT_STATES: 'sensor_msgs/msg/JointState',
@@ -120,8 +120,6 @@ METRIC_TOPICS = {
     'torque_at_limit_fraction': (topics.JOINT_COMMANDS,),
     'strikes': (topics.HEEL_STRIKE, topics.GAIT_PHASE, topics.FOOT_CONTACTS),
 }
-#: per-strike values measured over its weight acceptance (null if that window lacks data)
-WINDOW_KEYS = ('liftoffs', 'peak_force_n', 'max_compression_m', 'weight_acceptance_s')
 
 
 def _load_series(bag: Path) -> dict[str, Any]:
@@ -188,12 +186,6 @@ def gap_lines(gaps: list[Gap], span: RunSpan) -> list[str]:
     return lines
 
 
-def _gap_text(g: Gap) -> str:
-    if g.kind == 'end':
-        return f'the end of {g.topic} at t = {g.after_s:.3f} s'
-    return f'the gap in {g.topic} at t = {g.after_s:.3f}..{g.before_s:.3f} s'
-
-
 def fill_phases(series: dict[str, Any], info: dict[str, Any], bag: Path,
                 have: set[str]) -> list[str]:
     """Phases and strikes the bag lacks, recomputed from /foot_contacts by the detector the
@@ -254,11 +246,7 @@ def fall_time(t: np.ndarray, pose: np.ndarray, info: dict[str, Any]) -> float | 
 
     ``t`` (n,) [s], ``pose`` (n, 3) base x, z, pitch [m, m, rad]; biped-plot uses it too.
     """
-    if not len(pose):
-        return None
-    above = pose[:, 1] - ground_height(ground_steps_of_run(info), pose[:, 0])
-    down = (above < FALL_HEIGHT_M) | (np.abs(pose[:, 2]) > FALL_PITCH_RAD)
-    return float(t[int(np.argmax(down))]) if down.any() else None
+    return fall_time_on(t, pose, ground_steps_of_run(info))
 
 
 def _check_gait(path: Path, gait: dict[str, Any], where: str) -> None:
@@ -337,105 +325,6 @@ def load_run_info(bag: Path) -> dict[str, Any]:
     return info
 
 
-def _wa_end(series: dict[str, Any], leg: str, t_strike: float) -> tuple[float, bool]:
-    """End of the weight acceptance that starts at ``t_strike`` (phase leaves it), and whether
-    that end is seen: False when the phases run out before it (the end of the bag)."""
-    k = LEGS.index(leg)
-    times = series['phase_t']
-    end = t_strike + WINDOW_MAX_S
-    start = int(np.searchsorted(times, t_strike))
-    entered = False  # the strike time precedes its confirmation by the hold time
-    for i in range(start, len(times)):
-        if times[i] > end:
-            return end, True
-        in_wa = series['phase'][i][k] == 'weight_acceptance'
-        if in_wa:
-            entered = True
-        elif entered:
-            return float(times[i]), True
-    return end, bool(len(times)) and float(times[-1]) >= end
-
-
-def airborne_before(series: dict[str, Any], leg: str, t_strike: float) -> float:
-    """Time in the air before the contact that ``t_strike`` belongs to [s] (inf: first contact).
-
-    The strike is dated when the load crosses the detector's threshold; the pad touched a few
-    samples earlier. Walk back over that contact, then over the airborne spell before it.
-    """
-    k = LEGS.index(leg)
-    t = series['contacts_t']
-    touching = series['compression'][:, 2 * k:2 * k + 2].max(axis=1) > 0.0
-    i = min(int(np.searchsorted(t, t_strike)), len(t) - 1)
-    while i > 0 and touching[i - 1]:
-        i -= 1
-    start = i
-    while i > 0 and not touching[i - 1]:
-        i -= 1
-    if i == 0 and not touching[0]:
-        return float('inf')
-    return float(t[start] - t[i])
-
-
-def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[str, Any]:
-    """Liftoffs, peak load and compression of one strike's weight acceptance.
-
-    With ``series['gaps']`` (topic -> :class:`Gap` list) and ``series['span']`` (the run's
-    :class:`RunSpan`), a value whose window overlaps a gap or the bag's cut-off end is None
-    and the strike has ``complete: False`` with the reason in ``incomplete``. A window that
-    runs past the run's own end (the run stopped during the weight acceptance; no data are
-    missing) keeps the values of the recorded part, marked the same way.
-    """
-    k = LEGS.index(leg)
-    t = series['contacts_t']
-    t_end, end_seen = _wa_end(series, leg, t_strike)
-    w = (t >= t_strike) & (t < t_end)
-    comp = series['compression'][w][:, 2 * k:2 * k + 2]
-    load = series['force'][w][:, 2 * k] + series['force'][w][:, 2 * k + 1]
-    impact = load[t[w] < t_strike + IMPACT_WINDOW_S]
-    in_contact = comp.max(axis=1) > 0.0 if len(comp) else np.zeros(0, bool)
-    liftoffs = int(np.sum(in_contact[:-1] & ~in_contact[1:])) if len(in_contact) > 1 else 0
-    airborne = airborne_before(series, leg, t_strike)
-    out: dict[str, Any] = {
-        'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
-        'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
-        'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
-        'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
-        'weight_acceptance_s': round(float(t_end - t_strike), 4),
-        'airborne_s': round(min(airborne, 1e6), 4),
-        'complete': True, 'incomplete': None}
-    gaps = series.get('gaps', {})
-    contact_gaps = gaps.get(topics.FOOT_CONTACTS, [])
-    phase_gaps = gaps.get(series.get('phase_topic', topics.GAIT_PHASE), [])
-    span: RunSpan | None = series.get('span')
-    reasons = []
-    # weight acceptance: the phases up to its end (seen or not), the contacts within it
-    gap = (first_overlap(phase_gaps, t_strike, t_end)
-           or first_overlap(contact_gaps, t_strike, t_end))
-    if gap is not None:
-        reasons.append(f'its weight acceptance overlaps {_gap_text(gap)}')
-        out.update(dict.fromkeys(WINDOW_KEYS))
-    elif not end_seen:
-        end = span.end_s if span is not None else float(t[-1])
-        reasons.append(f'the run ended {end - t_strike:.3f} s into its weight acceptance '
-                       '(values of the part recorded)')
-        out['weight_acceptance_s'] = None
-    gap = first_overlap(contact_gaps, t_strike, t_strike + IMPACT_WINDOW_S)
-    if gap is not None:
-        out['impact_peak_force_n'] = None
-        if not reasons:
-            reasons.append(f'its impact window overlaps {_gap_text(gap)}')
-    # the time in the air decides strike or re-contact: its first 0.1 s must be recorded
-    look = min(airborne, MIN_AIRBORNE_S) + 0.01
-    gap = first_overlap(contact_gaps, t_strike - look, t_strike)
-    if gap is not None:
-        out['airborne_s'] = None
-        reasons.append(f'the time in the air before it overlaps {_gap_text(gap)}')
-    if reasons:
-        out['complete'] = False
-        out['incomplete'] = '; '.join(reasons)
-    return out
-
-
 def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
                   until: float | None) -> float | None:
     """RMS hip distance from the planned hip trajectory (x from the plan, z the hip height),
@@ -477,11 +366,14 @@ def strike_warning(number: int, e: dict[str, Any]) -> str | None:
     """The warning line of strike ``number`` (1-based) whose values :func:`strike_metrics`
     gave as ``e``, None if no data of it are missing (a run that ended during the weight
     acceptance lacks only the end of it, which no bag could hold)."""
-    missing = [k for k in (*WINDOW_KEYS, 'impact_peak_force_n', 'airborne_s') if e[k] is None]
-    if not set(missing) - {'weight_acceptance_s'}:
+    reasons = [r for r in (e['incomplete'] or '').split('; ')
+               if r and not r.startswith('the run ended')]
+    if not reasons:
         return None
+    missing = [k for k in (*WINDOW_KEYS, 'impact_peak_force_n', 'airborne_s', 'accept_80_s')
+               if e.get(k, 0) is None]
     return (f"strike {number} ({e['leg']}, t = {e['t']:.3f} s) incomplete: "
-            f"{e['incomplete'].split('; ')[0]}; {', '.join(missing)} null")
+            f"{reasons[0]}; {', '.join(missing)} null")
 
 
 def _coverage(series: dict[str, Any], info: dict[str, Any], have: set[str],
@@ -550,7 +442,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
             if hidden is None:
                 fall_time_s = round(fall_t, 3)
             else:
-                warnings.append(f'the robot fell during {_gap_text(hidden)}: fall_time_s '
+                warnings.append(f'the robot fell during {gap_text(hidden)}: fall_time_s '
                                 'unknown (null)')
         else:
             cut = next((g for g in odom_gaps if g.kind == 'end'), None)
@@ -558,12 +450,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
                 fallen = None
                 warnings.append(f'fallen unknown (null): upright up to t = {cut.after_s:.3f} s,'
                                 f' where {topics.GROUND_TRUTH_ODOM} ends')
-    events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
-              if fall_t is None or t < fall_t]
-    strikes = [e for e in events
-               if e['airborne_s'] is None or e['airborne_s'] >= MIN_AIRBORNE_S]
-    recontacts = [e for e in events
-                  if e['airborne_s'] is not None and e['airborne_s'] < MIN_AIRBORNE_S]
+    strikes, recontacts = classify_strikes(series, fall_t)
     warnings += [w for w in (strike_warning(i, e) for i, e in enumerate(strikes, 1)) if w]
 
     rms = _tracking_rms(series, info, fall_t)
