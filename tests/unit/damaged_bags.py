@@ -18,15 +18,15 @@ KEEP = (*analyze.SERIES_TOPICS, topics.JOINT_STATES)
 CHUNK_BYTES = 65536   # ~1400 messages, ~0.03 s of the run a chunk
 
 
-def read_reference() -> list[tuple[str, int, bytes, str]]:
+def read_reference(ref: Path = REF) -> list[tuple[str, int, bytes, str]]:
     """The reference bag's messages on :data:`KEEP`, undecoded."""
-    return list(bagio.read_raw(REF, KEEP))
+    return list(bagio.read_raw(ref, KEEP))
 
 
-def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP) -> Path:
+def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP, ref: Path = REF) -> Path:
     """The reference bag's ``raw`` messages written to ``path``, without the topics ``drop``
     and without the messages of ``topics_lost`` logged in ``lose = (t0_s, t1_s)``."""
-    info = bagio.open_bag(REF)
+    info = bagio.open_bag(ref)
     writer = bagio.BagWriter(path, chunk_bytes=CHUNK_BYTES)
     for topic in KEEP:
         if topic not in drop:
@@ -38,7 +38,7 @@ def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP) -> Path:
             continue
         writer.write(topic, t_ns, data)
     writer.close()
-    shutil.copy(REF / 'run.yaml', path / 'run.yaml')
+    shutil.copy(ref / 'run.yaml', path / 'run.yaml')
     return path
 
 

@@ -200,3 +200,33 @@ def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
     s7 = m['strikes'][6]
     assert s7['peak_force_n'] is None
     assert s7['impact_peak_force_n'] == complete['strikes'][6]['impact_peak_force_n']
+
+
+def test_a_strike_whose_message_a_gap_swallowed_is_recomputed(raw, complete, tmp_path, capsys):
+    """2 ms of every topic lost just after strike 5, where the node confirmed it and logged
+    its /heel_strike: the strike was missing (10 steps). The detector over /foot_contacts
+    finds it at the recorded time; its window overlaps the gap, so it is incomplete."""
+    t5 = complete['strikes'][4]['t']
+    bag = rewrite(raw, tmp_path / 'bag', lose=(t5 + 0.0015, t5 + 0.0035))
+    rc, warnings, _out = run_main(bag, capsys)
+    assert rc == EXIT_INCOMPLETE
+    assert warnings[1] == (f'the /heel_strike message of a left strike at t = {t5:.3f} s was '
+                           f'lost in the gap at t = {t5 + 0.001:.3f}..{t5 + 0.004:.3f} s: '
+                           'recomputed from /foot_contacts')
+    m = analyze.analyze_bag(bag)
+    assert m['steps'] == 11
+    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t5]
+
+
+def test_a_fall_inside_a_gap_has_no_time(tmp_path, capsys):
+    """The computed-torque reference run falls at t = 1.60 s; with 0.1 s of every topic lost
+    around it the fall is seen after the gap: fallen, but fall_time_s unknown."""
+    ct = REF.parent / 'flat_computed_torque'
+    bag = rewrite(read_reference(ct), tmp_path / 'bag', lose=(1.55, 1.65), ref=ct)
+    rc, warnings, _out = run_main(bag, capsys)
+    assert rc == EXIT_INCOMPLETE
+    assert 'the robot fell during the gap in /ground_truth/odom at t = 1.549..1.650 s: ' \
+           'fall_time_s unknown (null)' in warnings
+    m = analyze.analyze_bag(bag)
+    assert m['fallen'] is True and m['fall_time_s'] is None
+    assert 'yes (time unknown)' in analyze.format_table(m)

@@ -45,7 +45,7 @@ import numpy as np
 import yaml
 
 from biped_analysis.coverage import (
-    Gap, RunSpan, find_gaps, merged, recorded_period, run_span,
+    Gap, RunSpan, find_gaps, first_overlap, merged, recorded_period, run_span,
 )
 from biped_analysis.figures import ground_height
 from biped_analysis.recompute import detector_params_of_run, recompute_phases
@@ -362,6 +362,42 @@ def _torque_at_limit(series: dict[str, Any], info: dict[str, Any],
     return round(float(np.mean(peak >= 0.999 * limit)), 4)
 
 
+#: a recomputed strike within this of a recorded one of the same leg is that one [s]
+SAME_STRIKE_S = 0.01
+
+
+def strikes_lost_in_gaps(series: dict[str, Any], info: dict[str, Any], bag: Path) -> list[str]:
+    """Strikes whose /heel_strike message a gap swallowed (it is logged when the strike is
+    confirmed, ``min_hold_s`` after it): the detector over /foot_contacts finds them. One whose
+    time and the 0.1 s before it are recorded in /foot_contacts is added to
+    ``series['strikes']`` (its time is then the node's); one dated just after a contacts gap
+    may be later than the true strike and is only reported (steps may then be short).
+    Returns the warning lines."""
+    every = merged([g for gs in series['gaps'].values() for g in gs])
+    if not every:
+        return []
+    params = detector_params_of_run(info, bag / 'run.yaml')
+    _t, _p, found = recompute_phases(series['contacts_ns'], series['force'], params)
+    contact_gaps = series['gaps'].get(topics.FOOT_CONTACTS, [])
+    lines = []
+    for leg, t, load in found:
+        if any(rl == leg and abs(rt - t) < SAME_STRIKE_S for rl, rt, _l in series['strikes']):
+            continue
+        span = next(((a, b) for a, b, _k, _n in every if a < t + SAME_STRIKE_S and b > t), None)
+        if span is None:   # not explained by a gap: the recorded detector's word stands
+            continue
+        where = f'the gap at t = {span[0]:.3f}..{span[1]:.3f} s'
+        if first_overlap(contact_gaps, t - MIN_AIRBORNE_S - 0.01, t) is None:
+            series['strikes'] = sorted([*series['strikes'], (leg, t, load)],
+                                       key=lambda e: e[1])
+            lines.append(f'the /heel_strike message of a {leg} strike at t = {t:.3f} s was lost '
+                         f'in {where}: recomputed from {topics.FOOT_CONTACTS}')
+        else:
+            lines.append(f'a {leg} strike near t = {t:.3f} s may have been lost in {where}: '
+                         'not counted in steps')
+    return lines
+
+
 def strike_warning(number: int, e: dict[str, Any]) -> str | None:
     """The warning line of strike ``number`` (1-based) whose values :func:`strike_metrics`
     gave as ``e``, None if no data of it are missing (a run that ended during the weight
@@ -425,6 +461,8 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     _coverage(series, info, have, recomputed)
     gaps, span = series['gaps'], series['span']
     warnings += gap_lines([g for gs in gaps.values() for g in gs], span)
+    if topics.HEEL_STRIKE not in recomputed:
+        warnings += strikes_lost_in_gaps(series, info, bag)
 
     odom_gaps = gaps.get(topics.GROUND_TRUTH_ODOM, [])
     fallen: bool | None
