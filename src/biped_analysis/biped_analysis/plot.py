@@ -44,7 +44,8 @@ import numpy as np
 
 from biped_analysis.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
                                     content_error, fall_time, gap_lines, ground_steps_of_run,
-                                    load_run_info, run_params, strike_metrics, strike_warning)
+                                    load_run_info, run_params, strike_metrics, strike_warning,
+                                    strikes_lost_in_gaps)
 from biped_analysis.coverage import find_gaps, merged, recorded_period, run_span
 from biped_analysis.recompute import detector_params_of_run, recompute_phases
 from biped_bag.bagio import BagError, open_bag, read_messages
@@ -175,6 +176,11 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
               'gaps': gaps, 'span': span,
               'phase_topic': (topics.FOOT_CONTACTS if topics.GAIT_PHASE in recomputed
                               else topics.GAIT_PHASE)}
+    if topics.HEEL_STRIKE not in recomputed:
+        series.update(contacts_ns=tc, strikes=[(s.leg, s.t, s.load_n) for s in strikes.values()])
+        problems += strikes_lost_in_gaps(series, info, bag)
+        strikes = {(leg, round(t_s, 6)): Strike(leg, t_s, load)
+                   for leg, t_s, load in series['strikes']}
     marked = []
     for i, s in enumerate(sorted(strikes.values(), key=lambda s: s.t), 1):
         e = strike_metrics(series, s.leg, s.t)
