@@ -189,7 +189,7 @@ def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
     assert cut['kind'] == 'end' and t7 + 0.03 < cut['from_s'] < t7 + 0.1
     assert warnings[0] == (
         'the bag has no messages on /foot_contacts, /gait_phase, /ground_truth/odom, '
-        f"/joint_commands after t = {cut['from_s']:.3f} s (the run was planned to 10.000 s): "
+        f"/joint_commands after t = {cut['from_s']:.3f} s (the run was planned to last 10.000 s): "
         'cut off')
     assert f'strike 7 (left, t = {t7:.3f} s) incomplete: its weight acceptance overlaps the ' \
            'end of' in '\n'.join(warnings)

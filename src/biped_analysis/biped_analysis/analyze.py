@@ -174,7 +174,7 @@ def gap_lines(gaps: list[Gap], span: RunSpan) -> list[str]:
     lines = []
     for a, b, kind, names in merged(gaps):
         if kind == 'end':
-            planned = (f'the run was planned to {span.end_s:.3f} s' if span.planned
+            planned = (f'the run was planned to last {span.end_s:.3f} s' if span.planned
                        else f'other topics go on to {span.end_s:.3f} s')
             lines.append(f'the bag has no messages on {_names(names)} after t = {a:.3f} s '
                          f'({planned}): cut off')
@@ -432,6 +432,13 @@ def _before(gaps: list[Gap], until: float | None) -> list[Gap]:
     return [g for g in gaps if until is None or g.after_s < until]
 
 
+def _lacks(topic: str, gaps: list[Gap]) -> str:
+    """What ``gaps`` of ``topic`` are, in words: cut off, or gaps."""
+    if all(g.kind == 'end' for g in gaps):
+        return f'{topic} ends at t = {gaps[0].after_s:.3f} s'
+    return f'{topic} has gaps'
+
+
 def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     """Metrics of the run recorded in ``bag_dir`` (see the module docstring).
 
@@ -496,7 +503,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
         if _before(odom_gaps, fall_t):
             rms = None
             warnings.append('base_tracking_rms_m unknown (null): '
-                            f'{topics.GROUND_TRUTH_ODOM} has gaps')
+                            + _lacks(topics.GROUND_TRUTH_ODOM, _before(odom_gaps, fall_t)))
         elif rms is None:
             warnings.append('base_tracking_rms_m unknown (null): no gait parameters in '
                             'run.yaml (the planned trajectory)')
@@ -506,8 +513,8 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
                         'unknown (null)')
     elif _before(gaps.get(topics.JOINT_COMMANDS, []), fall_t):
         clipped = None
-        warnings.append('torque_at_limit_fraction unknown (null): '
-                        f'{topics.JOINT_COMMANDS} has gaps')
+        warnings.append('torque_at_limit_fraction unknown (null): ' + _lacks(
+            topics.JOINT_COMMANDS, _before(gaps[topics.JOINT_COMMANDS], fall_t)))
     metrics: dict[str, Any] = {
         'bag': str(bag),
         'scenario': info.get('scenario'),
