@@ -21,8 +21,9 @@ The weight-acceptance window of a strike runs from the strike to the moment the 
 reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
 bag; the planned trajectory is rebuilt from the gait parameters recorded in ``run.yaml``.
 
-No number is made up for what the bag does not hold (docs/recording.md, "Incomplete bags"):
-each metric needs the topics of :data:`METRIC_TOPICS`, and a bag may lack a topic, have gaps
+No number is made up for what the bag does not hold (docs/recording.md, "Analysing an
+incomplete bag"): each metric needs the topics of :data:`METRIC_TOPICS`, and a bag may lack a
+topic, have gaps
 (a loop topic without its message every control period) or end before the run's planned
 duration. Phases and strikes missing from the bag are recomputed from /foot_contacts by the
 gait-phase node's own detector. Otherwise a metric that cannot be known is null, a strike whose
