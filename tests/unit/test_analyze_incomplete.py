@@ -36,14 +36,17 @@ def complete() -> dict:
     return analyze.analyze_bag(REF)
 
 
-def run_main(bag: Path, capsys, *args: str) -> tuple[int, list[str], str]:
-    """Exit code, warning lines and stdout of ``biped-analyze BAG ARGS``."""
-    rc = analyze.main([str(bag), *args])
+def run_main(bag: Path, capsys) -> tuple[int, list[str], dict]:
+    """Exit code, warning lines and metrics of ``biped-analyze BAG --json``."""
+    rc = analyze.main([str(bag), '--json'])
     out, err = capsys.readouterr()
     assert 'Traceback' not in err
     lines = err.splitlines()
     assert all(ln.startswith('biped-analyze: warning: ') for ln in lines), err
-    return rc, [ln[len('biped-analyze: warning: '):] for ln in lines], out
+    metrics = json.loads(out)
+    warnings = [ln[len('biped-analyze: warning: '):] for ln in lines]
+    assert metrics['warnings'] == warnings and metrics['complete'] is (not warnings)
+    return rc, warnings, metrics
 
 
 def by_strike(metrics: dict) -> dict[tuple[str, float], dict]:
@@ -104,24 +107,23 @@ def test_missing_phases_or_strikes_are_recomputed(raw, complete, tmp_path, capsy
     """Without /gait_phase the window fell back to 0.3 s (169.5 N, 6.43 mm); without
     /heel_strike there were no steps. Now both are recomputed, said in one line, exit 3."""
     bag = rewrite(raw, tmp_path / 'bag', drop=(dropped,))
-    rc, warnings, out = run_main(bag, capsys)
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert warnings == [f'no {dropped} in the bag: {what} recomputed from /foot_contacts '
                         "(the gait-phase detector, the run's parameters)"]
-    m = analyze.analyze_bag(bag)
     assert m['complete'] is False and m['recomputed'] == [dropped]
     assert m['steps'] == 11
     assert m['strikes'] == complete['strikes']
+    out = analyze.format_table(m)
     assert '152.2' in out and '169.5' not in out
 
 
 def test_no_odometry_means_fallen_unknown(raw, complete, tmp_path, capsys):
     bag = rewrite(raw, tmp_path / 'bag', drop=(topics.GROUND_TRUTH_ODOM,))
-    rc, warnings, out = run_main(bag, capsys, '--json')
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert warnings == ['no /ground_truth/odom in the bag: fallen, fall_time_s and '
                         'base_tracking_rms_m unknown (null)']
-    m = json.loads(out)
     assert m['fallen'] is None and m['fall_time_s'] is None
     assert m['base_tracking_rms_m'] is None
     assert m['complete'] is False and m['warnings'] == warnings
@@ -135,7 +137,7 @@ def test_one_lost_contact_sample_marks_its_strike(raw, complete, tmp_path, capsy
     t3 = complete['strikes'][2]['t']
     bag = rewrite(raw, tmp_path / 'bag', lose=(t3 + 0.0495, t3 + 0.0505),
                   topics_lost=(topics.FOOT_CONTACTS,))
-    rc, warnings, _out = run_main(bag, capsys)
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     a, b = t3 + 0.049, t3 + 0.051
     assert warnings[0] == (f'the bag has no messages on /foot_contacts for t = {a:.3f}..{b:.3f}'
@@ -143,7 +145,6 @@ def test_one_lost_contact_sample_marks_its_strike(raw, complete, tmp_path, capsy
     assert warnings[1].startswith(f'strike 3 (left, t = {t3:.3f} s) incomplete: its weight '
                                   'acceptance overlaps the gap in /foot_contacts')
     assert len(warnings) == 2
-    m = analyze.analyze_bag(bag)
     assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t3]
     s3 = m['strikes'][2]
     assert s3['peak_force_n'] is None and s3['max_compression_m'] is None
@@ -158,13 +159,12 @@ def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
     t1 = complete['strikes'][0]['t']
     start, end = zero_chunk_and_recover(bag, t1 + 0.01)
     capsys.readouterr()
-    rc, warnings, out = run_main(bag, capsys)
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert warnings[0].startswith('the bag has no messages on /foot_contacts, /gait_phase, '
                                   '/ground_truth/odom, /joint_commands for t = ')
     assert any(w.startswith(f'strike 1 (left, t = {t1:.3f} s) incomplete: its weight '
                             'acceptance overlaps the gap') for w in warnings)
-    m = analyze.analyze_bag(bag)
     assert m['gaps'][0]['from_s'] < start * 1e-9 and m['gaps'][0]['to_s'] > end * 1e-9
     damaged = assert_nothing_invented(m, complete)
     assert [s['t'] for s in damaged] == [t1]
@@ -182,9 +182,8 @@ def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
     t7 = complete['strikes'][6]['t']
     cut_and_recover(bag, t7 + 0.04)
     capsys.readouterr()
-    rc, warnings, _out = run_main(bag, capsys)
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
-    m = analyze.analyze_bag(bag)
     cut = m['gaps'][-1]
     assert cut['kind'] == 'end' and t7 + 0.03 < cut['from_s'] < t7 + 0.1
     assert warnings[0] == (
@@ -208,12 +207,11 @@ def test_a_strike_whose_message_a_gap_swallowed_is_recomputed(raw, complete, tmp
     finds it at the recorded time; its window overlaps the gap, so it is incomplete."""
     t5 = complete['strikes'][4]['t']
     bag = rewrite(raw, tmp_path / 'bag', lose=(t5 + 0.0015, t5 + 0.0035))
-    rc, warnings, _out = run_main(bag, capsys)
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert warnings[1] == (f'the /heel_strike message of a left strike at t = {t5:.3f} s was '
                            f'lost in the gap at t = {t5 + 0.001:.3f}..{t5 + 0.004:.3f} s: '
                            'recomputed from /foot_contacts')
-    m = analyze.analyze_bag(bag)
     assert m['steps'] == 11
     assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t5]
 
@@ -223,10 +221,9 @@ def test_a_fall_inside_a_gap_has_no_time(tmp_path, capsys):
     around it the fall is seen after the gap: fallen, but fall_time_s unknown."""
     ct = REF.parent / 'flat_computed_torque'
     bag = rewrite(read_reference(ct), tmp_path / 'bag', lose=(1.55, 1.65), ref=ct)
-    rc, warnings, _out = run_main(bag, capsys)
+    rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert 'the robot fell during the gap in /ground_truth/odom at t = 1.549..1.650 s: ' \
            'fall_time_s unknown (null)' in warnings
-    m = analyze.analyze_bag(bag)
     assert m['fallen'] is True and m['fall_time_s'] is None
     assert 'yes (time unknown)' in analyze.format_table(m)
