@@ -103,7 +103,8 @@ def write_bag(path: Path, *, contacts_type: str = 'sensor_msgs/msg/JointState',
                 _header(ns), list(JOINT_NAMES), np.zeros(0), np.zeros(0),
                 np.array(command_effort(k), dtype=float))))
         if phases:
-            writer.write(topics.GAIT_PHASE, ns, _cdr(_phases(ns, float(t_strike))))
+            t_wa = float(t_strike) if t_strike is not None else float('inf')
+            writer.write(topics.GAIT_PHASE, ns, _cdr(_phases(ns, t_wa)))
         if t_strike is not None and k == N // 2:
             writer.write(topics.HEEL_STRIKE, ns, _cdr(_strike(ns, t_strike)))
     writer.close()
@@ -138,6 +139,17 @@ def test_a_good_small_bag_is_analysed(tmp_path, capsys):
     assert analyze.main([str(bag), '--json']) == 0
     out, err = capsys.readouterr()
     assert '"scenario": "flat"' in out and '"complete": true' in out and err == ''
+
+
+def test_a_bag_without_strikes_needs_no_heel_strike_topic(tmp_path, capsys):
+    """No strike, no /heel_strike message: a bag listing only the topics with messages is
+    complete (the detector over /foot_contacts finds no strike either)."""
+    bag = write_bag(tmp_path / 'standing', phases=True, command_effort=lambda k: [0.0] * 6)
+    assert analyze.main([str(bag)]) == 0
+    out, err = capsys.readouterr()
+    assert 'steps      0' in out and err == ''
+    from biped_analysis import plot
+    assert plot.load_run(bag, warn=pytest.fail).complete
 
 
 @pytest.mark.parametrize('defect, words', [

@@ -200,6 +200,9 @@ def fill_phases(series: dict[str, Any], info: dict[str, Any], bag: Path,
         series['phase_t'], series['phase'] = phase_t, phase
     if topics.HEEL_STRIKE in missing:
         series['strikes'] = strikes
+        if not strikes and topics.GAIT_PHASE not in missing:
+            # no strike, no message: a bag may list only the topics that have messages
+            missing.remove(topics.HEEL_STRIKE)
     return missing
 
 

@@ -156,6 +156,9 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
             pvals = [tuple(phase_code(name) for name in row) for row in ph]
         if topics.HEEL_STRIKE in recomputed:
             strikes = {(leg, round(t_s, 6)): Strike(leg, t_s, load) for leg, t_s, load in found}
+            if not found and topics.GAIT_PHASE not in recomputed:
+                recomputed.remove(topics.HEEL_STRIKE)   # no strike, no message (analyze)
+    if recomputed:
         kinds = ((topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes'))
         what = ' and '.join(w for tp_, w in kinds if tp_ in recomputed)
         problems.append(f'no {", ".join(recomputed)} in the bag: {what} recomputed from '
