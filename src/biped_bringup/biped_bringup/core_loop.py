@@ -1,8 +1,10 @@
 """The closed loop without ROS: simulator, gait-phase detector and controller called in order.
 
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
-minus DDS. Tests use it for fast acceptance checks of the control law, the benchmarks for the
-pure-core real-time factor and the sweep engine's core backend for footing maps
+minus DDS and message conversion: the controller is the node's own core
+(:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
+gait-phase node's. Tests use it for fast acceptance checks of the control law, the benchmarks
+for the pure-core real-time factor and the sweep engine's core backend for footing maps
 (:mod:`biped_bringup.footing`). No rclpy import.
 
 Parameters: ``overrides`` takes per-node parameters in the SAME dotted names as the ROS nodes
@@ -32,17 +34,18 @@ from biped_common.params import (
     ParameterError, build_dataclass, specs_for_dataclass, values_with_overrides,
 )
 from biped_gait_phase.detector import DetectorParams, GaitPhaseDetector
-from biped_gait_phase.gait_phase_params import PARAM_SPECS as DETECTOR_SPECS
-from biped_impedance_controller.controller import (
-    ControllerInput, ControllerParams, WalkingController,
-)
+from biped_gait_phase.gait_phase_params import DETECTOR_SPECS
+from biped_impedance_controller.controller import ControllerParams, WalkingController
 from biped_impedance_controller.controller_params import CONTROLLER_TABLE, GAIT_TABLE
 from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.supervisor import ControllerCore, SupervisorParams
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
 from biped_sim.sensors import ForceSensor, SensorParams
-from biped_sim.sim_params import GROUND_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS
+from biped_sim.sim_params import (
+    GROUND_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS, ground_from_values,
+)
 from biped_sim.simulator import SimParams, Simulator, standing_state
 from biped_bringup.scenarios import Scenario
 
@@ -87,14 +90,7 @@ def core_setup(scenario: Scenario, mode: str, overrides: dict | None = None,
     sim_specs = SIM_SPECS + PAD_SPECS + SENSOR_SPECS + ground_specs
     values = values_with_overrides(sim_specs, sim_o, 'biped_sim in the pure loop (it takes '
                                    'SimParams, pad.*, sensor.*, ground_step_*)')
-    xs, hs = values['ground_step_x'], values['ground_step_height']
-    if len(xs) != len(hs):
-        raise ParameterError('ground_step_height', hs, f'expected {len(xs)} elements (one per '
-                             f'ground_step_x), got {len(hs)}')
-    try:
-        ground = GroundProfile.from_lists(xs, hs)
-    except ValueError as exc:
-        raise ParameterError('ground_step_x', xs, str(exc)) from None
+    ground = ground_from_values(values)   # the simulator node's rule
     sim = build_dataclass(SimParams, SIM_SPECS, values)
     pad = build_dataclass(PadParams, PAD_SPECS, values)
     sensor = build_dataclass(SensorParams, SENSOR_SPECS, values)
@@ -160,6 +156,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
                          0.5 * model.params.foot_length)
     detector = GaitPhaseDetector(setup.detector)
     controller = WalkingController(setup.controller, setup.gait, BipedModel())
+    core = ControllerCore(setup.controller, setup.gait, SupervisorParams(), controller)
+    control = core.control
     log = CoreLog(setup=setup)
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -170,7 +168,7 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
         t1 = perf()
         phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
-        tau = controller.update(ControllerInput(sim.t, sim.q, sim.v, reading.wrench, phase))
+        tau = control(round(sim.t * 1e9), sim.q, sim.v, reading.wrench, phase, sim.t)
         t2 = perf()
         for e in out.heel_strikes:
             log.heel_strikes.append((e.leg, e.t_strike, e.load_n))
