@@ -57,7 +57,13 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
     assert 'peak' in titles[1] and 'incomplete' not in titles[1]
     impact = F.figure_impact(run, 1)
     notes = [t.get_text() for ax in impact.axes for t in ax.texts]
-    assert any(n.startswith('incomplete: its weight acceptance overlaps') for n in notes)
+    assert 'incomplete: its window overlaps missing data (hatched)' in notes
+    # no line is drawn across the gap: a NaN inside it breaks each curve
+    t_lines = [ln.get_xdata() for ax in impact.axes[:2] for ln in ax.get_lines()
+               if len(ln.get_xdata()) > 10]
+    assert t_lines and all(any(a < x < b for x in xs) for xs in t_lines)
+    assert all(any(y != y for y in ln.get_ydata()) for ax in impact.axes[:2]
+               for ln in ax.get_lines() if len(ln.get_xdata()) > 10)
     # --compare's peak bars leave the incomplete strikes out
     cmp = F.figure_compare(run, run, 2)
     bars = cmp.axes[-1].patches

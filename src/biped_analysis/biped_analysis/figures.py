@@ -290,6 +290,21 @@ def _shade_gaps(ax: Any, run: RunSeries, t0: float | None = None, t1: float | No
                    label='no data in the bag' if i == 0 else None)
 
 
+def _gapped(run: RunSeries, t: np.ndarray, y: np.ndarray, origin: float = 0.0,
+            scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """``t``, ``y`` (n,) with a NaN in each of the run's gaps, so that a line is not drawn
+    across a time range the bag has no data for (``t`` in units of ``(t_s - origin) *
+    scale``)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if not run.gaps or not len(t):
+        return t, y
+    mids = [(0.5 * (a + b) - origin) * scale for a, b in run.gaps]
+    mids = [m for m in mids if t[0] < m < t[-1]]
+    idx = np.searchsorted(t, mids)
+    return np.insert(t, idx, mids), np.insert(y, idx, np.nan)
+
+
 def _mark_fall(ax: Any, run: RunSeries) -> None:
     if run.fall_time_s is not None:
         ax.axvline(run.fall_time_s, color='k', linewidth=1.2)
@@ -363,13 +378,13 @@ def figure_foot_heights(run: RunSeries, title: str | None = None) -> Figure:
     strip = fig.add_subplot(gs[1], sharex=ax)
     _shade_weight_acceptance(ax, run)
     for prefix, leg in (('l', 'left'), ('r', 'right')):
-        ax.plot(run.t, run.points[f'{prefix}_sole'][:, 1] * MM_PER_M, color=LEG_COLORS[leg],
-                linewidth=1.2, label=f'{leg} foot (sole centre z_c)')
+        ax.plot(*_gapped(run, run.t, run.points[f'{prefix}_sole'][:, 1] * MM_PER_M),
+                color=LEG_COLORS[leg], linewidth=1.2, label=f'{leg} foot (sole centre z_c)')
     if run.ground_steps:
         for prefix, leg in (('l', 'left'), ('r', 'right')):
             g = ground_height(run.ground_steps, run.points[f'{prefix}_sole'][:, 0])
-            ax.plot(run.t, g * MM_PER_M, color=LEG_COLORS[leg], linestyle='--', linewidth=0.8,
-                    label=f'ground under {leg} foot')
+            ax.plot(*_gapped(run, run.t, g * MM_PER_M), color=LEG_COLORS[leg], linestyle='--',
+                    linewidth=0.8, label=f'ground under {leg} foot')
     _pad_line(ax, run)
     _shade_gaps(ax, run)
     _shade_gaps(strip, run)
@@ -407,31 +422,32 @@ def _impact_axes(fig: Figure, spec: Any, run: RunSeries, strike_no: int, strike:
     for ax in (ax_h, ax_f):
         _shade_weight_acceptance(ax, run, t0, t1)
     color = LEG_COLORS[strike.leg]
-    ax_h.plot(run.t[w], run.height_above_ground(f'{p}_heel')[w] * MM_PER_M, color=color,
-              linewidth=1.5, label=f'{strike.leg} heel')
-    ax_h.plot(run.t[w], run.height_above_ground(f'{p}_toe')[w] * MM_PER_M, color=color,
-              linewidth=1.2, linestyle='-.', label=f'{strike.leg} toe')
-    ax_h.plot(run.t[w], run.height_above_ground(f'{po}_sole')[w] * MM_PER_M,
+    ax_h.plot(*_gapped(run, run.t[w], run.height_above_ground(f'{p}_heel')[w] * MM_PER_M),
+              color=color, linewidth=1.5, label=f'{strike.leg} heel')
+    ax_h.plot(*_gapped(run, run.t[w], run.height_above_ground(f'{p}_toe')[w] * MM_PER_M),
+              color=color, linewidth=1.2, linestyle='-.', label=f'{strike.leg} toe')
+    ax_h.plot(*_gapped(run, run.t[w], run.height_above_ground(f'{po}_sole')[w] * MM_PER_M),
               color=LEG_COLORS[other], linewidth=0.8, alpha=0.7, label=f'{other} sole centre')
     _pad_line(ax_h, run)
     lo = run.pad_thickness_m * MM_PER_M
     heights = np.concatenate([line.get_ydata() for line in ax_h.get_lines()[:2]])
     if heights.size:
         # a bounce or a bottomed-out pad stays in view, a flailing fall does not squash it
-        ax_h.set_ylim(min(lo - 8.0, float(heights.min()) - 2.0),
-                      max(lo + 25.0, min(float(heights.max()) + 2.0, lo + 50.0)))
+        ax_h.set_ylim(min(lo - 8.0, float(np.nanmin(heights)) - 2.0),
+                      max(lo + 25.0, min(float(np.nanmax(heights)) + 2.0, lo + 50.0)))
     ax_h.set_ylabel('height above\nground [mm]')
     ax_h.legend(loc='upper right', fontsize=7, ncol=2)
     wc = window_mask(run.t_contact, t0, t1)
     tc = run.t_contact[wc]
     f = run.force[wc]
-    ax_f.plot(tc, f[:, 2 * k], color=color, linewidth=1.2, label=f'{strike.leg} heel f_v,h')
-    ax_f.plot(tc, f[:, 2 * k + 1], color=color, linewidth=1.0, linestyle='-.',
+    ax_f.plot(*_gapped(run, tc, f[:, 2 * k]), color=color, linewidth=1.2,
+              label=f'{strike.leg} heel f_v,h')
+    ax_f.plot(*_gapped(run, tc, f[:, 2 * k + 1]), color=color, linewidth=1.0, linestyle='-.',
               label=f'{strike.leg} toe f_v,t')
-    ax_f.plot(tc, f[:, 2 * k] + f[:, 2 * k + 1], color='k', linewidth=1.5,
+    ax_f.plot(*_gapped(run, tc, f[:, 2 * k] + f[:, 2 * k + 1]), color='k', linewidth=1.5,
               label=f'{strike.leg} foot f_v (Eq. 2)')
-    ax_f.plot(tc, f[:, 2 * (1 - k)] + f[:, 2 * (1 - k) + 1], color=LEG_COLORS[other],
-              linewidth=0.8, alpha=0.7, label=f'{other} foot f_v')
+    ax_f.plot(*_gapped(run, tc, f[:, 2 * (1 - k)] + f[:, 2 * (1 - k) + 1]),
+              color=LEG_COLORS[other], linewidth=0.8, alpha=0.7, label=f'{other} foot f_v')
     ax_f.set_ylabel('vertical pad\nforce [N]')
     if ylim_force is not None:
         ax_f.set_ylim(-5.0, ylim_force)
@@ -439,7 +455,8 @@ def _impact_axes(fig: Figure, spec: Any, run: RunSeries, strike_no: int, strike:
     if strike.complete:
         note = f'peak {peak_load(run, strike):.0f} N, liftoffs {count_liftoffs(run, strike)}'
     else:
-        note = f'incomplete: {strike.incomplete}'
+        note = ('incomplete: the run ended during it' if 'overlaps' not in strike.incomplete
+                else 'incomplete: its window overlaps missing data (hatched)')
     ax_f.annotate(note, (0.01, 0.95), xycoords='axes fraction', va='top', fontsize=8,
                   wrap=True)
     for ax in (ax_h, ax_f, strip):
@@ -487,9 +504,9 @@ def figure_uneven_walk(run: RunSeries, title: str | None = None) -> Figure:
     _shade_weight_acceptance(ax, run)
     for prefix, leg in (('l', 'left'), ('r', 'right')):
         sole = run.points[f'{prefix}_sole']
-        ax.plot(run.t, sole[:, 1] * MM_PER_M, color=LEG_COLORS[leg], linewidth=1.2,
+        ax.plot(*_gapped(run, run.t, sole[:, 1] * MM_PER_M), color=LEG_COLORS[leg], linewidth=1.2,
                 label=f'{leg} foot (sole centre z_c)')
-        ax.plot(run.t, ground_height(run.ground_steps, sole[:, 0]) * MM_PER_M,
+        ax.plot(*_gapped(run, run.t, ground_height(run.ground_steps, sole[:, 0]) * MM_PER_M),
                 color=LEG_COLORS[leg], linestyle='--', linewidth=0.8,
                 label=f'ground under {leg} foot')
     _shade_gaps(ax, run)
@@ -556,11 +573,13 @@ def figure_strike_forces(run: RunSeries, before_s: float = 0.05, after_s: float 
         w = window_mask(run.t_contact, s.t - before_s, s.t + after_s)
         tr = (run.t_contact[w] - s.t) * MM_PER_M
         f = run.force[w]
-        ax.plot(tr, f[:, 2 * k], color=LEG_COLORS[s.leg], linewidth=1.0, label='heel')
-        ax.plot(tr, f[:, 2 * k + 1], color=LEG_COLORS[s.leg], linestyle='-.', linewidth=1.0,
-                label='toe')
-        ax.plot(tr, f[:, 2 * k] + f[:, 2 * k + 1], color='k', linewidth=1.3,
-                label='foot total')
+        rel = dict(origin=s.t, scale=MM_PER_M)
+        ax.plot(*_gapped(run, tr, f[:, 2 * k], **rel), color=LEG_COLORS[s.leg], linewidth=1.0,
+                label='heel')
+        ax.plot(*_gapped(run, tr, f[:, 2 * k + 1], **rel), color=LEG_COLORS[s.leg],
+                linestyle='-.', linewidth=1.0, label='toe')
+        ax.plot(*_gapped(run, tr, f[:, 2 * k] + f[:, 2 * k + 1], **rel), color='k',
+                linewidth=1.3, label='foot total')
         ax.axvline(0.0, color='0.5', linestyle=':', linewidth=0.8)
         ax.axvspan(0.0, (weight_acceptance_end(run, s) - s.t) * MM_PER_M,
                    color=PHASE_COLORS['weight_acceptance'], alpha=0.25, linewidth=0)
