@@ -3,8 +3,10 @@
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
 minus DDS and message conversion: the controller is the node's own core
 (:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
-gait-phase node's. Tests use it for fast acceptance checks of the control law, the benchmarks
-for the pure-core real-time factor and the sweep engine's core backend for footing maps
+gait-phase node's, and the simulator steps through its node's supervisor
+(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state).
+Tests use it for fast acceptance checks of the control law, the benchmarks for the pure-core
+real-time factor and the sweep engine's core backend for footing maps
 (:mod:`biped_bringup.footing`). No rclpy import.
 
 Parameters: ``overrides`` takes per-node parameters in the SAME dotted names as the ROS nodes
@@ -46,7 +48,9 @@ from biped_sim.sensors import ForceSensor, SensorParams
 from biped_sim.sim_params import (
     GROUND_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS, ground_from_values,
 )
-from biped_sim.simulator import SimParams, Simulator, standing_state
+from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standing_state
+from biped_sim.supervisor import Diverged, SimSupervisor
+from biped_sim.supervisor import SupervisorParams as SimSupervisorParams
 from biped_bringup.scenarios import Scenario
 
 #: the nodes whose parameters the pure loop takes (ROS node names)
@@ -158,6 +162,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
     controller = WalkingController(setup.controller, setup.gait, BipedModel())
     core = ControllerCore(setup.controller, setup.gait, SupervisorParams(), controller)
     control = core.control
+    # the wall clock plays no part in lockstep: every time given is 0
+    stepper = SimSupervisor(sim, SimSupervisorParams(progress_period=0.0), lambda: 0.0, 0.0)
     log = CoreLog(setup=setup)
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -179,7 +185,9 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
             log.vertical_force.append(reading.vertical_force.copy())
             log.phase.append((phase['left'], phase['right']))
             log.tau.append(tau.copy())
-        sim.advance(tau)
+        events = stepper.command(stepper.k_ns, tau, 0.0)
+        if stepper.finished:
+            raise SimulationDiverged(next(e.why for e in events if isinstance(e, Diverged)))
         t3 = perf()
         log.timing['detector'].append(t1 - t0)
         log.timing['controller'].append(t2 - t1)
