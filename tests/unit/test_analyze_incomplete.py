@@ -165,7 +165,7 @@ def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
                                   '/ground_truth/odom, /joint_commands for t = ')
     assert any(w.startswith(f'strike 1 (left, t = {t1:.3f} s) incomplete: its weight '
                             'acceptance overlaps the gap') for w in warnings)
-    assert m['gaps'][0]['from_s'] < start * 1e-9 and m['gaps'][0]['to_s'] > end * 1e-9
+    assert m['gaps'][0]['from_s'] <= start * 1e-9 and m['gaps'][0]['to_s'] >= end * 1e-9
     damaged = assert_nothing_invented(m, complete)
     assert [s['t'] for s in damaged] == [t1]
     assert m['strikes'][0]['peak_force_n'] is None

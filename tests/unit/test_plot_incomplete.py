@@ -40,7 +40,7 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
     assert run.complete is False
     assert len(run.gaps) == 1
     a, b = run.gaps[0]
-    assert a < start * 1e-9 and b > end * 1e-9 and b - a < 0.1
+    assert a <= start * 1e-9 and b >= end * 1e-9 and b - a < 0.1   # a tick may span chunks
     assert [(s.leg, s.t) for s in run.strikes] == recorded_strikes
     assert [s.complete for s in run.strikes] == [False] + [True] * 9 + [False]
     assert 'overlaps the gap' in run.strikes[0].incomplete
