@@ -38,6 +38,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from biped_analysis.coverage import Gap, RunSpan, first_overlap
+from biped_common import topics
 from biped_model.params import RobotParams
 from biped_sim.ground import GroundProfile
 
@@ -51,13 +53,17 @@ MIN_AIRBORNE_S = 0.1
 ACCEPT_FRACTION = 0.8    #: "accepted": the foot carries this fraction of the robot's weight
 ACCEPT_WINDOW_S = 0.5    #: ... from then on until this long after the strike
 LEGS = ('left', 'right')
+#: per-strike values measured over its weight acceptance (None if that window lacks data)
+WINDOW_KEYS = ('liftoffs', 'peak_force_n', 'max_compression_m', 'weight_acceptance_s')
 #: the robot's weight [N] (the simulator's model, never changed by a run)
 ROBOT_WEIGHT_N = RobotParams().total_mass * RobotParams().gravity
 
 
 # ---------------------------------------------------------------------------- per strike
-def wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
-    """End of the weight acceptance that starts at ``t_strike`` (phase leaves it) [s]."""
+def wa_end_seen(series: dict[str, Any], leg: str, t_strike: float) -> tuple[float, bool]:
+    """End of the weight acceptance that starts at ``t_strike`` [s] (phase leaves it, at most
+    ``WINDOW_MAX_S`` after), and whether that end is seen: False when the phases run out
+    before it (the run, or the bag, ends during the weight acceptance)."""
     k = LEGS.index(leg)
     times = series['phase_t']
     end = t_strike + WINDOW_MAX_S
@@ -65,13 +71,18 @@ def wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
     entered = False  # the strike time precedes its confirmation by the hold time
     for i in range(start, len(times)):
         if times[i] > end:
-            break
+            return end, True
         in_wa = series['phase'][i][k] == 'weight_acceptance'
         if in_wa:
             entered = True
         elif entered:
-            return float(times[i])
-    return end
+            return float(times[i]), True
+    return end, bool(len(times)) and float(times[-1]) >= end
+
+
+def wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
+    """End of the weight acceptance that starts at ``t_strike`` (phase leaves it) [s]."""
+    return wa_end_seen(series, leg, t_strike)[0]
 
 
 def airborne_before(series: dict[str, Any], leg: str, t_strike: float) -> float:
@@ -114,11 +125,26 @@ def accept_time(series: dict[str, Any], leg: str, t_strike: float,
     return float(t[w][first] - t_strike)
 
 
+def gap_text(g: Gap) -> str:
+    """``g`` in words, for a reason or a warning."""
+    if g.kind == 'end':
+        return f'the end of {g.topic} at t = {g.after_s:.3f} s'
+    return f'the gap in {g.topic} at t = {g.after_s:.3f}..{g.before_s:.3f} s'
+
+
 def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[str, Any]:
-    """Liftoffs, peak load, compression and acceptance of one strike's weight acceptance."""
+    """Liftoffs, peak load, compression and acceptance of one strike's weight acceptance.
+
+    A series read from an incomplete bag also carries ``gaps`` (topic -> list of
+    :class:`~biped_analysis.coverage.Gap`), ``span`` (:class:`RunSpan`) and ``phase_topic``
+    (whose gaps the phases have). A value whose window overlaps a gap or the bag's cut-off end
+    is None, and the strike has ``complete: False`` with the reason in ``incomplete``. A window
+    the run's own end cuts (the run stopped during the weight acceptance; nothing is missing)
+    keeps the values of the part recorded, marked the same way (``weight_acceptance_s`` None).
+    """
     k = LEGS.index(leg)
     t = series['contacts_t']
-    t_end = wa_end(series, leg, t_strike)
+    t_end, end_seen = wa_end_seen(series, leg, t_strike)
     w = (t >= t_strike) & (t < t_end)
     comp = series['compression'][w][:, 2 * k:2 * k + 2]
     load = series['force'][w][:, 2 * k] + series['force'][w][:, 2 * k + 1]
@@ -126,13 +152,53 @@ def strike_metrics(series: dict[str, Any], leg: str, t_strike: float) -> dict[st
     in_contact = comp.max(axis=1) > 0.0 if len(comp) else np.zeros(0, bool)
     liftoffs = int(np.sum(in_contact[:-1] & ~in_contact[1:])) if len(in_contact) > 1 else 0
     accept = accept_time(series, leg, t_strike)
-    return {'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
-            'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
-            'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
-            'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
-            'weight_acceptance_s': round(float(t_end - t_strike), 4),
-            'airborne_s': round(min(airborne_before(series, leg, t_strike), 1e6), 4),
-            'accept_80_s': None if accept is None else round(accept, 4)}
+    airborne = airborne_before(series, leg, t_strike)
+    out: dict[str, Any] = {
+        'leg': leg, 't': round(float(t_strike), 4), 'liftoffs': liftoffs,
+        'peak_force_n': round(float(load.max()) if len(load) else 0.0, 2),
+        'impact_peak_force_n': round(float(impact.max()) if len(impact) else 0.0, 2),
+        'max_compression_m': round(float(comp.max()) if comp.size else 0.0, 5),
+        'weight_acceptance_s': round(float(t_end - t_strike), 4),
+        'airborne_s': round(min(airborne, 1e6), 4),
+        'accept_80_s': None if accept is None else round(accept, 4),
+        'complete': True, 'incomplete': None}
+    gaps = series.get('gaps', {})
+    contact_gaps = gaps.get(topics.FOOT_CONTACTS, [])
+    phase_gaps = gaps.get(series.get('phase_topic', topics.GAIT_PHASE), [])
+    span: RunSpan | None = series.get('span')
+    reasons = []
+    # weight acceptance: the phases up to its end (seen or not), the contacts within it
+    gap = (first_overlap(phase_gaps, t_strike, t_end)
+           or first_overlap(contact_gaps, t_strike, t_end))
+    if gap is not None:
+        reasons.append(f'its weight acceptance overlaps {gap_text(gap)}')
+        out.update(dict.fromkeys(WINDOW_KEYS))
+    elif not end_seen:
+        end = span.end_s if span is not None else float(t[-1]) if len(t) else t_strike
+        reasons.append(f'the run ended {end - t_strike:.3f} s into its weight acceptance '
+                       '(values of the part recorded)')
+        out['weight_acceptance_s'] = None
+    gap = first_overlap(contact_gaps, t_strike, t_strike + IMPACT_WINDOW_S)
+    if gap is not None:
+        out['impact_peak_force_n'] = None
+        if not reasons:
+            reasons.append(f'its impact window overlaps {gap_text(gap)}')
+    gap = first_overlap(contact_gaps, t_strike, t_strike + ACCEPT_WINDOW_S)
+    if gap is not None:
+        out['accept_80_s'] = None
+        if not reasons:
+            reasons.append(f'its acceptance window ({ACCEPT_WINDOW_S:g} s) overlaps '
+                           f'{gap_text(gap)}')
+    # the time in the air decides strike or re-contact: its first 0.1 s must be recorded
+    look = min(airborne, MIN_AIRBORNE_S) + 0.01
+    gap = first_overlap(contact_gaps, t_strike - look, t_strike)
+    if gap is not None:
+        out['airborne_s'] = None
+        reasons.append(f'the time in the air before it overlaps {gap_text(gap)}')
+    if reasons:
+        out['complete'] = False
+        out['incomplete'] = '; '.join(reasons)
+    return out
 
 
 def fall_time_on(t: np.ndarray, pose: np.ndarray,
@@ -154,21 +220,27 @@ def classify_strikes(series: dict[str, Any], fall_t: float | None
     fall (``fall_t`` None: all), split by ``MIN_AIRBORNE_S`` in the air before it."""
     events = [strike_metrics(series, leg, t) for leg, t, _load in series['strikes']
               if fall_t is None or t < fall_t]
-    strikes = [e for e in events if e['airborne_s'] >= MIN_AIRBORNE_S]
-    recontacts = [e for e in events if e['airborne_s'] < MIN_AIRBORNE_S]
+    # unknown time in the air (a gap before the strike): a strike, marked incomplete
+    strikes = [e for e in events
+               if e['airborne_s'] is None or e['airborne_s'] >= MIN_AIRBORNE_S]
+    recontacts = [e for e in events
+                  if e['airborne_s'] is not None and e['airborne_s'] < MIN_AIRBORNE_S]
     return strikes, recontacts
 
 
 def summary(strikes: list[dict[str, Any]]) -> dict[str, Any]:
-    """The map keys of a run's strikes (see the module docstring)."""
-    accepted = [s['accept_80_s'] for s in strikes if s.get('accept_80_s') is not None]
+    """The map keys of a run's strikes (see the module docstring); a strike marked incomplete
+    (``complete`` False: its window cut by the run's end or by missing data) counts as a step
+    and is left out of the other figures."""
+    whole = [s for s in strikes if s.get('complete', True)]
+    accepted = [s['accept_80_s'] for s in whole if s.get('accept_80_s') is not None]
     return {
         'steps': len(strikes),
-        'bounces': sum(1 for s in strikes if s['liftoffs'] > 0),
-        'liftoffs': sum(s['liftoffs'] for s in strikes),
-        'max_peak_force_n': max((s['peak_force_n'] for s in strikes), default=None),
-        'max_impact_peak_force_n': max((s['impact_peak_force_n'] for s in strikes),
+        'bounces': sum(1 for s in whole if s['liftoffs'] > 0),
+        'liftoffs': sum(s['liftoffs'] for s in whole),
+        'max_peak_force_n': max((s['peak_force_n'] for s in whole), default=None),
+        'max_impact_peak_force_n': max((s['impact_peak_force_n'] for s in whole),
                                        default=None),
         'accept_80_s': round(float(np.median(accepted)), 4) if accepted else None,
-        'accept_80_missing': len(strikes) - len(accepted),
+        'accept_80_missing': len(whole) - len(accepted),
     }

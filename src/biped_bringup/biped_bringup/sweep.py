@@ -93,10 +93,15 @@ def summarize_row(row: dict[str, Any], axes: Sequence[str]) -> dict[str, Any]:
         out.update(success=False, steps=0, error=row.get('error') or 'no metrics')
         return out
     strikes = metrics.get('strikes') or []
-    lift = [int(s.get('liftoffs', 0)) for s in strikes]
-    fallen = bool(metrics.get('fallen', False))
+    # a strike cut by the end of the run or by a gap in the bag is no footing figure
+    lift = [int(s['liftoffs']) for s in strikes
+            if s.get('complete', True) and s.get('liftoffs') is not None]
+    fallen = metrics.get('fallen', False)   # None: unknown (an incomplete bag)
     peak, impact = metrics.get('max_peak_force_n'), metrics.get('max_impact_peak_force_n')
-    out.update(success=not fallen and len(strikes) > 0, fallen=fallen,
+    error = row.get('error') or ''
+    if not error and metrics.get('complete') is False:
+        error = 'incomplete bag: ' + '; '.join(metrics.get('warnings') or [])[:300]
+    out.update(success=fallen is False and len(strikes) > 0, fallen=fallen,
                steps=int(metrics.get('steps', 0)), liftoffs=metrics.get('liftoffs', sum(lift)),
                max_liftoffs=max(lift) if lift else 0,
                peak_force_n=None if peak is None else round(float(peak), 2),
@@ -105,7 +110,7 @@ def summarize_row(row: dict[str, Any], axes: Sequence[str]) -> dict[str, Any]:
                recorder_missed=metrics.get('recorder_missed'), wall_s=metrics.get('wall_s'),
                rtf=metrics.get('real_time_factor'), fall_time_s=metrics.get('fall_time_s'),
                bounces=metrics.get('bounces'), accept_80_s=metrics.get('accept_80_s'),
-               error=row.get('error') or '')
+               error=error)
     return out
 
 

@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from biped_common.cli import EXIT_INCOMPLETE
+
 #: the packages whose source decides a cell's result (their code version is in every row)
 CODE_PACKAGES = ('biped_model', 'biped_sim', 'biped_gait_phase', 'biped_impedance_controller',
                  'biped_common', 'biped_bag', 'biped_analysis', 'biped_bringup')
@@ -151,7 +153,7 @@ def run_ros(spec: dict[str, Any]) -> dict[str, Any]:
         fh.flush()
         proc = subprocess.run(argv, stdout=subprocess.PIPE, stderr=fh, text=True,
                               stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
-    if proc.returncode != 0:
+    if proc.returncode not in (0, EXIT_INCOMPLETE):   # 3: the metrics of an incomplete bag
         tail = log.read_text(errors='replace').strip().splitlines()[-1:]
         raise RuntimeError(f'biped-walk exit {proc.returncode}: {" ".join(tail)}')
     try:
@@ -163,6 +165,8 @@ def run_ros(spec: dict[str, Any]) -> dict[str, Any]:
     metrics = metrics_from_analysis(analysis)
     metrics.update({k: analysis.get(k) for k in ('recorder_missed', 'wall_s',
                                                  'real_time_factor', 'bag')})
+    metrics.update(complete=analysis.get('complete', True),
+                   warnings=list(analysis.get('warnings') or []))
     return metrics
 
 
