@@ -1,10 +1,10 @@
 """The simulator node's parameters: each one's default, range and description.
 
-``SIM_SPECS``, ``PAD_SPECS`` and ``SUPERVISOR_SPECS`` come from the pure dataclasses
-(:class:`SimParams`, :class:`PadParams`, :class:`SupervisorParams`) with the ranges and
-descriptions of the tables here; ``NODE_SPECS`` are the shell's own (ground, initial pose,
-start-up, messages, summary file). ``config/biped_sim.yaml`` holds the same
-defaults (``tests/unit/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
+``SUPERVISOR_SPECS`` comes from the pure dataclass :class:`SupervisorParams` with the ranges and
+descriptions of the table here; ``SIM_SPECS``, ``PAD_SPECS``, ``SENSOR_SPECS`` and the ground
+steps from :mod:`biped_sim.sim_params` (no rclpy: the pure closed loop takes the same names);
+``NODE_SPECS`` are the shell's own (ground, initial pose, start-up, messages, summary file).
+``config/biped_sim.yaml`` holds the same defaults (``tests/unit/test_config_defaults.py``).
 """
 
 from __future__ import annotations
@@ -21,6 +21,10 @@ from biped_common.qos_ros import RELIABILITY_CHOICES
 from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS
 from biped_sim.ground import GroundProfile
+from biped_sim.sim_params import (  # noqa: F401 -- the node and the tests import them here
+    GROUND_SPECS, PAD_SPECS, PAD_TABLE, SENSOR_SPECS, SENSOR_TABLE, SIM_SPECS, SIM_TABLE,
+    ground_from_values,
+)
 from biped_sim.simulator import SimParams, Simulator, standing_state
 from biped_sim.supervisor import MODES, ON_COMMAND_LOSS, SupervisorParams
 
@@ -39,35 +43,6 @@ def summary_file_problem(value: str) -> str | None:
     return None
 
 
-SIM_TABLE = {
-    'dt': dict(description='physics step [s]', low=1.0e-6, high=0.01),
-    'steps_per_control': dict(description='physics steps per control period (torque held)',
-                              low=1, high=1000),
-    'torque_limit': dict(description='joint torque saturation |tau| <= limit [N m]',
-                         low=1.0e-3, high=1.0e4),
-    'gravity': dict(description='gravitational acceleration [m/s^2]', low=0.0, high=100.0),
-    'implicit_stiffness': dict(description='0 = symplectic pad springs, 1 = implicit Euler',
-                               low=0.0, high=1.0),
-    'joint_limit_stiffness': dict(description='stiffness of the stops enforcing the URDF joint '
-                                  'limits [N m/rad]; 0 = limits off', low=0.0, high=1.0e7),
-    'joint_limit_damping': dict(description='damping of the joint-limit stops [N m s/rad]',
-                                low=0.0, high=1.0e5),
-    'body_contact_stiffness': dict(description='ground contact of knees, hip and torso top '
-                                   '[N/m]; 0 = off (a fallen robot sinks through the ground)',
-                                   low=0.0, high=1.0e7),
-    'body_contact_damping': dict(description='damping of the body contact [N s/m]',
-                                 low=0.0, high=1.0e5),
-    'body_contact_friction': dict(description='Coulomb friction of the body contact [-]',
-                                  low=0.0, high=10.0),
-}
-PAD_TABLE = {
-    'alpha': dict(description='Eq. 1 nonlinear damping (restitution) constant [s/m]',
-                  low=1.0e-6, high=100.0),
-    'k_v': dict(description='vertical pad stiffness at heel and toe [N/m]', low=1.0, high=1.0e8),
-    'k_h': dict(description='horizontal pad stiffness at the toe [N/m]', low=1.0, high=1.0e9),
-    'b_h': dict(description='horizontal pad damping at the toe [N s/m]', low=1.0e-6, high=1.0e7),
-    't_pad': dict(description='undeformed pad thickness [m]', low=1.0e-4, high=0.1),
-}
 SUPERVISOR_TABLE = {
     'mode': dict(description='lockstep: wait for the command answering each state; '
                  'realtime: wall-clock paced, latest command held', choices=MODES),
@@ -101,10 +76,7 @@ SUPERVISOR_TABLE = {
                             '(0 = never)', low=0.0, high=1e6),
 }
 NODE_SPECS = [
-    ParamSpec('ground_step_x', (), 'x where each ground step starts [m], strictly increasing',
-              low=-1.0e3, high=1.0e3, element=float),
-    ParamSpec('ground_step_height', (), 'ground height from the matching ground_step_x on [m]',
-              low=-1.0, high=1.0, element=float),
+    *GROUND_SPECS,
     ParamSpec('initial.hip_height', 0.58, 'initial hip axis height above z = 0 [m]',
               low=0.05, high=2.0),
     ParamSpec('initial.foot_x', (0.0, 0.0), 'initial sole-centre x of the left, right foot [m]',
@@ -138,23 +110,14 @@ NODE_SPECS = [
               low=-1, high=MAX_LATENCY_US),
 ]
 SUPERVISOR_SPECS = specs_for_dataclass(SupervisorParams, SUPERVISOR_TABLE)
-SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
-PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
-ALL_SPECS = SIM_SPECS + PAD_SPECS + SUPERVISOR_SPECS + NODE_SPECS
+ALL_SPECS = SIM_SPECS + PAD_SPECS + SENSOR_SPECS + SUPERVISOR_SPECS + NODE_SPECS
 
 
 def initial_state(model: BipedModel, pad: PadParams, sim: SimParams,
                   values: dict) -> tuple[GroundProfile, np.ndarray, np.ndarray]:
     """The ground and the initial state ``(q0 (9,), v0 (9,))`` the parameters describe; a
     ground or pose they cannot make is a :class:`ParameterError` naming the parameter."""
-    xs, hs = values['ground_step_x'], values['ground_step_height']
-    if len(xs) != len(hs):
-        raise ParameterError('ground_step_height', hs, f'expected {len(xs)} elements (one per '
-                             f'ground_step_x), got {len(hs)}')
-    try:
-        ground = GroundProfile.from_lists(xs, hs)
-    except ValueError as exc:
-        raise ParameterError('ground_step_x', xs, str(exc)) from None
+    ground = ground_from_values(values)
     base_x = None if values['initial.center_com'] else values['initial.base_x']
     try:
         q0, v0 = standing_state(model, pad, ground, hip_height=values['initial.hip_height'],
