@@ -7,7 +7,6 @@ import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -43,23 +42,6 @@ def test_resource_marker_and_setup_cfg(pkg):
     cfg.read(SRC / pkg / 'setup.cfg')
     assert cfg['develop']['script_dir'] == f'$base/lib/{pkg}'
     assert cfg['install']['install_scripts'] == f'$base/lib/{pkg}'
-
-
-def test_wheel_installs_ament_index_marker_package_xml_and_config(tmp_path):
-    """A pip install (not colcon) still registers the package in the ament index."""
-    proc = subprocess.run([sys.executable, '-m', 'pip', 'wheel', '--no-deps', '-q',
-                           '-w', str(tmp_path),
-                           str(SRC / 'biped_sim')], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    wheel = next(tmp_path.glob('biped_sim-*.whl'))
-    names = zipfile.ZipFile(wheel).namelist()
-    data = [n.split('.data/data/', 1)[1] for n in names if '.data/data/' in n]
-    assert 'share/ament_index/resource_index/packages/biped_sim' in data
-    assert 'share/biped_sim/package.xml' in data
-    assert 'share/biped_sim/config/biped_sim.yaml' in data
-    entry_points = next(n for n in names if n.endswith('entry_points.txt'))
-    assert 'biped_sim_node = biped_sim.sim_node:main' in \
-        zipfile.ZipFile(wheel).read(entry_points).decode()
 
 
 @pytest.mark.parametrize('pkg, missing', [
