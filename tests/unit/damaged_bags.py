@@ -4,9 +4,12 @@ or the file cut as a kill leaves it (then recovered by biped-bag-recover)."""
 
 from __future__ import annotations
 
+import functools
 import shutil
 import struct
 from pathlib import Path
+
+import pytest
 
 from biped_analysis import analyze
 from biped_bag import bag_recover, bagio
@@ -16,11 +19,14 @@ REF = Path(__file__).resolve().parents[2] / 'bags' / 'reference' / 'flat_impedan
 #: what the analysis and biped-plot read (the other topics only slow the copies down)
 KEEP = (*analyze.SERIES_TOPICS, topics.JOINT_STATES)
 CHUNK_BYTES = 65536   # ~1400 messages, ~0.03 s of the run a chunk
+#: the xdist group of the modules that damage the reference bag: one worker reads it once
+DAMAGED_GROUP = pytest.mark.xdist_group('damaged_bags')
 
 
-def read_reference(ref: Path = REF) -> list[tuple[str, int, bytes, str]]:
-    """The reference bag's messages on :data:`KEEP`, undecoded."""
-    return list(bagio.read_raw(ref, KEEP))
+@functools.lru_cache(maxsize=None)
+def read_reference(ref: Path = REF) -> tuple[tuple[str, int, bytes, str], ...]:
+    """The reference bag's messages on :data:`KEEP`, undecoded (read once per process)."""
+    return tuple(bagio.read_raw(ref, KEEP))
 
 
 def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP, ref: Path = REF) -> Path:

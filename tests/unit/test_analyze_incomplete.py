@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from damaged_bags import REF, cut_and_recover, read_reference, rewrite, zero_chunk_and_recover
+from damaged_bags import (DAMAGED_GROUP, REF, cut_and_recover, read_reference, rewrite,
+                          zero_chunk_and_recover)
 
 from biped_analysis import analyze
 from biped_analysis.recompute import detector_params_of_run, recompute_phases
@@ -25,9 +26,11 @@ from biped_common.cli import EXIT_INCOMPLETE
 STRIKE_KEYS = ('liftoffs', 'peak_force_n', 'impact_peak_force_n', 'max_compression_m',
                'weight_acceptance_s', 'airborne_s')
 
+pytestmark = DAMAGED_GROUP
+
 
 @pytest.fixture(scope='module')
-def raw() -> list[tuple[str, int, bytes, str]]:
+def raw() -> tuple[tuple[str, int, bytes, str], ...]:
     return read_reference()
 
 

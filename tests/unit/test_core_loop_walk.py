@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from core_runs import FLAT_CT_GROUP, flat_computed_torque_3s
 
 from biped_bringup.core_loop import run_core_loop
 from biped_bringup.footing import footing_metrics
 from biped_bringup.scenarios import get_scenario
+
+pytestmark = FLAT_CT_GROUP
 
 
 def strike_stats(log, controller):
@@ -30,7 +33,7 @@ def flat_impedance():
 
 @pytest.fixture(scope='module')
 def flat_ct():
-    return run_core_loop(get_scenario('flat'), 'computed_torque', 3.0)
+    return flat_computed_torque_3s()   # shared with test_joint_limits and test_footing
 
 
 def test_modulated_impedance_walks_without_bouncing(flat_impedance):

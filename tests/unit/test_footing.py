@@ -7,20 +7,20 @@ import sys
 from pathlib import Path
 
 import pytest
+from core_runs import FLAT_CT_GROUP, flat_computed_torque_3s
 
 from biped_analysis.analyze import analyze_bag
-from biped_bringup.core_loop import run_core_loop
 from biped_bringup.footing import (METRIC_KEYS, cell_parameters, footing_metrics,
                                    metrics_from_analysis, run_footing_cell, summary)
-from biped_bringup.scenarios import get_scenario
 from biped_common.params import ParameterError
 
+pytestmark = FLAT_CT_GROUP
 REFERENCE = Path(__file__).resolve().parents[2] / 'bags' / 'reference'
 
 
 @pytest.fixture(scope='module')
 def ct_run():
-    return run_core_loop(get_scenario('flat'), 'computed_torque', 3.0)
+    return flat_computed_torque_3s()   # shared with test_core_loop_walk and test_joint_limits
 
 
 def test_core_cell_metrics_equal_biped_analyze_on_the_recorded_ros_run(ct_run):

@@ -7,9 +7,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from core_runs import FLAT_CT_GROUP, flat_computed_torque_3s
 
-from biped_bringup.core_loop import run_core_loop
-from biped_bringup.scenarios import get_scenario
 from biped_model.kinematics import standing_configuration
 from biped_model.params import JOINT_NAMES, joint_limit_bounds
 from biped_model.urdf import robot_urdf
@@ -148,9 +147,10 @@ def test_urdf_declares_the_limits_the_simulator_enforces():
         assert float(joints[name].get('upper')) == pytest.approx(UPPER[i], abs=5e-5)  # 6 digits
 
 
+@FLAT_CT_GROUP
 def test_falling_computed_torque_robot_keeps_its_joints_in_range():
     """The baseline falls at ~1.6 s; without stops its torques then drive the ankles round and
     round (13 rad by 3 s). With them every joint stays within about 0.1 rad of its range."""
-    log, _ = run_core_loop(get_scenario('flat'), 'computed_torque', 3.0)
+    log, _ = flat_computed_torque_3s()   # shared with test_core_loop_walk and test_footing
     q = np.array(log.q)[:, 3:]
     assert np.all(q >= LOWER - 0.15) and np.all(q <= UPPER + 0.15)

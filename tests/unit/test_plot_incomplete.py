@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import matplotlib
 import pytest
-from damaged_bags import REF, read_reference, rewrite, zero_chunk_and_recover
+from damaged_bags import DAMAGED_GROUP, REF, read_reference, rewrite, zero_chunk_and_recover
 
 from biped_analysis import figures as F
 from biped_analysis import plot
@@ -16,6 +16,8 @@ from biped_common import topics
 from biped_common.cli import EXIT_INCOMPLETE
 
 matplotlib.use('Agg')
+
+pytestmark = DAMAGED_GROUP
 
 
 @pytest.fixture(scope='module')
