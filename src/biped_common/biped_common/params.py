@@ -18,11 +18,12 @@ to stderr and exits with code 2 (no traceback).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import re
 import sys
 from dataclasses import dataclass
-from typing import Any, Callable, NoReturn, Sequence
+from typing import Any, Callable, Mapping, NoReturn, Sequence
 
 from biped_common.cli import EXIT_BAD_PARAMETER  # noqa: F401  (re-exported for the nodes)
 
@@ -177,3 +178,54 @@ def exit_on_parameter_error(error: ParameterError) -> NoReturn:
     """Print the one-line message to stderr and exit with :data:`EXIT_BAD_PARAMETER`."""
     print(str(error), file=sys.stderr, flush=True)
     raise SystemExit(EXIT_BAD_PARAMETER)
+
+
+# ------------------------------------------------------------------ overrides without ROS
+_TYPE_WORDS = {float: 'a double', int: 'an integer', str: 'a string', bool: 'a bool'}
+
+
+def _typed(spec: ParamSpec, value: Any) -> Any:
+    """``value`` as the spec's type (an int is taken for a double); ParameterError otherwise.
+
+    The same types a ROS parameter file accepts, except that a whole number is a valid double
+    here (a sweep axis ``[1, 2, 5]`` means doubles).
+    """
+    want = (spec.element or (type(spec.default[0]) if spec.default else float)
+            if spec.is_array else type(spec.default))
+
+    def one(v: Any) -> Any:
+        if want is float and isinstance(v, (int, float)) and not isinstance(v, bool):
+            return float(v)
+        if type(v) is want:
+            return v
+        word = _TYPE_WORDS.get(want, want.__name__)
+        what = f'elements of {word}' if spec.is_array else word
+        raise ParameterError(spec.name, value, f'expected {what}')
+
+    if spec.is_array:
+        if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+            raise ParameterError(spec.name, value, 'expected a list')
+        return tuple(one(v) for v in value)
+    return one(value)
+
+
+def values_with_overrides(specs: Sequence[ParamSpec], overrides: Mapping[str, Any],
+                          owner: str = 'node') -> dict[str, Any]:
+    """Parameter name -> value: the specs' defaults with ``overrides`` applied and checked.
+
+    What :func:`biped_common.params_ros.declare_parameters` gives a node for the same values
+    in a parameter file, without ROS: each override must name a spec (ParameterError naming
+    the closest names otherwise), have its type and satisfy its rules.
+    """
+    by_name = {s.name: s for s in specs}
+    values = {s.name: s.default for s in specs}
+    for name, value in overrides.items():
+        spec = by_name.get(name)
+        if spec is None:
+            close = difflib.get_close_matches(name, list(by_name), n=3, cutoff=0.6)
+            hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ''
+            raise ParameterError(name, value, f'unknown parameter of {owner}{hint}')
+        value = _typed(spec, value)
+        validate_value(spec, value)
+        values[name] = value
+    return values

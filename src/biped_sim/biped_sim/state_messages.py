@@ -14,7 +14,7 @@ from typing import Any
 from biped_common import topics
 from biped_common.conversions import pitch_to_quaternion, world_to_base_velocity
 from biped_model.params import JOINT_NAMES
-from biped_sim.simulator import Simulator
+from biped_sim.simulator import ContactReading, Simulator
 
 #: the keys of :func:`state_messages`, in publication order, with their topics
 STATE_TOPICS = {'contacts': topics.FOOT_CONTACTS, 'joints': topics.JOINT_STATES,
@@ -22,15 +22,19 @@ STATE_TOPICS = {'contacts': topics.FOOT_CONTACTS, 'joints': topics.JOINT_STATES,
                 'odom': topics.GROUND_TRUTH_ODOM}
 
 
-def state_messages(sim: Simulator, ns: int) -> list[tuple[str, str, tuple[Any, ...]]]:
+def state_messages(sim: Simulator, ns: int, reading: ContactReading | None = None
+                   ) -> list[tuple[str, str, tuple[Any, ...]]]:
     """``(key of STATE_TOPICS, kind, arguments)`` of the state of ``sim`` stamped ``ns`` [ns].
+
+    ``reading``: what the foot sensors report (:class:`biped_sim.sensors.ForceSensor`; default
+    the simulator's exact reading).
 
     Joint states carry q, qdot and the applied torque of the six joints; the wrenches the planar
     sole wrench (fx, 0, fz), (0, my, 0) in ``l_sole`` / ``r_sole``; odometry the base pose as a
     pitch quaternion and its twist in ``base_link`` (as ``conversions.fill_odom``).
     """
     q, v = sim.q, sim.v
-    reading = sim.contact_reading()
+    reading = sim.contact_reading() if reading is None else reading
     out: list[tuple[str, str, tuple[Any, ...]]] = [
         ('contacts', 'joint_state', (ns, topics.CONTACT_POINT_NAMES,
                                      reading.compression.tolist(),
