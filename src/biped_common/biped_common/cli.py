@@ -18,6 +18,10 @@ EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, what a C tool killed by the closed pi
 #: to the end (a full disk, a file size limit): the bag holds what was written before, for
 #: biped-bag-recover (docs/faults.md)
 EXIT_WRITE_FAILED = 3
+#: exit code of biped-analyze / biped-plot / biped-walk for a run analysed from an incomplete bag
+#: (a topic missing, gaps, a cut-off end: docs/recording.md); 0 is a complete bag only. The same
+#: 3 as EXIT_WRITE_FAILED on purpose: either way there is a result, and it is incomplete
+EXIT_INCOMPLETE = 3
 
 
 def print_stdout(text: str) -> bool:
