@@ -4,8 +4,9 @@ This is exactly what the three nodes do in lockstep (state k -> phase k -> comma
 minus DDS and message conversion: the controller is the node's own core
 (:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
 gait-phase node's, and the simulator steps through its node's supervisor
-(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state). Tests use it for fast acceptance checks of the control law and the
-benchmarks for the pure-core real-time factor. No rclpy import.
+(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state).
+Tests use it for fast acceptance checks of the control law and the benchmarks for the pure-core
+real-time factor. No rclpy import.
 """
 
 from __future__ import annotations
