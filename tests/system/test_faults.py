@@ -33,7 +33,7 @@ from ros_helpers import CONFIG, NodeProcess, RosProbe, executable, reliable, ros
 
 PERIOD_NS = 1_000_000
 CTRL = 'biped_impedance_controller'
-TESTS = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1]   # tests/: the test-only executables
 #: the real controller node, losing or delaying a fraction of its commands (tests only)
 LOSSY_CONTROLLER = 'lossy_controller.py'
 EXE = {'sim': 'biped_sim_node', 'gait_phase': 'biped_gait_phase_node',
