@@ -64,8 +64,8 @@ YAML_CHOICES = {('biped_sim', 'initial.center_com')}   # the shipped robot start
     ('biped_impedance_controller.yaml', 'biped_impedance_controller')])
 def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, node):
     # the simulator's parameter module imports rclpy: imported here, not at the top of this module
-    from biped_sim import sim_params_ros
-    specs = {'biped_sim': sim_params_ros.NODE_SPECS + sim_params_ros.SUPERVISOR_SPECS,
+    from biped_sim import sim_params
+    specs = {'biped_sim': sim_params.NODE_SPECS + sim_params.SUPERVISOR_SPECS,
              'biped_gait_phase': gait_phase_params.SUPERVISOR_SPECS + gait_phase_params.NODE_SPECS,
              'biped_impedance_controller': (controller_params.SUPERVISOR_SPECS
                                             + controller_params.NODE_SPECS)}[node]

@@ -4,7 +4,8 @@
 (:class:`SimParams`, :class:`PadParams`, :class:`SupervisorParams`) with the ranges and
 descriptions of the tables here; ``NODE_SPECS`` are the shell's own (ground, initial pose,
 start-up, messages, summary file). ``config/biped_sim.yaml`` holds the same
-defaults (``tests/unit/test_config_defaults.py``). Uses rclpy through ``ParamSpec``.
+defaults (``tests/unit/test_config_defaults.py``). No rclpy: the node declares them
+(``biped_common.params_ros``).
 """
 
 from __future__ import annotations
@@ -14,10 +15,9 @@ import os
 import numpy as np
 
 from biped_common.cpu_latency import MAX_LATENCY_US, CpuLatencyError, CpuLatencyRequest
-from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
-                                     specs_for_dataclass)
+from biped_common.params import ParameterError, ParamSpec, build_dataclass, specs_for_dataclass
 from biped_model.dynamics import BipedModel
-from biped_common.qos_ros import RELIABILITY_CHOICES
+from biped_common.topics import RELIABILITY_CHOICES
 from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS
 from biped_sim.ground import GroundProfile
