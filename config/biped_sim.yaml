@@ -23,6 +23,11 @@ biped_sim:
       k_h: 150000.0             # horizontal stiffness at the toe [N/m]
       b_h: 1000.0               # horizontal damping at the toe [N s/m]
       t_pad: 0.01               # pad thickness [m]
+    # foot force sensor (on /foot_contacts loads and the foot wrenches, never the physics)
+    sensor:
+      noise_n: 0.0              # sigma of each load cell / shear reading [N]
+      delay_ms: 0.0             # delay, rounded to whole control periods [ms]
+      seed: 0                   # noise seed (a run repeats bit for bit)
     # ground: step i starts at ground_step_x[i] with height ground_step_height[i] (0 before
     # the first); empty lists = flat. Paper's uneven ground, e.g. [0.18, 0.3] / [-0.01, 0.01]
     ground_step_x: []
@@ -41,6 +46,7 @@ biped_sim:
     lost_step_period: 0.01      # commands lost: wall s between fallback steps
     realtime_max_hold_steps: 0  # realtime: hold a command at most this many periods (0 = off)
     fallback_damping: 5.0       # damped_hold joint damping [N m s/rad]
+    fallback_effort_limit: 40.0  # damped_hold's torque bound [N m] (holds the robot's weight)
     startup_republish_period: 0.5  # re-publish state 0 until the first command [s wall]
     duration: 0.0               # simulated seconds, then exit 0; 0 = run forever
     # realtime mode

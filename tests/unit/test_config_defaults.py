@@ -13,6 +13,7 @@ from biped_impedance_controller import controller_params
 from biped_impedance_controller.controller import ControllerParams
 from biped_impedance_controller.gait import GaitParams
 from biped_sim.contact import PadParams
+from biped_sim.sensors import SensorParams
 from biped_sim.simulator import SimParams
 
 
@@ -47,6 +48,7 @@ def test_controller_yaml_matches_defaults(load):
 def test_sim_yaml_matches_defaults(load):
     values = load('biped_sim.yaml', 'biped_sim')
     _check(PadParams, values['pad'])
+    _check(SensorParams, values['sensor'])
     _check(SimParams, values)
 
 
@@ -64,8 +66,8 @@ YAML_CHOICES = {('biped_sim', 'initial.center_com')}   # the shipped robot start
     ('biped_impedance_controller.yaml', 'biped_impedance_controller')])
 def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, node):
     # the simulator's parameter module imports rclpy: imported here, not at the top of this module
-    from biped_sim import sim_params
-    specs = {'biped_sim': sim_params.NODE_SPECS + sim_params.SUPERVISOR_SPECS,
+    from biped_sim import sim_params_ros
+    specs = {'biped_sim': sim_params_ros.NODE_SPECS + sim_params_ros.SUPERVISOR_SPECS,
              'biped_gait_phase': gait_phase_params.SUPERVISOR_SPECS + gait_phase_params.NODE_SPECS,
              'biped_impedance_controller': (controller_params.SUPERVISOR_SPECS
                                             + controller_params.NODE_SPECS)}[node]

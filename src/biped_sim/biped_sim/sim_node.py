@@ -30,11 +30,13 @@ from biped_common.health import Level
 from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription, send,
                                     subscriber_count)
 from biped_common.main_ros import run_node
-from biped_common.params_ros import ParameterError, declare_parameters
+from biped_common.params_ros import ParameterError, build_dataclass, declare_parameters
 from biped_common.qos_ros import CLOCK_QOS, LOCKSTEP_QOS, STATUS_QOS, loop_subscription_qos
 from biped_model.params import JOINT_NAMES
 from biped_sim.clock_rate import ClockSchedule
-from biped_sim.sim_params import ALL_SPECS, NODE_NAME, build_simulation, cpu_latency_request
+from biped_sim.sensors import ForceSensor, SensorParams
+from biped_sim.sim_params_ros import (ALL_SPECS, NODE_NAME, SENSOR_SPECS, build_simulation,
+                                      cpu_latency_request)
 from biped_sim.state_messages import STATE_TOPICS, state_messages
 from biped_sim.supervisor import (EXIT_COMMAND_LOSS, Event, Finished, Progress, Rejected,
                                   SimSupervisor, write_summary)
@@ -51,6 +53,9 @@ class SimNode(Node):
         super().__init__(NODE_NAME)
         self.values = values = declare_parameters(self, ALL_SPECS)
         self.sim, sup = build_simulation(values)
+        self.sensor = ForceSensor(build_dataclass(SensorParams, SENSOR_SPECS, values),
+                                  self.sim.params.control_period,
+                                  0.5 * self.sim.model.params.foot_length)
         try:
             self.core = SimSupervisor(self.sim, sup, self._publish_state, time.monotonic(),
                                       os.environ.get('ROS_DOMAIN_ID', '0'))
@@ -191,7 +196,9 @@ class SimNode(Node):
         """State k on the five state topics, then ``/clock`` when due, all stamped t_k.
         Returns the wall time after publishing [s] (the supervisor's deadline starts then)."""
         ns, send_, pubs = self.core.k_ns, self._send, self._pubs
-        for key, kind, args in state_messages(self.sim, ns):
+        # what the foot sensors report (noise, delay): published, never fed to the physics
+        reading = self.sensor.read(ns, self.sim.contact_reading())
+        for key, kind, args in state_messages(self.sim, ns, reading):
             send_(pubs[key], kind, *args)
         if self._clock_schedule.due(ns):   # last: only observers read /clock
             self._pub_clock.publish(self._clock_msg(ns))
