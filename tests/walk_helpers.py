@@ -8,13 +8,15 @@ import time
 from typing import Iterator
 
 from biped_bringup import walk
+from biped_bringup.sim_status_ros import SimStatusWatch
 
 
 @contextlib.contextmanager
 def running_walk(argv: list[str], sim_s: float = 1.0,
                  timeout_s: float = 60.0) -> Iterator[walk.Walk]:
-    """Start ``biped-walk argv`` (its Walk, in this process) and yield it once the simulator
-    has logged ``sim_s`` simulated seconds (every node up and matched); stop it afterwards."""
+    """Start ``biped-walk argv`` (its Walk, in this process) and yield it once the simulator's
+    ``/sim/status`` says ``sim_s`` simulated seconds (every node up and matched); stop it
+    afterwards."""
     w = walk.Walk(walk.build_parser().parse_args(argv))
 
     def wait() -> None:   # returns when the simulator exits
@@ -23,16 +25,20 @@ def running_walk(argv: list[str], sim_s: float = 1.0,
         except walk.WalkError:
             pass   # stopped by the test
     waiting = threading.Thread(target=wait, daemon=True)
+    watch = None
     try:
         w.start()
         waiting.start()
+        watch = SimStatusWatch(w.domain, w.env)
         t_end = time.monotonic() + timeout_s
-        while (w._sim_time() or 0.0) < sim_s:
+        while (watch.sim_time_s or 0.0) < sim_s:
             assert time.monotonic() < t_end, 'the walk did not start'
             assert all(p.poll() is None for p in w.procs.values()), 'a node exited'
             time.sleep(0.1)
         yield w
     finally:
+        if watch is not None:
+            watch.close()
         w.stop()
         waiting.join(30.0)
         w.remove_logs()
