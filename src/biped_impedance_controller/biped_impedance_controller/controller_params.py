@@ -5,7 +5,8 @@
 :class:`SupervisorParams` (fault supervision, top level), with the ranges and descriptions of
 the tables here; ``NODE_SPECS`` are the shell's own (status, start-up, messages).
 ``config/biped_impedance_controller.yaml`` holds the same defaults
-(``tests/test_config_defaults.py``); :mod:`biped_common.params_ros` declares them.
+(``tests/unit/test_config_defaults.py``); :mod:`biped_common.params_ros` declares them;
+the pure closed loop (``biped_bringup.core_loop``) takes overrides in the same names.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 from biped_common.params import ParamSpec, specs_for_dataclass
 from biped_common.topics import RELIABILITY_CHOICES
 
-from biped_impedance_controller.controller import MODES, ControllerParams
+from biped_impedance_controller.controller import MODES, MODULATIONS, ControllerParams
 from biped_impedance_controller.gait import GaitParams
 from biped_impedance_controller.supervisor import SupervisorParams
 
@@ -24,6 +25,10 @@ NODE_NAME = 'biped_impedance_controller'
 _POS = {'low': 1e-9, 'high': 1e6}   # positive: the dataclass rejects 0 (ROS ranges are closed)
 CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
     'mode': {'description': 'control law: ' + ', '.join(MODES), 'choices': MODES},
+    'modulation': {'description': 'mode impedance, the foot impedance at the strike: '
+                   'weight_acceptance = wa_mass, wa_natural_frequency at '
+                   'modulation_damping_ratio; paper_literal = the swing mass and stiffness, '
+                   'only the damping ratio changes (Section 3.4)', 'choices': MODULATIONS},
     'control_period_s': {'description': "control period T [s]: the simulator's dt x "
                          'steps_per_control (checked on the state stamps: exit 2 otherwise)',
                          'low': 1e-5, 'high': 1.0},
@@ -62,6 +67,9 @@ CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
                                           'strikes', 'low': 0.0, 'high': 1.0},
     'force_filter_hz': {'description': 'low-pass cutoff of the pad wrenches [Hz]', **_POS},
     'cop_margin_m': {'description': 'stance CoP margin inside the sole [m]', **_POS},
+    'model_base_mass_error_pct': {'description': "model mismatch: the controller's model has "
+                                  'the base mass off by this much (the simulated robot does '
+                                  'not change) [%]', 'low': -90.0, 'high': 1000.0},
 }
 GAIT_TABLE: dict[str, dict[str, Any]] = {
     'hip_height_m': {'description': 'nominal hip height [m]', 'low': 0.3, 'high': 0.7},

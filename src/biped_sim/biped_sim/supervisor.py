@@ -30,7 +30,8 @@ from biped_common.health import (DuplicatePublishers, Every, Level, SilenceWatch
                                  decide_status)
 from biped_model.params import NJ
 from biped_sim.commands import CommandLoss, Verdict, judge_command
-from biped_sim.fallback import FALLBACKS, fallback_damping, fallback_torque
+from biped_sim.fallback import (DEFAULT_EFFORT_LIMIT, FALLBACKS, fallback_damping,
+                                fallback_torque)
 from biped_sim.realtime import StepSource, WallPacer, realtime_step_source
 from biped_sim.run_events import (Collision, CommandLossBegan, CommandLossEnded, Diverged,
                                   DurationReached, Event, Finished, FreshAgain, HoldExpired,
@@ -66,6 +67,11 @@ class SupervisorParams:
         Realtime: control periods of stamp age a held command may have (0 = no bound).
     fallback_damping : float
         Joint damping of ``damped_hold`` [N m s/rad].
+    fallback_effort_limit : float
+        Bound of the torque ``damped_hold`` holds on each joint [N m]; the default
+        (:data:`biped_sim.fallback.DEFAULT_EFFORT_LIMIT`, 40) holds the robot's weight on one
+        leg and no more. Near a joint stop the hold fades out (:func:`biped_sim.fallback.
+        bounded_hold`).
     duration : float
         Simulated time after which the run finishes [s]; 0 = unlimited.
     real_time_factor : float
@@ -86,6 +92,7 @@ class SupervisorParams:
     on_command_loss: str = 'continue'
     realtime_max_hold_steps: int = 0
     fallback_damping: float = 5.0
+    fallback_effort_limit: float = DEFAULT_EFFORT_LIMIT
     duration: float = 0.0
     real_time_factor: float = 1.0
     realtime_wait_for_command: bool = True
@@ -100,7 +107,7 @@ class SupervisorParams:
                 raise ValueError(f'{name} = {getattr(self, name)!r}: expected one of '
                                  f"{', '.join(allowed)}")
         for name in ('command_timeout', 'real_time_factor', 'startup_republish_period',
-                     'status_period'):
+                     'status_period', 'fallback_effort_limit'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} = {value!r}: must be finite and > 0')
@@ -328,7 +335,8 @@ class SimSupervisor:
         if kind == 'damped_hold':
             mm = self.sim.model.terms(self.sim.q, self.sim.v).mass_matrix
             damping = fallback_damping(mm, self.period_ns * 1e-9, self._damping_c)
-        return fallback_torque(kind, self.last_tau, self.sim.v[3:], damping)
+        return fallback_torque(kind, self.last_tau, self.sim.v[3:], damping, self.sim.q[3:],
+                               self.params.fallback_effort_limit)
 
     def _realtime_torque(self) -> np.ndarray:
         """Torque of the next realtime step: the answer to state k, else the held command while
