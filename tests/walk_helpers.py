@@ -15,7 +15,7 @@ from biped_bringup.sim_status_ros import SimStatusWatch
 def running_walk(argv: list[str], sim_s: float = 1.0,
                  timeout_s: float = 60.0) -> Iterator[walk.Walk]:
     """Start ``biped-walk argv`` (its Walk, in this process) and yield it once the simulator's
-    ``/sim/status`` reports ``sim_s`` simulated seconds (every node up and matched); stop it
+    ``/sim/status`` says ``sim_s`` simulated seconds (every node up and matched); stop it
     afterwards."""
     w = walk.Walk(walk.build_parser().parse_args(argv))
 
