@@ -135,6 +135,8 @@ class ControllerNode(Node):
             self._publish(out)
         if core.events:
             self._log_events()
+        if core.stop is not None:   # the simulator's period is not ours: answer nothing more
+            self._stop_on_period_mismatch(core.stop)
 
     def _on_watchdog(self) -> None:
         core = self.core
@@ -142,6 +144,8 @@ class ControllerNode(Node):
         out = core.tick(now)
         if out:
             self._publish(out)
+        if core.stop is not None:
+            self._stop_on_period_mismatch(core.stop)
         if core.collision_check.due(now):
             core.publishers({'command': self.count_publishers(topics.JOINT_COMMANDS),
                              'state': self.count_publishers(topics.JOINT_STATES)})
@@ -164,8 +168,6 @@ class ControllerNode(Node):
                 self.send_command(item.stamp_ns, item.effort)
             else:
                 self.publish_status(self.status(item.stamp_ns))
-        if self.core.stop is not None:
-            self._stop_on_period_mismatch(self.core.stop)
 
     def send_command(self, stamp: int, tau: np.ndarray) -> None:
         """Publish ``/joint_commands`` for step ``stamp`` [ns] (a test wrapper overrides it)."""
