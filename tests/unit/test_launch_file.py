@@ -257,7 +257,7 @@ def test_an_unknown_scenario_stops_the_launch_before_any_process(description, mo
     assert function(None, scenarios) is None
     chosen('rough')
     with pytest.raises(module.ProcessFailed, match=r"scenario:=rough: no .*rough\.yaml "
-                                                   r"\(scenarios: flat, uneven\)"):
+                                                   r"\(scenarios: flat, spaced, uneven\)"):
         function(None, scenarios)
 
 
