@@ -3,7 +3,7 @@
 ``SIM_SPECS``, ``PAD_SPECS``, ``SENSOR_SPECS`` and the ground steps come from
 :mod:`biped_sim.sim_params` (the pure dataclasses' tables, shared with the pure closed loop);
 ``NODE_SPECS`` are the node's own (protocol, pacing, start-up, messages; the ground steps
-too). ``config/biped_sim.yaml`` holds the same defaults (``tests/test_config_defaults.py``).
+too). ``config/biped_sim.yaml`` holds the same defaults (``tests/unit/test_config_defaults.py``).
 """
 
 from __future__ import annotations
