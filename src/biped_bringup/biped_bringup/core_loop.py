@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -141,12 +142,16 @@ class CoreLog:
 
 def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool = True,
                   controller_overrides: dict | None = None,
-                  overrides: dict | None = None) -> tuple[CoreLog, WalkingController]:
+                  overrides: dict | None = None,
+                  stop: Callable[[float, np.ndarray], bool] | None = None
+                  ) -> tuple[CoreLog, WalkingController]:
     """Run ``scenario`` with controller ``mode`` for ``duration`` simulated seconds.
 
     ``overrides``: per-node parameters in the nodes' names (module docstring);
     ``controller_overrides``: ControllerParams fields (the older form). ParameterError for a
-    bad name or value, before anything runs.
+    bad name or value, before anything runs. ``stop(t, q)``, called after each tick with the
+    new time [s] and state, ends the run early when it returns True (e.g. a while after a
+    fall, :func:`biped_bringup.footing.run_footing_cell`).
     """
     perf = time.perf_counter
     t_setup = perf()
@@ -186,6 +191,8 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         log.timing['detector'].append(t1 - t0)
         log.timing['controller'].append(t2 - t1)
         log.timing['physics'].append(t3 - t2)
+        if stop is not None and stop(sim.t, sim.q):
+            break
     log.loop_s = perf() - t_loop
     log.joint_limit_steps, log.body_contact_steps = sim.joint_limit_steps, sim.body_contact_steps
     return log, controller

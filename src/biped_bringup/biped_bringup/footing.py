@@ -179,12 +179,35 @@ def metrics_from_analysis(analysis: dict[str, Any]) -> dict[str, Any]:
     return {k: out[k] for k in METRIC_KEYS}
 
 
+#: a fallen cell's run goes on this long after the fall [s]: every window of a strike before
+#: the fall (weight acceptance, the 80 % acceptance) ends by then, so its metrics are those of
+#: the whole run
+AFTER_FALL_S = ACCEPT_WINDOW_S + 0.1
+
+
+def stop_after_fall(ground: Any, after_s: float = AFTER_FALL_S):
+    """``stop(t, q)`` for :func:`~biped_bringup.core_loop.run_core_loop`: True from
+    ``after_s`` after the first tick that :func:`fall_time_on` would call down (hip axis below
+    ``FALL_HEIGHT_M`` above ``ground``, or ``|pitch| > FALL_PITCH_RAD``)."""
+    fell: list[float] = []
+
+    def stop(t: float, q: np.ndarray) -> bool:
+        if not fell and (q[1] - ground.height(float(q[0])) < FALL_HEIGHT_M
+                         or abs(q[2]) > FALL_PITCH_RAD):
+            fell.append(t)
+        return bool(fell) and t >= fell[0] + after_s
+    return stop
+
+
 def run_footing_cell(overrides: dict, scenario: str, controller: str, duration: float,
                      seed: int) -> dict[str, Any]:
-    """One map cell on the pure closed loop: its footing metrics (module docstring)."""
-    from biped_bringup.core_loop import run_core_loop
+    """One map cell on the pure closed loop: its footing metrics (module docstring). A run
+    that falls ends :data:`AFTER_FALL_S` after its fall (the same metrics, less time)."""
+    from biped_bringup.core_loop import core_setup, run_core_loop
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f'duration {duration!r} s must be positive and finite')
     sc, mode, nodes = cell_parameters(overrides, scenario, controller, seed)
-    log, ctrl = run_core_loop(sc, mode, duration, overrides=nodes)
+    ground = core_setup(sc, mode, nodes).ground
+    log, ctrl = run_core_loop(sc, mode, duration, overrides=nodes,
+                              stop=stop_after_fall(ground))
     return footing_metrics(log, ctrl)
