@@ -332,8 +332,11 @@ def write_outputs(summary: dict[str, Any], out: Path) -> None:
              else f", ground step at x = {summary['step_x_m']:.3f} m")
     lines = [f"# Sweep: scenario {summary['scenario']}, {summary['duration_s']} s per cell, "
              f"backend {summary['backend']}{where}",
-             '', f"{len(rows)} of {summary['cells_total']} cells, {summary['workers']} "
-             f"worker(s), {summary['wall_s']} s wall, code {summary['code_version']}", '',
+             '', f"{len(rows)} of {summary['cells_total']} cells, "
+             + (f"{summary['workers']} worker(s), {summary['wall_s']} s wall"
+                if summary['wall_s'] is not None else
+                f"from the result store ({summary.get('cell_wall_s_total')} s of cell time)")
+             + f", code {summary['code_version']}", '',
              '| ' + ' | '.join(columns[1:-1]) + ' |',
              '|' + '---|' * (len(columns) - 2)]
     for r in rows:
@@ -346,6 +349,60 @@ def write_outputs(summary: dict[str, Any], out: Path) -> None:
     (out / 'sweep.json').write_text(json.dumps(summary, indent=1) + '\n')
     if rows:
         plot_summary(rows, axes, out / 'sweep.png')
+
+
+def _values_key(values: dict[str, Any]) -> str:
+    return json.dumps(values, sort_keys=True)
+
+
+def summary_from_store(cells: Sequence[CellSpec], spec: Spec, out: Path,
+                       step_x: float) -> dict[str, Any]:
+    """The summary of ``cells`` from the result store in ``out`` without running anything:
+    each cell from the latest row with its axis values, scenario, duration and backend, of
+    any code version (``--plot-only``: a store made by an earlier version of the code, whose
+    keys the current code does not reproduce). Cells without a row are left out."""
+    want = {_values_key(c.values): c for c in cells}
+    latest: dict[str, dict[str, Any]] = {}
+    for row in ResultStore(out).rows():
+        if (row.get('scenario'), row.get('backend')) != (spec.scenario, spec.backend) or \
+                float(row.get('duration_s', -1.0)) != float(spec.duration):
+            continue
+        k = _values_key(row.get('axes') or {})
+        if k in want:
+            latest[k] = row
+    axes = list(spec.axes)
+    rows = [summarize_row(latest[k], axes) for k in want if k in latest]
+    versions = sorted({str(r.get('code_version')) for r in latest.values()})
+    walls = [float(r['wall_s']) for r in latest.values() if r.get('wall_s') is not None]
+    return {'scenario': spec.scenario, 'duration_s': spec.duration, 'step_x_m': step_x,
+            'backend': spec.backend, 'seed': spec.seed, 'axes': spec.axes,
+            'workers': None, 'scheduler': None, 'pinned_cpus': None,
+            'code_version': ', '.join(versions), 'wall_s': None,
+            'cell_wall_s_total': round(sum(walls), 1), 'cells_total': len(cells),
+            'cells': rows}
+
+
+def write_plots(summary: dict[str, Any], spec: Spec, out: Path,
+                args: argparse.Namespace) -> list[str]:
+    """The figures asked for by ``--plot-map``, ``--plot-footing``, ``--plot-curve``; their
+    paths."""
+    from biped_bringup.sweep_plot import plot_curves, plot_footing_map, plot_map
+    rows, axes, paths = summary['cells'], list(spec.axes), []
+    if not rows:
+        return paths
+    for x, y, metric in args.plot_map:
+        path = out / f'map_{metric}_{x}_{y}.png'
+        plot_map(rows, axes, x, y, metric, path)
+        paths.append(path)
+    for x, y in args.plot_footing:
+        path = out / f'footing_{x}_{y}.png'
+        plot_footing_map(rows, axes, x, y, path)
+        paths.append(path)
+    for x in args.plot_curve:
+        path = out / f'curve_{x}.png'
+        plot_curves(rows, axes, x, path)
+        paths.append(path)
+    return [str(p) for p in paths]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -397,6 +454,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help='also write map_METRIC_X_Y.png: METRIC over axes X and Y, one panel '
                         f'per value of the other axes (metrics: {", ".join(MAP_METRICS)}); '
                         'with --resume on a finished sweep it only plots')
+    p.add_argument('--plot-footing', nargs=2, action='append', default=[],
+                   metavar=('X', 'Y'),
+                   help='also write footing_X_Y.png: each cell walks / bounces / falls '
+                        '(colour) with its peak pad load [N], over axes X and Y, one panel '
+                        'per value of the other axes')
+    p.add_argument('--plot-curve', action='append', default=[], metavar='X',
+                   help='also write curve_X.png: liftoffs, peak pad load and time to accept '
+                        '80 %% of the weight over axis X, one line per value of the other axes')
+    p.add_argument('--plot-only', action='store_true',
+                   help='run nothing: summary and plots from the results.jsonl in --out, '
+                        'each cell of the spec from its latest row (any code version)')
     p.add_argument('--quiet', action='store_true')
     return p
 
@@ -475,15 +543,40 @@ def main(argv: list[str] | None = None) -> int:
             if metric not in MAP_METRICS:
                 raise SpecError(f'--plot-map {x} {y} {metric}: unknown metric {metric!r} '
                                 f"(expected one of {', '.join(MAP_METRICS)})")
+        for x, y in args.plot_footing:
+            for name in (x, y):
+                if name not in spec.axes:
+                    raise SpecError(f'--plot-footing {x} {y}: {name!r} is not an axis of '
+                                    f"this sweep ({', '.join(spec.axes)})")
+            if x == y:
+                raise SpecError(f'--plot-footing {x} {y}: two different axes needed')
+        for x in args.plot_curve:
+            if x not in spec.axes:
+                raise SpecError(f'--plot-curve {x}: not an axis of this sweep '
+                                f"({', '.join(spec.axes)})")
+        if args.plot_only and args.resume:
+            raise SpecError('--plot-only runs nothing: --resume does not apply')
+        if args.plot_only and not (out / 'results.jsonl').is_file():
+            raise SpecError(f'--plot-only: {out / "results.jsonl"}: no result store')
         from biped_bringup.sweep_cell import code_version
         step_x = default_step_x(spec.scenario) if spec.step_x is None else float(spec.step_x)
         cells = grid(spec, step_x, code_version())
         check_cells(cells, spec)
         if spec.backend == 'ros':
             check_sets(cells, spec)
-        check_out(out, cells, args.resume)
+        if not args.plot_only:
+            check_out(out, cells, args.resume)
     except ValueError as exc:
         return usage(str(exc))
+    if args.plot_only:
+        summary = summary_from_store(cells, spec, out, step_x)
+        write_outputs(summary, out)
+        maps = write_plots(summary, spec, out, args)
+        found = len(summary['cells'])
+        print(f"biped-sweep: {found}/{len(cells)} cells from {out / 'results.jsonl'} "
+              f"(code {summary['code_version']}); {out / 'summary.md'}"
+              + ''.join(f', {m}' for m in maps))
+        return 0 if found == len(cells) else 1
     previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         summary = run_sweep(cells, spec, out, args.workers, step_x, progress=not args.quiet,
@@ -502,12 +595,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    from biped_bringup.sweep_plot import plot_map
-    maps = []
-    for x, y, metric in args.plot_map:
-        path = out / f'map_{metric}_{x}_{y}.png'
-        plot_map(summary['cells'], list(spec.axes), x, y, metric, path)
-        maps.append(str(path))
+    maps = write_plots(summary, spec, out, args)
     ok = sum(bool(r['success']) for r in summary['cells'])
     print(f"biped-sweep: {ok}/{len(cells)} cells succeeded ({spec.backend} backend) in "
           f"{summary['wall_s']} s wall with {summary['workers']} worker(s); "

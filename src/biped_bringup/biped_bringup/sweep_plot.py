@@ -26,10 +26,37 @@ METRIC_STYLE: dict[str, tuple[str, str, tuple[float, float] | None]] = {
 }
 
 
+#: axis -> its label with the unit, as the figures print it
+AXIS_LABEL: dict[str, str] = {
+    'controller': 'controller',
+    'ground_offset_m': 'ground step [cm]',
+    'step_height_m': 'unexpected step height [cm] (- down, + up)',
+    'step_strike': 'footfall with the step',
+    'touchdown_speed_m_s': 'planned touchdown speed [m/s]',
+    'pad_k_v': 'pad stiffness k_v [N/m]',
+    'pad_alpha': 'pad damping alpha [s/m]',
+    'pad_k_h': 'pad k_h [N/m]',
+    'pad_b_h': 'pad b_h [N s/m]',
+    'modulation_damping_ratio': 'modulation damping ratio zeta',
+    'sensor_noise_n': 'force sensor noise sigma [N]',
+    'sensor_delay_ms': 'force sensor delay [ms]',
+    'base_mass_error_pct': 'model base mass error [%]',
+    'ct_stance_wn': 'CT stance hip/knee natural frequency [rad/s]',
+    'ct_swing_wn': 'CT swing hip/knee natural frequency [rad/s]',
+}
+#: the categories of a footing map: (name, colour), in code order 0, 1, 2
+FOOTING_CLASSES = (('walks', '#4daf4a'), ('bounces', '#ff9f1c'), ('falls', '#d7191c'))
+
+
+def axis_label(name: str) -> str:
+    """The axis' label with its unit (the axis name if unknown)."""
+    return AXIS_LABEL.get(name, name)
+
+
 def _axis_text(name: str, value: Any) -> str:
     if isinstance(value, float):
-        if name == 'ground_offset_m':
-            return f'{value * 100:+.1f} cm'
+        if name in ('ground_offset_m', 'step_height_m'):
+            return f'{value * 100:+.1f}'
         return f'{value:g}'
     return str(value)
 
@@ -68,10 +95,13 @@ def plot_summary(rows: Sequence[dict], axes: Sequence[str], path: Path) -> None:
         top = float(finite.max()) if len(finite) else 1.0
         vmin, vmax = fixed if fixed else (0.0, max(top, 1.0))
         im = ax.imshow(data, cmap=cmap, aspect='auto', vmin=vmin, vmax=vmax)
+        # a text box per cell costs seconds per hundred cells: big grids get plain text
+        boxed = data.size <= 150
         for (i, j), v in np.ndenumerate(data):
             ax.text(j, i, '-' if np.isnan(v) else f'{v:.0f}', ha='center', va='center',
-                    fontsize=8, color='black',
-                    bbox=dict(boxstyle='round,pad=0.15', fc='white', ec='none', alpha=0.7))
+                    fontsize=8 if boxed else 6, color='black',
+                    bbox=dict(boxstyle='round,pad=0.15', fc='white', ec='none', alpha=0.7)
+                    if boxed else None)
         ax.set_xticks(range(len(xkeys)), ['\n'.join(_axis_text(n, v) for n, v in zip(xnames, k))
                                           for k in xkeys], fontsize=7)
         ax.set_yticks(range(len(ykeys)), ['\n'.join(_axis_text(n, v) for n, v in zip(ynames, k))
@@ -159,8 +189,8 @@ def plot_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, metric: 
                       ha='right')
         ax.set_yticks(range(0, len(ys), step_y), [_axis_text(y, v) for v in ys[::step_y]],
                       fontsize=7)
-        ax.set_xlabel(x, fontsize=8)
-        ax.set_ylabel(y, fontsize=8)
+        ax.set_xlabel(axis_label(x), fontsize=8)
+        ax.set_ylabel(axis_label(y), fontsize=8)
         if facet:
             ax.set_title(', '.join(f'{a} {_axis_text(a, v)}' for a, v in facet), fontsize=9)
         for spine in ax.spines.values():
@@ -178,4 +208,130 @@ def plot_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, metric: 
     plt.close(fig)
 
 
-__all__ = ['METRIC_STYLE', 'map_facets', 'plot_map', 'plot_summary']
+def footing_class(row: dict[str, Any]) -> float:
+    """0 walks (no fall, no strike bounced), 1 bounces (no fall), 2 falls; NaN: no result."""
+    if row.get('error') or row.get('fallen') in (None, ''):
+        return float('nan')
+    if _number(row.get('fallen')) == 1.0:
+        return 2.0
+    return 1.0 if _number(row.get('bounces')) > 0 else 0.0
+
+
+def _facet_title(facet: tuple) -> str:
+    return ', '.join(str(v) if a == 'controller' else f'{axis_label(a)} {_axis_text(a, v)}'
+                     for a, v in facet)
+
+
+def plot_footing_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, path: Path,
+                     title: str | None = None, text: str = 'peak_force_n') -> None:
+    """Categorical map over axes ``x`` and ``y``: each cell walks (no fall, no bounce),
+    bounces (a strike lifted off in weight acceptance, no fall) or falls, coloured by
+    :data:`FOOTING_CLASSES`, with the ``text`` metric (default the peak pad load [N]) printed
+    in it; one panel per combination of the other varying axes (e.g. per controller). Cells
+    without a result are grey with a cross."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    facets = map_facets(rows, axes, x, y)
+    xs = sorted({r[x] for r in rows}, key=lambda v: _sort_key((v,)))
+    ys = sorted({r[y] for r in rows}, key=lambda v: _sort_key((v,)))
+    cmap = ListedColormap([c for _, c in FOOTING_CLASSES]).with_extremes(bad='#d9d9d9')
+    norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
+    n = len(facets)
+    cols = min(n, 4)
+    nrows = int(np.ceil(n / cols))
+    width = max(6.0, 1.0 + cols * (1.3 + 0.42 * len(xs)))
+    height = 1.6 + nrows * (1.1 + 0.36 * len(ys))
+    fig, grid = plt.subplots(nrows, cols, figsize=(width, height), squeeze=False,
+                             constrained_layout=True)
+    for idx, (facet, facet_rows) in enumerate(facets):
+        ax = grid[idx // cols][idx % cols]
+        data = np.full((len(ys), len(xs)), np.nan)
+        label = np.full((len(ys), len(xs)), np.nan)
+        for r in facet_rows:
+            i, j = ys.index(r[y]), xs.index(r[x])
+            data[i, j] = footing_class(r)
+            label[i, j] = _number(r.get(text))
+        ax.imshow(np.ma.masked_invalid(data), cmap=cmap, norm=norm, origin='lower',
+                  aspect='auto', interpolation='nearest')
+        for (i, j), v in np.ndenumerate(data):
+            if np.isnan(v):
+                ax.plot(j, i, marker='x', color='#7f7f7f', markersize=5)
+            elif np.isfinite(label[i, j]):
+                ax.text(j, i, f'{label[i, j]:.0f}', ha='center', va='center',
+                        fontsize=5.5 if len(xs) > 12 else 6.5,
+                        color='white' if v == 2.0 else 'black', rotation=90 * (len(xs) > 12))
+        ax.set_xticks(range(len(xs)), [_axis_text(x, v) for v in xs], fontsize=7,
+                      rotation=90 if len(xs) > 8 else 0)
+        ax.set_yticks(range(len(ys)), [_axis_text(y, v) for v in ys], fontsize=7)
+        ax.set_xlabel(axis_label(x), fontsize=8)
+        ax.set_ylabel(axis_label(y), fontsize=8)
+        if facet:
+            ax.set_title(_facet_title(facet), fontsize=9)
+    for idx in range(n, nrows * cols):
+        grid[idx // cols][idx % cols].set_visible(False)
+    text_label = METRIC_STYLE.get(text, (text,))[0]
+    handles = [Patch(color=c, label=name) for name, c in FOOTING_CLASSES]
+    handles.append(Patch(color='#d9d9d9', label='no result'))
+    fig.legend(handles=handles, loc='outside lower center', ncol=4, fontsize=8,
+               title=f'cell text: {text_label}', title_fontsize=8, frameon=False)
+    import textwrap
+    heading = textwrap.wrap(title or f'footing over {axis_label(x)} x {axis_label(y)}',
+                            int(width * 11))
+    fig.suptitle('\n'.join(heading), fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+#: the panels of a curve figure (plot_curves)
+CURVE_METRICS = ('liftoffs', 'peak_force_n', 'accept_80_s')
+
+
+def plot_curves(rows: Sequence[dict], axes: Sequence[str], x: str, path: Path,
+                metrics: Sequence[str] = CURVE_METRICS, title: str | None = None) -> None:
+    """1-D curves of ``metrics`` (one panel each) over axis ``x``, one line per combination
+    of the other varying axes (e.g. per controller); a cell that fell is a red ring around
+    its point; log x when ``x`` is positive and spans a factor >= 20."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    facets = map_facets(rows, axes, x, x)
+    fig, grid = plt.subplots(1, len(metrics), figsize=(1.5 + 3.6 * len(metrics), 3.6),
+                             squeeze=False, constrained_layout=True)
+    xs_all = [float(r[x]) for r in rows]
+    log = min(xs_all) > 0 and max(xs_all) >= 20 * min(xs_all)
+    scale = 100.0 if x in ('ground_offset_m', 'step_height_m') else 1.0   # m -> cm
+    for ax, metric in zip(grid[0], metrics):
+        for facet, facet_rows in facets:
+            pts = sorted(facet_rows, key=lambda r: float(r[x]))
+            xv = np.array([float(r[x]) * scale for r in pts])
+            yv = np.array([_number(r.get(metric)) for r in pts])
+            (line,) = ax.plot(xv, yv, marker='o', markersize=4,
+                              label=_facet_title(facet) or None)
+            fell = np.array([_number(r.get('fallen')) == 1.0 for r in pts])
+            if fell.any():
+                ax.plot(xv[fell], yv[fell], linestyle='none', marker='o', markersize=9,
+                        markerfacecolor='none', markeredgecolor='#d7191c')
+        if log:
+            ax.set_xscale('log')
+        ax.set_xlabel(axis_label(x), fontsize=8)
+        ax.set_ylabel(METRIC_STYLE.get(metric, (metric,))[0], fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+    if any(f for f, _ in facets):
+        grid[0][0].legend(fontsize=7)
+    fig.suptitle(title or f'footing over {axis_label(x)} (red ring: the cell fell)',
+                 fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+__all__ = ['AXIS_LABEL', 'CURVE_METRICS', 'FOOTING_CLASSES', 'METRIC_STYLE', 'axis_label',
+           'footing_class', 'map_facets', 'plot_curves', 'plot_footing_map', 'plot_map',
+           'plot_summary']
