@@ -41,3 +41,16 @@ def test_a_map_that_holds_to_its_ends_has_no_first_failure():
 def test_no_cell_at_that_speed_is_an_error():
     with pytest.raises(ValueError, match='0.3'):
         step_margins([_row('imp', 0.0)], 0.3)
+
+
+def test_the_table_from_a_summary_csv(tmp_path, capsys):
+    from biped_bringup.sweep_margins import main
+    (tmp_path / 'summary.csv').write_text(
+        'cell,controller,step_height_m,touchdown_speed_m_s,fallen,bounces,error\n'
+        'a,imp,-0.005,0.25,False,0,\n'
+        'b,imp,0.0,0.25,False,0,\n'
+        'c,imp,0.005,0.25,True,1,\n'
+        'd,imp,0.01,0.25,,,not run: the sweep was stopped\n')
+    assert main([str(tmp_path)]) == 0
+    assert '| imp | -0.5 cm | +0.0 cm | – | +0.5 cm |' in capsys.readouterr().out
+    assert main([str(tmp_path / 'nowhere')]) == 2

@@ -12,13 +12,13 @@ Rows are summary rows of :mod:`biped_bringup.sweep` (keys ``controller``, ``step
 
     python -m biped_bringup.sweep_margins docs/results/step_speed [--speed 0.25]
 
-prints the table (markdown) from that sweep's ``sweep.json``.
+prints the table (markdown) from that sweep's ``summary.csv``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import csv
 import math
 import sys
 from dataclasses import dataclass
@@ -101,17 +101,30 @@ def margins_table(margins: Sequence[Margin], speed: float) -> str:
     return '\n'.join(lines)
 
 
+def read_summary_csv(path: Path) -> list[dict[str, Any]]:
+    """The rows of a sweep's ``summary.csv`` with the types :func:`step_margins` reads."""
+    def num(v: str) -> float | None:
+        return None if v in ('', 'None') else float(v)
+    rows = []
+    with open(path, newline='') as fh:
+        for r in csv.DictReader(fh):
+            rows.append({**r, 'step_height_m': num(r.get('step_height_m', '')),
+                         'touchdown_speed_m_s': num(r.get('touchdown_speed_m_s', '')),
+                         'fallen': {'True': True, 'False': False}.get(r.get('fallen', '')),
+                         'bounces': num(r.get('bounces', ''))})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the margins table of the step map in a sweep directory."""
     p = argparse.ArgumentParser(prog='python -m biped_bringup.sweep_margins',
-                                description='footing margins of a step map (sweep.json)')
-    p.add_argument('sweep', type=Path, help='sweep directory (holds sweep.json)')
+                                description='footing margins of a step map (summary.csv)')
+    p.add_argument('sweep', type=Path, help='sweep directory (holds summary.csv)')
     p.add_argument('--speed', type=float, default=DEFAULT_SPEED_M_S,
                    help=f'touchdown speed [m/s] (default {DEFAULT_SPEED_M_S})')
     args = p.parse_args(argv)
     try:
-        summary = json.loads((args.sweep / 'sweep.json').read_text())
-        margins = step_margins(summary['cells'], args.speed)
+        margins = step_margins(read_summary_csv(args.sweep / 'summary.csv'), args.speed)
     except (OSError, ValueError, KeyError) as exc:
         print(f'sweep_margins: error: {args.sweep}: {exc}', file=sys.stderr)
         return 2
