@@ -202,7 +202,8 @@ def plot_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, metric: 
         bar.set_label(label, fontsize=8)
         bar.ax.tick_params(labelsize=7)
     import textwrap
-    heading = textwrap.wrap(title or f'{label} over {x} x {y}', int(width * 11))
+    heading = textwrap.wrap(title or f'{label} over {axis_label(x)} x {axis_label(y)}',
+                            int(width * 11))
     fig.suptitle('\n'.join(heading), fontsize=10)
     fig.savefig(path, dpi=130)
     plt.close(fig)
