@@ -14,6 +14,7 @@ def test_holds_needs_a_result_no_fall_and_no_bounce():
     assert holds(_row('a', 0.0))
     assert not holds(_row('a', 0.0, fallen=True))
     assert not holds(_row('a', 0.0, bounces=1))
+    assert holds(_row('a', 0.0, bounces=1), allow_bounce=True)
     assert not holds({**_row('a', 0.0), 'fallen': None, 'error': 'not run'})
 
 
@@ -28,8 +29,13 @@ def test_margins_stop_at_the_first_failure_from_level_ground():
     assert (imp.first_fail_down_m, imp.first_fail_up_m) == (-0.03, 0.02)
     assert ct.down_m is None and ct.up_m is None
     table = margins_table([imp, ct], 0.25)
-    assert '| imp | -2.0 cm | +1.0 cm | -3.0 cm | +2.0 cm |' in table
-    assert '| ct | none (level ground fails)' in table
+    assert '| imp | -2.0 cm (next -3.0 cm) | +1.0 cm (next +2.0 cm) |' in table
+    assert '| ct | none (level ground fails) | none |' in table
+    (imp_nf, _ct) = step_margins(rows, 0.25, allow_bounce=True)   # the bounce at +2 cm is ok
+    assert (imp_nf.down_m, imp_nf.up_m, imp_nf.first_fail_up_m) == (-0.02, 0.03, None)
+    both = margins_table([imp, ct], 0.25, [imp_nf, _ct])
+    assert '| imp | -2.0 cm (next -3.0 cm) | +1.0 cm (next +2.0 cm) | -2.0 cm (next -3.0 cm) | ' \
+        '+3.0 cm (next –) |' in both
 
 
 def test_a_map_that_holds_to_its_ends_has_no_first_failure():
@@ -52,5 +58,5 @@ def test_the_table_from_a_summary_csv(tmp_path, capsys):
         'c,imp,0.005,0.25,True,1,\n'
         'd,imp,0.01,0.25,,,not run: the sweep was stopped\n')
     assert main([str(tmp_path)]) == 0
-    assert '| imp | -0.5 cm | +0.0 cm | – | +0.5 cm |' in capsys.readouterr().out
+    assert '| imp | -0.5 cm (next –) | +0.0 cm (next +0.5 cm) |' in capsys.readouterr().out
     assert main([str(tmp_path / 'nowhere')]) == 2

@@ -5,7 +5,9 @@ A cell *holds* when it has metrics, did not fall, and no strike bounced (a lifto
 acceptance, :func:`biped_analysis.strikes.summary`'s ``bounces``). The margin is contiguous
 from level ground: the step-down margin is the lowest height ``h <= 0`` such that every cell
 from 0 down to ``h`` holds (likewise up), so an isolated lucky cell past a failure does not
-count. ``None``: even level ground (0) does not hold, or the map has no cell at 0.
+count. ``None``: even level ground (0) does not hold, or the map has no cell at 0. The same
+margins with bounces allowed (only no fall) are the second pair of the table: an unmodulated
+foot bounces on level ground already, so only they compare it.
 
 Rows are summary rows of :mod:`biped_bringup.sweep` (keys ``controller``, ``step_height_m``,
 ``touchdown_speed_m_s``, ``fallen``, ``bounces``, ``error``).
@@ -41,11 +43,11 @@ class Margin:
     cells: int
 
 
-def holds(row: dict[str, Any]) -> bool:
-    """A cell with metrics, no fall and no bounce."""
+def holds(row: dict[str, Any], allow_bounce: bool = False) -> bool:
+    """A cell with metrics, no fall and (unless ``allow_bounce``) no bounce."""
     if row.get('error') or row.get('fallen') is None:
         return False
-    return not bool(row['fallen']) and int(row.get('bounces') or 0) == 0
+    return not bool(row['fallen']) and (allow_bounce or int(row.get('bounces') or 0) == 0)
 
 
 def _walk(heights: Sequence[float], ok: dict[float, bool]) -> tuple[float | None, float | None]:
@@ -61,10 +63,11 @@ def _walk(heights: Sequence[float], ok: dict[float, bool]) -> tuple[float | None
 
 def step_margins(rows: Sequence[dict[str, Any]], speed: float = DEFAULT_SPEED_M_S,
                  controller_axis: str = 'controller', step_axis: str = 'step_height_m',
-                 speed_axis: str = 'touchdown_speed_m_s') -> list[Margin]:
+                 speed_axis: str = 'touchdown_speed_m_s',
+                 allow_bounce: bool = False) -> list[Margin]:
     """The margins of each controller (in the order of first appearance) at touchdown speed
-    ``speed`` (rows without the speed axis count as that speed). ValueError when no row has
-    that speed."""
+    ``speed`` (rows without the speed axis count as that speed); ``allow_bounce``: a cell
+    holds without a fall alone. ValueError when no row has that speed."""
     chosen = [r for r in rows
               if r.get(speed_axis) is None or math.isclose(float(r[speed_axis]), speed,
                                                            abs_tol=1e-9)]
@@ -72,7 +75,8 @@ def step_margins(rows: Sequence[dict[str, Any]], speed: float = DEFAULT_SPEED_M_
         raise ValueError(f'no cell at touchdown speed {speed!r} m/s')
     by_ctl: dict[str, dict[float, bool]] = {}
     for r in chosen:
-        by_ctl.setdefault(str(r[controller_axis]), {})[round(float(r[step_axis]), 9)] = holds(r)
+        by_ctl.setdefault(str(r[controller_axis]), {})[round(float(r[step_axis]), 9)] = holds(
+            r, allow_bounce)
     out = []
     for ctl, ok in by_ctl.items():
         if not ok.get(0.0, False):
@@ -88,16 +92,30 @@ def _cm(value: float | None) -> str:
     return '–' if value is None else f'{value * 100:+.1f} cm'
 
 
-def margins_table(margins: Sequence[Margin], speed: float) -> str:
-    """Markdown table of :func:`step_margins`."""
-    lines = [f'| controller (touchdown {speed:g} m/s) | largest step-down | largest step-up '
-             '| first failing down | first failing up |', '|---|---|---|---|---|']
+def _pair(m: Margin) -> str:
+    if m.down_m is None:
+        return 'none (level ground fails) | none'
+    return (f'{_cm(m.down_m)} (next {_cm(m.first_fail_down_m)}) | '
+            f'{_cm(m.up_m)} (next {_cm(m.first_fail_up_m)})')
+
+
+def margins_table(margins: Sequence[Margin], speed: float,
+                  no_fall: Sequence[Margin] = ()) -> str:
+    """Markdown table of :func:`step_margins` (``next``: the first failing height, '–' when
+    the map's end holds), with the no-fall margins (bounces allowed) if given."""
+    head = (f'| controller (touchdown {speed:g} m/s) | largest step-down, no bounce, no fall '
+            '| largest step-up, no bounce, no fall |')
+    rule = '|---|---|---|'
+    if no_fall:
+        head += ' step-down, no fall | step-up, no fall |'
+        rule += '---|---|'
+    lines = [head, rule]
+    other = {m.controller: m for m in no_fall}
     for m in margins:
-        if m.down_m is None:
-            lines.append(f'| {m.controller} | none (level ground fails) | none | – | – |')
-            continue
-        lines.append(f'| {m.controller} | {_cm(m.down_m)} | {_cm(m.up_m)} | '
-                     f'{_cm(m.first_fail_down_m)} | {_cm(m.first_fail_up_m)} |')
+        line = f'| {m.controller} | {_pair(m)} |'
+        if no_fall:
+            line += f' {_pair(other[m.controller])} |'
+        lines.append(line)
     return '\n'.join(lines)
 
 
@@ -124,11 +142,13 @@ def main(argv: list[str] | None = None) -> int:
                    help=f'touchdown speed [m/s] (default {DEFAULT_SPEED_M_S})')
     args = p.parse_args(argv)
     try:
-        margins = step_margins(read_summary_csv(args.sweep / 'summary.csv'), args.speed)
+        rows = read_summary_csv(args.sweep / 'summary.csv')
+        margins = step_margins(rows, args.speed)
+        no_fall = step_margins(rows, args.speed, allow_bounce=True)
     except (OSError, ValueError, KeyError) as exc:
         print(f'sweep_margins: error: {args.sweep}: {exc}', file=sys.stderr)
         return 2
-    print(margins_table(margins, args.speed))
+    print(margins_table(margins, args.speed, no_fall))
     return 0
 
 
