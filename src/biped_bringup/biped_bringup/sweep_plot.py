@@ -243,10 +243,10 @@ def plot_footing_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, 
     cmap = ListedColormap([c for _, c in FOOTING_CLASSES]).with_extremes(bad='#d9d9d9')
     norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
     n = len(facets)
-    cols = min(n, 4)
+    cols = min(n, 2 if len(xs) > 8 else 4)   # wide panels two to a row
     nrows = int(np.ceil(n / cols))
-    width = max(6.0, 1.0 + cols * (1.3 + 0.42 * len(xs)))
-    height = 1.6 + nrows * (1.1 + 0.36 * len(ys))
+    width = max(6.0, 1.0 + cols * (1.3 + 0.45 * len(xs)))
+    height = 1.6 + nrows * (1.2 + 0.4 * len(ys))
     fig, grid = plt.subplots(nrows, cols, figsize=(width, height), squeeze=False,
                              constrained_layout=True)
     for idx, (facet, facet_rows) in enumerate(facets):
@@ -264,8 +264,8 @@ def plot_footing_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, 
                 ax.plot(j, i, marker='x', color='#7f7f7f', markersize=5)
             elif np.isfinite(label[i, j]):
                 ax.text(j, i, f'{label[i, j]:.0f}', ha='center', va='center',
-                        fontsize=5.5 if len(xs) > 12 else 6.5,
-                        color='white' if v == 2.0 else 'black', rotation=90 * (len(xs) > 12))
+                        fontsize=6 if len(xs) > 12 else 7,
+                        color='white' if v == 2.0 else 'black')
         ax.set_xticks(range(len(xs)), [_axis_text(x, v) for v in xs], fontsize=7,
                       rotation=90 if len(xs) > 8 else 0)
         ax.set_yticks(range(len(ys)), [_axis_text(y, v) for v in ys], fontsize=7)
