@@ -46,6 +46,7 @@ biped_sim:
     lost_step_period: 0.01      # commands lost: wall s between fallback steps
     realtime_max_hold_steps: 0  # realtime: hold a command at most this many periods (0 = off)
     fallback_damping: 5.0       # damped_hold joint damping [N m s/rad]
+    fallback_effort_limit: 40.0  # damped_hold's torque bound [N m] (holds the robot's weight)
     startup_republish_period: 0.5  # re-publish state 0 until the first command [s wall]
     duration: 0.0               # simulated seconds, then exit 0; 0 = run forever
     # realtime mode
@@ -55,6 +56,7 @@ biped_sim:
     status_period: 0.5          # /sim/status period [s wall]
     min_subscribers: 0          # hold the first state until each state topic has this many
     progress_period: 1.0        # log "t_sim=..." every this many simulated seconds
+    summary_file: ''            # end-of-run summary as JSON to this file; '' = none
     fast_cdr: true              # messages as CDR bytes (biped_common.fastcdr); false: rclpy
     qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links
     cpu_latency_us: -1          # PM QoS wake-up bound held while running [us]; 0 = idle cores

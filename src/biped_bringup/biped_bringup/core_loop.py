@@ -1,8 +1,12 @@
 """The closed loop without ROS: simulator, gait-phase detector and controller called in order.
 
 This is exactly what the three nodes do in lockstep (state k -> phase k -> command k -> step),
-minus DDS. Tests use it for fast acceptance checks of the control law, the benchmarks for the
-pure-core real-time factor and the sweep engine's core backend for footing maps
+minus DDS and message conversion: the controller is the node's own core
+(:meth:`ControllerCore.control`, the supervisor around the control law), the detector the
+gait-phase node's, and the simulator steps through its node's supervisor
+(:class:`biped_sim.supervisor.SimSupervisor`, lockstep, each command answering the state).
+Tests use it for fast acceptance checks of the control law, the benchmarks for the pure-core
+real-time factor and the sweep engine's core backend for footing maps
 (:mod:`biped_bringup.footing`). No rclpy import.
 
 Parameters: ``overrides`` takes per-node parameters in the SAME dotted names as the ROS nodes
@@ -33,18 +37,21 @@ from biped_common.params import (
     ParameterError, build_dataclass, specs_for_dataclass, values_with_overrides,
 )
 from biped_gait_phase.detector import DetectorParams, GaitPhaseDetector
-from biped_gait_phase.gait_phase_params import PARAM_SPECS as DETECTOR_SPECS
-from biped_impedance_controller.controller import (
-    ControllerInput, ControllerParams, WalkingController,
-)
+from biped_gait_phase.gait_phase_params import DETECTOR_SPECS
+from biped_impedance_controller.controller import ControllerParams, WalkingController
 from biped_impedance_controller.controller_params import CONTROLLER_TABLE, GAIT_TABLE
 from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.supervisor import ControllerCore, SupervisorParams
 from biped_model.dynamics import BipedModel
 from biped_sim.contact import PadParams
 from biped_sim.ground import GroundProfile
 from biped_sim.sensors import ForceSensor, SensorParams
-from biped_sim.sim_params import GROUND_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS
-from biped_sim.simulator import SimParams, Simulator, standing_state
+from biped_sim.sim_params import (
+    GROUND_SPECS, PAD_SPECS, SENSOR_SPECS, SIM_SPECS, ground_from_values,
+)
+from biped_sim.simulator import SimParams, SimulationDiverged, Simulator, standing_state
+from biped_sim.supervisor import Diverged, SimSupervisor
+from biped_sim.supervisor import SupervisorParams as SimSupervisorParams
 from biped_bringup.scenarios import Scenario
 
 #: the nodes whose parameters the pure loop takes (ROS node names)
@@ -88,14 +95,7 @@ def core_setup(scenario: Scenario, mode: str, overrides: dict | None = None,
     sim_specs = SIM_SPECS + PAD_SPECS + SENSOR_SPECS + ground_specs
     values = values_with_overrides(sim_specs, sim_o, 'biped_sim in the pure loop (it takes '
                                    'SimParams, pad.*, sensor.*, ground_step_*)')
-    xs, hs = values['ground_step_x'], values['ground_step_height']
-    if len(xs) != len(hs):
-        raise ParameterError('ground_step_height', hs, f'expected {len(xs)} elements (one per '
-                             f'ground_step_x), got {len(hs)}')
-    try:
-        ground = GroundProfile.from_lists(xs, hs)
-    except ValueError as exc:
-        raise ParameterError('ground_step_x', xs, str(exc)) from None
+    ground = ground_from_values(values)   # the simulator node's rule
     sim = build_dataclass(SimParams, SIM_SPECS, values)
     pad = build_dataclass(PadParams, PAD_SPECS, values)
     sensor = build_dataclass(SensorParams, SENSOR_SPECS, values)
@@ -165,6 +165,10 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
                          0.5 * model.params.foot_length)
     detector = GaitPhaseDetector(setup.detector)
     controller = WalkingController(setup.controller, setup.gait, BipedModel())
+    core = ControllerCore(setup.controller, setup.gait, SupervisorParams(), controller)
+    control = core.control
+    # the wall clock plays no part in lockstep: every time given is 0
+    stepper = SimSupervisor(sim, SimSupervisorParams(progress_period=0.0), lambda: 0.0, 0.0)
     log = CoreLog(setup=setup)
     n_ticks = int(round(duration / sim.params.control_period))
     t_loop = perf()
@@ -175,7 +179,7 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
         out = detector.update(sim.t, reading.foot_load('left'), reading.foot_load('right'))
         t1 = perf()
         phase = {leg: out.legs[leg].phase.value for leg in ('left', 'right')}
-        tau = controller.update(ControllerInput(sim.t, sim.q, sim.v, reading.wrench, phase))
+        tau = control(round(sim.t * 1e9), sim.q, sim.v, reading.wrench, phase, sim.t)
         t2 = perf()
         for e in out.heel_strikes:
             log.heel_strikes.append((e.leg, e.t_strike, e.load_n))
@@ -186,7 +190,9 @@ def run_core_loop(scenario: Scenario, mode: str, duration: float, record: bool =
             log.vertical_force.append(reading.vertical_force.copy())
             log.phase.append((phase['left'], phase['right']))
             log.tau.append(tau.copy())
-        sim.advance(tau)
+        events = stepper.command(stepper.k_ns, tau, 0.0)
+        if stepper.finished:
+            raise SimulationDiverged(next(e.why for e in events if isinstance(e, Diverged)))
         t3 = perf()
         log.timing['detector'].append(t1 - t0)
         log.timing['controller'].append(t2 - t1)

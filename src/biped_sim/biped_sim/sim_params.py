@@ -9,8 +9,11 @@ pure closed loop (``biped_bringup.core_loop``) takes overrides in the same names
 
 from __future__ import annotations
 
-from biped_common.params import ParamSpec, specs_for_dataclass
+from typing import Any
+
+from biped_common.params import ParameterError, ParamSpec, specs_for_dataclass
 from biped_sim.contact import PadParams
+from biped_sim.ground import GroundProfile
 from biped_sim.sensors import SensorParams
 from biped_sim.simulator import SimParams
 
@@ -61,3 +64,16 @@ GROUND_SPECS = [
 SIM_SPECS = specs_for_dataclass(SimParams, SIM_TABLE)
 PAD_SPECS = specs_for_dataclass(PadParams, PAD_TABLE, prefix='pad.')
 SENSOR_SPECS = specs_for_dataclass(SensorParams, SENSOR_TABLE, prefix='sensor.')
+
+
+def ground_from_values(values: dict[str, Any]) -> GroundProfile:
+    """The ground the ``ground_step_x`` / ``ground_step_height`` values describe; a
+    :class:`ParameterError` naming the parameter if they make none."""
+    xs, hs = values['ground_step_x'], values['ground_step_height']
+    if len(xs) != len(hs):
+        raise ParameterError('ground_step_height', hs, f'expected {len(xs)} elements (one per '
+                             f'ground_step_x), got {len(hs)}')
+    try:
+        return GroundProfile.from_lists(xs, hs)
+    except ValueError as exc:
+        raise ParameterError('ground_step_x', xs, str(exc)) from None
