@@ -1,6 +1,7 @@
 # Model mismatch: the controller's base mass off by -30 ... +30 %, modulated and unmodulated
 # impedance. 'spaced' with an unexpected 1 cm step-down before the 2nd footfall, 3.5 s.
-#   biped-sweep --spec config/sweeps/mass.yaml --workers 2 --out docs/results/mass
+#   biped-sweep --spec config/sweeps/mass.yaml --workers 2 --out docs/results/mass \
+#       --plot-footing base_mass_error_pct controller --plot-curve base_mass_error_pct
 scenario: spaced
 duration: 3.5
 backend: core

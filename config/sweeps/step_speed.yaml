@@ -1,7 +1,9 @@
 # Step height x touchdown speed, four controllers (docs/results/README.md, "Step height x
 # touchdown speed"). An unexpected ground step in the gap before the 2nd footfall (t ~ 1.85 s on
 # 'spaced'); 3.5 s covers that strike, its weight acceptance and ~1.5 s to see a fall.
-#   biped-sweep --spec config/sweeps/step_speed.yaml --workers 2 --out docs/results/step_speed
+#   biped-sweep --spec config/sweeps/step_speed.yaml --workers 2 --out docs/results/step_speed \
+#       --plot-footing step_height_m touchdown_speed_m_s
+#   python -m biped_bringup.sweep_margins docs/results/step_speed   # the margins table
 scenario: spaced
 duration: 3.5
 backend: core

@@ -2,7 +2,8 @@
 # modulation (zeta and the weight-acceptance mass and stiffness) and the paper-literal one (only
 # zeta changes). Flat ground with gaps ('spaced'), an unexpected 1 cm step-down before the 2nd
 # footfall (t ~ 1.9 s); 3.5 s covers it and ~1.5 s after.
-#   biped-sweep --spec config/sweeps/zeta.yaml --workers 2 --out docs/results/zeta
+#   biped-sweep --spec config/sweeps/zeta.yaml --workers 2 --out docs/results/zeta \
+#       --plot-curve modulation_damping_ratio
 scenario: spaced
 duration: 3.5
 backend: core
