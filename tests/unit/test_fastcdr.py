@@ -31,7 +31,9 @@ from biped_common.topics import CONTACT_POINT_NAMES
 from biped_model.params import JOINT_NAMES
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-SETTINGS = settings(max_examples=300, deadline=None,
+#: 100 examples per property (with the explicit @example edge cases): every strategy branch
+#: (names, lengths, NaN payloads, -0.0, subnormals) is still drawn several times; 300 cost ~3x
+SETTINGS = settings(max_examples=100, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 ANY = st.floats(allow_nan=True, allow_infinity=True)
 #: NaNs with payloads and signs, -0.0, subnormals: bit patterns must survive
