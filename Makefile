@@ -28,7 +28,9 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup tests/unit
 	$(BIN)/python -m pytest -q tests/system
 
-# the pure tests only, while working (no processes over DDS)
+# the pure tests only, while working (no processes over DDS). --dist loadgroup: the tests of one
+# xdist_group (those sharing a decoded bag or a core-loop run) go to one worker, which does the
+# shared work once
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup tests/unit
 
