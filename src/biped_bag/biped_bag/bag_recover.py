@@ -609,7 +609,11 @@ def check_bag(bag: Path | str) -> BagInfo | None:
     BagError
         As :func:`scan_mcap` (recovery would fail the same way).
     """
-    bag = Path(bag)
+    return _check_bag(Path(bag), {})
+
+
+def _check_bag(bag: Path, scans: dict[Path, McapScan]) -> BagInfo | None:
+    """:func:`check_bag`; the scans it made go into ``scans`` (by file) for recovery."""
     given = bag if bag.is_file() else None
     bag_dir = bag.parent if given else bag
     if not (bag_dir / 'metadata.yaml').is_file():
@@ -622,7 +626,7 @@ def check_bag(bag: Path | str) -> BagInfo | None:
         return None
     scanned = 0
     for file in info.storage_files:
-        scan = scan_mcap(file)
+        scan = scans[Path(file).resolve()] = scan_mcap(file)
         if not scan.clean:
             return None
         scanned += len(scan.messages)
@@ -635,7 +639,8 @@ def check_bag(bag: Path | str) -> BagInfo | None:
     return info if read == info.message_count else None
 
 
-def recover(bag: Path | str, output: Path | str | None = None) -> RecoveryReport:
+def recover(bag: Path | str, output: Path | str | None = None, *,
+            _scans: dict[Path, McapScan] | None = None) -> RecoveryReport:
     """Rebuild a valid bag from what checks out in the MCAP file of ``bag``.
 
     Parameters
@@ -657,7 +662,8 @@ def recover(bag: Path | str, output: Path | str | None = None) -> RecoveryReport
     bag = Path(bag)
     src = _find_mcap(bag)
     bag_dir = src.parent
-    scan = scan_mcap(src)
+    # main's check has just scanned the file: the same bytes give the same scan
+    scan = (_scans or {}).get(src.resolve()) or scan_mcap(src)
     if not scan.messages:
         damage = '' if scan.clean else f' ({scan.describe()})'
         raise BagError(f'{src}: no readable message, nothing to recover{damage}')
@@ -780,12 +786,13 @@ def main(argv: list[str] | None = None) -> int:
                         help='write the rebuilt bag here instead of repairing in place')
     args = parser.parse_args(argv)
     try:
-        info = check_bag(args.bag) if args.output is None else None
+        scans: dict[Path, McapScan] = {}
+        info = _check_bag(args.bag, scans) if args.output is None else None
         if info is not None:
             print(f'biped-bag-recover: {info.path} is a valid bag '
                   f'({info.message_count} messages, every chunk checked), nothing to do')
             return 0
-        report = recover(args.bag, args.output)
+        report = recover(args.bag, args.output, _scans=scans)
     except (BagError, OSError) as err:
         # BagError is one line already; an OSError names its file
         print(f'biped-bag-recover: error: {" ".join(str(err).split())}', file=sys.stderr)
