@@ -1,15 +1,21 @@
-"""Damaged copies of the reference bag ``flat_impedance`` for the incomplete-bag tests (pure):
-a topic dropped or messages lost (rewritten through the project's bag writer), a chunk zeroed
-or the file cut as a kill leaves it (then recovered by biped-bag-recover)."""
+"""Damaged copies of a short complete bag for the incomplete-bag tests (pure): the first
+:data:`BASE_S` of the reference bag ``flat_impedance`` (its first 4 strikes, the last one cut by
+the run's end), written once per process through the project's bag writer with a run.yaml
+planned to last that long. Damage is a topic dropped or messages lost (rewritten), a chunk zeroed
+or the file cut as a kill leaves it (then recovered by biped-bag-recover); each damaged bag is
+compared with the short bag's own analysis."""
 
 from __future__ import annotations
 
+import atexit
 import functools
 import shutil
 import struct
+import tempfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 from biped_analysis import analyze
 from biped_bag import bag_recover, bagio
@@ -21,6 +27,8 @@ KEEP = (*analyze.SERIES_TOPICS, topics.JOINT_STATES)
 CHUNK_BYTES = 65536   # ~1400 messages, ~0.03 s of the run a chunk
 #: the xdist group of the modules that damage the reference bag: one worker reads it once
 DAMAGED_GROUP = pytest.mark.xdist_group('damaged_bags')
+#: the short base bag's length: strike 4 (t = 3.6 s) is in its weight acceptance at the end
+BASE_S = 3.65
 
 
 @functools.lru_cache(maxsize=None)
@@ -29,9 +37,31 @@ def read_reference(ref: Path = REF) -> tuple[tuple[str, int, bytes, str], ...]:
     return tuple(bagio.read_raw(ref, KEEP))
 
 
+@functools.lru_cache(maxsize=None)
+def base_bag(ref: Path = REF, end_s: float = BASE_S) -> Path:
+    """The first ``end_s`` of ``ref`` (its :data:`KEEP` topics), a complete bag planned to last
+    ``end_s``; written once per process into a temporary directory."""
+    tmp = Path(tempfile.mkdtemp(prefix='damaged_bags_'))
+    atexit.register(shutil.rmtree, tmp, True)
+    raw = tuple(m for m in read_reference(ref) if m[1] <= round(end_s * 1e9))
+    path = rewrite(raw, tmp / ref.name, ref=ref)
+    run = yaml.safe_load((ref / 'run.yaml').read_text())
+    run['duration_s'] = end_s
+    run['parameters']['biped_sim']['ros__parameters']['duration'] = end_s
+    (path / 'run.yaml').write_text(yaml.safe_dump(run, sort_keys=False))
+    return path
+
+
+@functools.lru_cache(maxsize=None)
+def read_base() -> tuple[tuple[str, int, bytes, str], ...]:
+    """The short base bag's messages, undecoded (read once per process)."""
+    return tuple(bagio.read_raw(base_bag(), KEEP))
+
+
 def rewrite(raw, path: Path, *, drop=(), lose=None, topics_lost=KEEP, ref: Path = REF) -> Path:
-    """The reference bag's ``raw`` messages written to ``path``, without the topics ``drop``
-    and without the messages of ``topics_lost`` logged in ``lose = (t0_s, t1_s)``."""
+    """The bag ``ref``'s ``raw`` messages written to ``path`` (with its run.yaml), without the
+    topics ``drop`` and without the messages of ``topics_lost`` logged in
+    ``lose = (t0_s, t1_s)``."""
     info = bagio.open_bag(ref)
     writer = bagio.BagWriter(path, chunk_bytes=CHUNK_BYTES)
     for topic in KEEP:

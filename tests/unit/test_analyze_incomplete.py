@@ -1,11 +1,13 @@
 """biped-analyze on incomplete bags never invents a number (pure: no ROS processes).
 
-Each damaged bag is made here from the complete reference bag ``flat_impedance`` (10 s, 11
-strikes): a topic dropped (rewritten without it through the project's bag writer), messages
-lost (a tick dropped, a chunk zeroed and the bag recovered by biped-bag-recover), the file cut
-as a kill leaves it (and recovered). Every case checks the one-line warning, exit 3, what was
-kept, and that every value printed for a strike equals the complete bag's value for it (a
-strike that overlaps the damage is marked ``complete: false`` and its values there are null).
+Each damaged bag is made here from a short complete bag, the first 3.65 s of the reference bag
+``flat_impedance`` (4 strikes, the last cut by the run's end; damaged_bags.base_bag): a topic
+dropped (rewritten without it through the project's bag writer), messages lost (a tick dropped,
+a chunk zeroed and the bag recovered by biped-bag-recover), the file cut as a kill leaves it
+(and recovered). Every case checks the one-line warning, exit 3, what was kept, and that every
+value printed for a strike equals the short complete bag's value for it (a strike that overlaps
+the damage is marked ``complete: false`` and its values there are null). The complete 10 s bag
+and the detector's recomputation of its /heel_strike are checked in test_reference_bags.
 """
 
 from __future__ import annotations
@@ -13,13 +15,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
-from damaged_bags import (DAMAGED_GROUP, REF, cut_and_recover, read_reference, rewrite,
-                          zero_chunk_and_recover)
+from damaged_bags import (BASE_S, DAMAGED_GROUP, REF, base_bag, cut_and_recover, read_base,
+                          read_reference, rewrite, zero_chunk_and_recover)
 
 from biped_analysis import analyze
-from biped_analysis.recompute import detector_params_of_run, recompute_phases
 from biped_common import topics
 from biped_common.cli import EXIT_INCOMPLETE
 
@@ -31,12 +31,12 @@ pytestmark = DAMAGED_GROUP
 
 @pytest.fixture(scope='module')
 def raw() -> tuple[tuple[str, int, bytes, str], ...]:
-    return read_reference()
+    return read_base()
 
 
 @pytest.fixture(scope='module')
 def complete() -> dict:
-    return analyze.analyze_bag(REF)
+    return analyze.analyze_bag(base_bag())
 
 
 def run_main(bag: Path, capsys) -> tuple[int, list[str], dict]:
@@ -76,31 +76,17 @@ def assert_nothing_invented(metrics: dict, complete: dict) -> list[dict]:
     return damaged
 
 
-def test_the_complete_bag_is_complete(complete):
-    """Exit 0 and the old values: the last strike, which the run's end cut, is marked (its
-    values are those of the part the run recorded) but the bag is complete."""
+def test_the_short_bag_is_complete(complete):
+    """Exit 0 and the reference bag's first strike: the last strike, which the run's end cut,
+    is marked (its values are those of the part the run recorded) but the bag is complete."""
     assert complete['complete'] is True and complete['warnings'] == [] and not complete['gaps']
-    assert complete['steps'] == 11 and complete['fallen'] is False
+    assert complete['steps'] == 4 and complete['fallen'] is False
     first = complete['strikes'][0]
     assert (first['peak_force_n'], first['max_compression_m']) == (152.16, 0.00495)
-    assert all(s['complete'] for s in complete['strikes'][:10])
-    last = complete['strikes'][10]
+    assert all(s['complete'] for s in complete['strikes'][:3])
+    last = complete['strikes'][3]
     assert last['complete'] is False and 'run ended' in last['incomplete']
-    assert last['peak_force_n'] == 123.7 and last['weight_acceptance_s'] is None
-
-
-@pytest.mark.parametrize('name, count', [('flat_impedance', 11), ('flat_computed_torque', 2)])
-def test_recomputed_phases_and_strikes_equal_the_recorded_ones(name, count):
-    """The gait-phase node's detector over the recorded /foot_contacts gives the recorded
-    /heel_strike, bit for bit, and the recorded /gait_phase of every sample (the computed-
-    torque run bounces: liftoffs in weight acceptance, a fall)."""
-    bag = REF.parent / name
-    series = analyze._load_series(bag)
-    params = detector_params_of_run(analyze.load_run_info(bag))
-    phase_t, phase, strikes = recompute_phases(series['contacts_ns'], series['force'], params)
-    assert len(strikes) == count and strikes == series['strikes']
-    np.testing.assert_array_equal(phase_t, series['phase_t'])
-    assert phase == series['phase']
+    assert last['weight_acceptance_s'] is None
 
 
 @pytest.mark.parametrize('dropped, what', [
@@ -109,20 +95,20 @@ def test_missing_phases_or_strikes_are_recomputed(raw, complete, tmp_path, capsy
                                                   what):
     """Without /gait_phase the window fell back to 0.3 s (169.5 N, 6.43 mm); without
     /heel_strike there were no steps. Now both are recomputed, said in one line, exit 3."""
-    bag = rewrite(raw, tmp_path / 'bag', drop=(dropped,))
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), drop=(dropped,))
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert warnings == [f'no {dropped} in the bag: {what} recomputed from /foot_contacts '
                         "(the gait-phase detector, the run's parameters)"]
     assert m['complete'] is False and m['recomputed'] == [dropped]
-    assert m['steps'] == 11
+    assert m['steps'] == complete['steps']
     assert m['strikes'] == complete['strikes']
     out = analyze.format_table(m)
     assert '152.2' in out and '169.5' not in out
 
 
 def test_no_odometry_means_fallen_unknown(raw, complete, tmp_path, capsys):
-    bag = rewrite(raw, tmp_path / 'bag', drop=(topics.GROUND_TRUTH_ODOM,))
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), drop=(topics.GROUND_TRUTH_ODOM,))
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     assert warnings == ['no /ground_truth/odom in the bag: fallen, fall_time_s and '
@@ -138,7 +124,7 @@ def test_one_lost_contact_sample_marks_its_strike(raw, complete, tmp_path, capsy
     """One /foot_contacts message lost in strike 3's weight acceptance (a recorder miss):
     strike 3 is incomplete, its window values null, everything else as complete."""
     t3 = complete['strikes'][2]['t']
-    bag = rewrite(raw, tmp_path / 'bag', lose=(t3 + 0.0495, t3 + 0.0505),
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), lose=(t3 + 0.0495, t3 + 0.0505),
                   topics_lost=(topics.FOOT_CONTACTS,))
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
@@ -152,13 +138,13 @@ def test_one_lost_contact_sample_marks_its_strike(raw, complete, tmp_path, capsy
     s3 = m['strikes'][2]
     assert s3['peak_force_n'] is None and s3['max_compression_m'] is None
     assert s3['impact_peak_force_n'] == complete['strikes'][2]['impact_peak_force_n']
-    assert m['steps'] == 11 and m['fallen'] is False
+    assert m['steps'] == complete['steps'] and m['fallen'] is False
 
 
 def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
     """A chunk inside strike 1's weight acceptance zeroed, the bag recovered: strike 1 was
     44.2 N / 1.06 mm with exit 0; now the gap is named, strike 1 is incomplete, exit 3."""
-    bag = rewrite(raw, tmp_path / 'bag')
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag())
     t1 = complete['strikes'][0]['t']
     start, end = zero_chunk_and_recover(bag, t1 + 0.01)
     capsys.readouterr()
@@ -172,51 +158,51 @@ def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
     damaged = assert_nothing_invented(m, complete)
     assert [s['t'] for s in damaged] == [t1]
     assert m['strikes'][0]['peak_force_n'] is None
-    assert len(m['strikes']) == 11 and m['fallen'] is False
+    assert len(m['strikes']) == complete['steps'] and m['fallen'] is False
     # the odometry has the gap: no RMS over a part of the walk
     assert m['base_tracking_rms_m'] is None and m['torque_at_limit_fraction'] is None
 
 
 def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
-    """The file cut inside strike 7's weight acceptance, as SIGKILL leaves it, recovered: its
-    last strike was 105.1 N (a cut window) with exit 0; now it is incomplete, the cut named,
-    fallen unknown, exit 3."""
-    bag = rewrite(raw, tmp_path / 'bag')
-    t7 = complete['strikes'][6]['t']
-    cut_and_recover(bag, t7 + 0.04)
+    """The file cut inside strike 3's weight acceptance, as SIGKILL leaves it, recovered: its
+    last strike was a cut window with exit 0; now it is incomplete, the cut named, fallen
+    unknown, exit 3."""
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag())
+    t3c = complete['strikes'][2]['t']
+    cut_and_recover(bag, t3c + 0.04)
     capsys.readouterr()
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     cut = m['gaps'][-1]
-    assert cut['kind'] == 'end' and t7 + 0.03 < cut['from_s'] < t7 + 0.1
+    assert cut['kind'] == 'end' and t3c + 0.03 < cut['from_s'] < t3c + 0.1
     assert warnings[0] == (
         'the bag has no messages on /foot_contacts, /gait_phase, /ground_truth/odom, '
-        f"/joint_commands after t = {cut['from_s']:.3f} s (the run was planned to last 10.000 s): "
-        'cut off')
-    assert f'strike 7 (left, t = {t7:.3f} s) incomplete: its weight acceptance overlaps the ' \
+        f"/joint_commands after t = {cut['from_s']:.3f} s (the run was planned to last "
+        f'{BASE_S:.3f} s): cut off')
+    assert f'strike 3 (left, t = {t3c:.3f} s) incomplete: its weight acceptance overlaps the ' \
            'end of' in '\n'.join(warnings)
     assert 'fallen unknown (null): upright up to t = ' in '\n'.join(warnings)
-    assert m['fallen'] is None and m['steps'] == 7
+    assert m['fallen'] is None and m['steps'] == 3
     damaged = assert_nothing_invented(m, complete)
-    assert [s['t'] for s in damaged] == [t7]
-    s7 = m['strikes'][6]
+    assert [s['t'] for s in damaged] == [t3c]
+    s7 = m['strikes'][2]
     assert s7['peak_force_n'] is None
-    assert s7['impact_peak_force_n'] == complete['strikes'][6]['impact_peak_force_n']
+    assert s7['impact_peak_force_n'] == complete['strikes'][2]['impact_peak_force_n']
 
 
 def test_a_strike_whose_message_a_gap_swallowed_is_recomputed(raw, complete, tmp_path, capsys):
-    """2 ms of every topic lost just after strike 5, where the node confirmed it and logged
-    its /heel_strike: the strike was missing (10 steps). The detector over /foot_contacts
+    """2 ms of every topic lost just after strike 3, where the node confirmed it and logged
+    its /heel_strike: the strike was missing (one step fewer). The detector over /foot_contacts
     finds it at the recorded time; its window overlaps the gap, so it is incomplete."""
-    t5 = complete['strikes'][4]['t']
-    bag = rewrite(raw, tmp_path / 'bag', lose=(t5 + 0.0015, t5 + 0.0035))
+    t3s = complete['strikes'][2]['t']
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), lose=(t3s + 0.0015, t3s + 0.0035))
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
-    assert warnings[1] == (f'the /heel_strike message of a left strike at t = {t5:.3f} s was '
-                           f'lost in the gap at t = {t5 + 0.001:.3f}..{t5 + 0.004:.3f} s: '
+    assert warnings[1] == (f'the /heel_strike message of a left strike at t = {t3s:.3f} s was '
+                           f'lost in the gap at t = {t3s + 0.001:.3f}..{t3s + 0.004:.3f} s: '
                            'recomputed from /foot_contacts')
-    assert m['steps'] == 11
-    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t5]
+    assert m['steps'] == complete['steps']
+    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t3s]
 
 
 def test_a_fall_inside_a_gap_has_no_time(tmp_path, capsys):

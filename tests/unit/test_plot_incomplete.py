@@ -1,12 +1,14 @@
 """biped-plot on incomplete bags follows biped-analyze's rules (pure: no ROS processes): phases
 and strikes recomputed when missing, the time ranges without data shaded on the time axes,
-strikes overlapping them marked incomplete, a warning line per problem, exit 3."""
+strikes overlapping them marked incomplete, a warning line per problem, exit 3. The damaged bags
+are copies of a short complete bag (damaged_bags.base_bag: 4 strikes, the last cut by the run's
+end)."""
 
 from __future__ import annotations
 
 import matplotlib
 import pytest
-from damaged_bags import DAMAGED_GROUP, REF, read_reference, rewrite, zero_chunk_and_recover
+from damaged_bags import DAMAGED_GROUP, base_bag, read_base, rewrite, zero_chunk_and_recover
 
 from biped_analysis import figures as F
 from biped_analysis import plot
@@ -22,18 +24,18 @@ pytestmark = DAMAGED_GROUP
 
 @pytest.fixture(scope='module')
 def raw():
-    return read_reference()
+    return read_base()
 
 
 @pytest.fixture(scope='module')
 def recorded_strikes() -> list[tuple[str, float]]:
-    return [(leg, t) for _topic, _t, msg in read_messages(REF, [topics.HEEL_STRIKE])
+    return [(leg, t) for _topic, _t, msg in read_messages(base_bag(), [topics.HEEL_STRIKE])
             for leg, t, _load in checked_strikes(msg)]
 
 
 def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp_path,
                                                       capsys):
-    bag = rewrite(raw, tmp_path / 'bag')
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag())
     t1 = recorded_strikes[0][1]
     start, end = zero_chunk_and_recover(bag, t1 + 0.01)
     capsys.readouterr()
@@ -44,7 +46,7 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
     a, b = run.gaps[0]
     assert a <= start * 1e-9 and b >= end * 1e-9 and b - a < 0.1   # a tick may span chunks
     assert [(s.leg, s.t) for s in run.strikes] == recorded_strikes
-    assert [s.complete for s in run.strikes] == [False] + [True] * 9 + [False]
+    assert [s.complete for s in run.strikes] == [False, True, True, False]
     assert 'overlaps the gap' in run.strikes[0].incomplete
     assert 'run ended' in run.strikes[-1].incomplete   # the run's own end: no warning
     assert warnings[0].startswith(f'{bag}: the bag has no messages on /foot_contacts, ')
@@ -70,8 +72,8 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
     cmp = F.figure_compare(run, run, 2)
     bars = cmp.axes[-1].patches
     heights = [p.get_height() for p in bars]
-    assert sum(h != h for h in heights) == 4      # NaN: strikes 1 and 11 of both runs
-    assert 'incomplete strikes 1, 11 left out' in ' '.join(
+    assert sum(h != h for h in heights) == 4      # NaN: strikes 1 and 4 of both runs
+    assert 'incomplete strikes 1, 4 left out' in ' '.join(
         t.get_text() for t in cmp.axes[-1].texts)
 
     out = tmp_path / 'figs'
@@ -84,7 +86,8 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
 def test_missing_phases_and_strikes_are_recomputed(raw, recorded_strikes, tmp_path):
     """biped-plot drew a bag without /gait_phase and /heel_strike without phases and strikes;
     now they are the detector's, the same as the node's."""
-    bag = rewrite(raw, tmp_path / 'bag', drop=(topics.GAIT_PHASE, topics.HEEL_STRIKE))
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(),
+                  drop=(topics.GAIT_PHASE, topics.HEEL_STRIKE))
     warnings: list[str] = []
     run = plot.load_run(bag, warnings.append)
     assert warnings == [f'{bag}: no /gait_phase, /heel_strike in the bag: phases and strikes '
@@ -92,5 +95,5 @@ def test_missing_phases_and_strikes_are_recomputed(raw, recorded_strikes, tmp_pa
                         'parameters)']
     assert [(s.leg, s.t) for s in run.strikes] == recorded_strikes
     assert run.complete is False and run.gaps == ()
-    assert [s.complete for s in run.strikes] == [True] * 10 + [False]
-    assert len(run.t_phase) == 10001 and set(run.phase.ravel()) == {0, 1, 2}
+    assert [s.complete for s in run.strikes] == [True] * 3 + [False]
+    assert len(run.t_phase) == 3651 and set(run.phase.ravel()) == {0, 1, 2}

@@ -3,8 +3,9 @@
 The recorded sensor data of each run are fed, message by message, through today's gait-phase
 detector and controller (the very functions the nodes call, through the same message
 conversion). They must reproduce the recorded /gait_phase exactly and /joint_commands to within
-COMMAND_TOLERANCE_NM, since the loop is deterministic. The bags' metrics must keep the paper's
-result.
+COMMAND_TOLERANCE_NM, since the loop is deterministic; the detector over /foot_contacts alone
+(biped-analyze's recomputation) must give the recorded /heel_strike and /gait_phase. The bags'
+metrics must keep the paper's result.
 
 Each bag is decoded once per test process (``decoded``: the messages of every topic a test
 here reads, in log-time order) and every test of the bag reads that list; the module is one
@@ -22,6 +23,7 @@ import yaml
 
 from biped_analysis import analyze
 from biped_analysis.analyze import analyze_bag
+from biped_analysis.recompute import detector_params_of_run, recompute_phases
 from biped_bag.bagio import open_bag, read_messages
 from biped_common import topics
 from biped_common.conversions import (
@@ -151,3 +153,38 @@ def test_reference_metrics_keep_the_papers_result(monkeypatch):
         assert metrics['torque_at_limit_fraction'] < 0.01
     assert max(s['peak_force_n'] for s in flat['strikes']) < \
         max(s['peak_force_n'] for s in ct['strikes'])
+
+
+@pytest.fixture
+def decoded_reads(monkeypatch):
+    """analyze reads the bags through ``messages``: decoded once for the module."""
+    runs = {bag(name).resolve(): name for name in RUNS}
+    monkeypatch.setattr(analyze, 'read_messages',
+                        lambda path, wanted: iter(messages(runs[Path(path).resolve()], wanted)))
+
+
+def test_the_complete_bag_is_complete(decoded_reads):
+    """Exit 0 and the old values: the last strike, which the run's end cut, is marked (its
+    values are those of the part the run recorded) but the bag is complete."""
+    complete = analyze_bag(bag('flat_impedance'))
+    assert complete['complete'] is True and complete['warnings'] == [] and not complete['gaps']
+    assert complete['steps'] == 11 and complete['fallen'] is False
+    first = complete['strikes'][0]
+    assert (first['peak_force_n'], first['max_compression_m']) == (152.16, 0.00495)
+    assert all(s['complete'] for s in complete['strikes'][:10])
+    last = complete['strikes'][10]
+    assert last['complete'] is False and 'run ended' in last['incomplete']
+    assert last['peak_force_n'] == 123.7 and last['weight_acceptance_s'] is None
+
+
+@pytest.mark.parametrize('name, count', [('flat_impedance', 11), ('flat_computed_torque', 2)])
+def test_recomputed_phases_and_strikes_equal_the_recorded_ones(decoded_reads, name, count):
+    """The gait-phase node's detector over the recorded /foot_contacts gives the recorded
+    /heel_strike, bit for bit, and the recorded /gait_phase of every sample (the computed-
+    torque run bounces: liftoffs in weight acceptance, a fall)."""
+    series = analyze._load_series(bag(name))
+    params = detector_params_of_run(analyze.load_run_info(bag(name)))
+    phase_t, phase, strikes = recompute_phases(series['contacts_ns'], series['force'], params)
+    assert len(strikes) == count and strikes == series['strikes']
+    np.testing.assert_array_equal(phase_t, series['phase_t'])
+    assert phase == series['phase']
