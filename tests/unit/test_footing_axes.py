@@ -3,6 +3,8 @@ and the parameters the maps sweep. Defaults change nothing; each axis changes wh
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -28,9 +30,15 @@ def tau(result) -> np.ndarray:
     return np.asarray(result[0].tau)
 
 
+@functools.lru_cache(maxsize=None)
+def default_of(mode: str):
+    """The run of ``mode`` with every parameter at its default (deterministic: run once)."""
+    return run(mode)
+
+
 @pytest.fixture(scope='module')
 def default_run():
-    return run()
+    return default_of('impedance')
 
 
 def replay(result, scenario='flat') -> np.ndarray:
@@ -81,7 +89,7 @@ def test_the_old_controller_overrides_argument_still_works(default_run):
     ('computed_torque', {CTL: {'ct_natural_frequency': [40.0, 40.0, 400.0]}}),
 ], ids=lambda v: v if isinstance(v, str) else next(iter(next(iter(v.values())))))
 def test_each_axis_off_its_default_changes_the_run(mode, nodes, default_run):
-    base = default_run if mode == 'impedance' else run(mode)
+    base = default_run if mode == 'impedance' else default_of(mode)
     assert not np.array_equal(tau(run(mode, **nodes)), tau(base))
 
 
@@ -160,11 +168,11 @@ def test_sensor_noise_changes_what_the_controller_reads_never_the_physics(defaul
     assert np.array_equal(tau(again), tau(noisy))                  # reruns bit for bit
 
 
-def test_sensor_delay_in_the_loop_delays_the_strike():
+def test_sensor_delay_in_the_loop_delays_the_strike(default_run):
     """2 ms of sensor delay: the detector dates the first strike 2 ticks later (0.904 s, not
     0.902 s). (Longer delays change the walk itself: at 5 ms the delayed stance force in Eq. 17
     topples the robot in the pure loop, a point for the delay map.)"""
-    base = run()[0].heel_strikes
+    base = default_run[0].heel_strikes
     late = run(**{SIM: {'sensor.delay_ms': 2.0}})[0].heel_strikes
     assert len(base) == len(late) == 1
     assert late[0][1] == pytest.approx(base[0][1] + 0.002, abs=1e-9)
