@@ -1,5 +1,5 @@
 """Damaged copies of a short complete bag for the incomplete-bag tests (pure): the first
-:data:`BASE_S` of the reference bag ``flat_impedance`` (its first 4 strikes, the last one cut by
+:data:`BASE_S` of the reference bag ``flat_impedance`` (its first 3 strikes, the last one cut by
 the run's end), written once per process through the project's bag writer with a run.yaml
 planned to last that long. Damage is a topic dropped or messages lost (rewritten), a chunk zeroed
 or the file cut as a kill leaves it (then recovered by biped-bag-recover); each damaged bag is
@@ -27,8 +27,8 @@ KEEP = (*analyze.SERIES_TOPICS, topics.JOINT_STATES)
 CHUNK_BYTES = 65536   # ~1400 messages, ~0.03 s of the run a chunk
 #: the xdist group of the modules that damage the reference bag: one worker reads it once
 DAMAGED_GROUP = pytest.mark.xdist_group('damaged_bags')
-#: the short base bag's length: strike 4 (t = 3.6 s) is in its weight acceptance at the end
-BASE_S = 3.65
+#: the short base bag's length: strike 3 (t = 2.7 s) is in its weight acceptance at the end
+BASE_S = 2.75
 
 
 @functools.lru_cache(maxsize=None)

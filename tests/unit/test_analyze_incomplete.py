@@ -1,7 +1,7 @@
 """biped-analyze on incomplete bags never invents a number (pure: no ROS processes).
 
-Each damaged bag is made here from a short complete bag, the first 3.65 s of the reference bag
-``flat_impedance`` (4 strikes, the last cut by the run's end; damaged_bags.base_bag): a topic
+Each damaged bag is made here from a short complete bag, the first 2.75 s of the reference bag
+``flat_impedance`` (3 strikes, the last cut by the run's end; damaged_bags.base_bag): a topic
 dropped (rewritten without it through the project's bag writer), messages lost (a tick dropped,
 a chunk zeroed and the bag recovered by biped-bag-recover), the file cut as a kill leaves it
 (and recovered). Every case checks the one-line warning, exit 3, what was kept, and that every
@@ -80,11 +80,11 @@ def test_the_short_bag_is_complete(complete):
     """Exit 0 and the reference bag's first strike: the last strike, which the run's end cut,
     is marked (its values are those of the part the run recorded) but the bag is complete."""
     assert complete['complete'] is True and complete['warnings'] == [] and not complete['gaps']
-    assert complete['steps'] == 4 and complete['fallen'] is False
+    assert complete['steps'] == 3 and complete['fallen'] is False
     first = complete['strikes'][0]
     assert (first['peak_force_n'], first['max_compression_m']) == (152.16, 0.00495)
-    assert all(s['complete'] for s in complete['strikes'][:3])
-    last = complete['strikes'][3]
+    assert all(s['complete'] for s in complete['strikes'][:2])
+    last = complete['strikes'][2]
     assert last['complete'] is False and 'run ended' in last['incomplete']
     assert last['weight_acceptance_s'] is None
 
@@ -121,23 +121,23 @@ def test_no_odometry_means_fallen_unknown(raw, complete, tmp_path, capsys):
 
 
 def test_one_lost_contact_sample_marks_its_strike(raw, complete, tmp_path, capsys):
-    """One /foot_contacts message lost in strike 3's weight acceptance (a recorder miss):
-    strike 3 is incomplete, its window values null, everything else as complete."""
-    t3 = complete['strikes'][2]['t']
-    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), lose=(t3 + 0.0495, t3 + 0.0505),
+    """One /foot_contacts message lost in strike 2's weight acceptance (a recorder miss):
+    strike 2 is incomplete, its window values null, everything else as complete."""
+    t2 = complete['strikes'][1]['t']
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), lose=(t2 + 0.0495, t2 + 0.0505),
                   topics_lost=(topics.FOOT_CONTACTS,))
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
-    a, b = t3 + 0.049, t3 + 0.051
+    a, b = t2 + 0.049, t2 + 0.051
     assert warnings[0] == (f'the bag has no messages on /foot_contacts for t = {a:.3f}..{b:.3f}'
                            ' s (a gap of 0.002 s)')
-    assert warnings[1].startswith(f'strike 3 (left, t = {t3:.3f} s) incomplete: its weight '
+    assert warnings[1].startswith(f'strike 2 (right, t = {t2:.3f} s) incomplete: its weight '
                                   'acceptance overlaps the gap in /foot_contacts')
     assert len(warnings) == 2
-    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t3]
-    s3 = m['strikes'][2]
-    assert s3['peak_force_n'] is None and s3['max_compression_m'] is None
-    assert s3['impact_peak_force_n'] == complete['strikes'][2]['impact_peak_force_n']
+    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t2]
+    s2 = m['strikes'][1]
+    assert s2['peak_force_n'] is None and s2['max_compression_m'] is None
+    assert s2['impact_peak_force_n'] == complete['strikes'][1]['impact_peak_force_n']
     assert m['steps'] == complete['steps'] and m['fallen'] is False
 
 
@@ -164,45 +164,45 @@ def test_a_recovered_corrupt_chunk_is_a_gap(raw, complete, tmp_path, capsys):
 
 
 def test_a_bag_cut_off_by_a_kill(raw, complete, tmp_path, capsys):
-    """The file cut inside strike 3's weight acceptance, as SIGKILL leaves it, recovered: its
+    """The file cut inside strike 2's weight acceptance, as SIGKILL leaves it, recovered: its
     last strike was a cut window with exit 0; now it is incomplete, the cut named, fallen
     unknown, exit 3."""
     bag = rewrite(raw, tmp_path / 'bag', ref=base_bag())
-    t3c = complete['strikes'][2]['t']
-    cut_and_recover(bag, t3c + 0.04)
+    t2c = complete['strikes'][1]['t']
+    cut_and_recover(bag, t2c + 0.04)
     capsys.readouterr()
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
     cut = m['gaps'][-1]
-    assert cut['kind'] == 'end' and t3c + 0.03 < cut['from_s'] < t3c + 0.1
+    assert cut['kind'] == 'end' and t2c + 0.03 < cut['from_s'] < t2c + 0.1
     assert warnings[0] == (
         'the bag has no messages on /foot_contacts, /gait_phase, /ground_truth/odom, '
         f"/joint_commands after t = {cut['from_s']:.3f} s (the run was planned to last "
         f'{BASE_S:.3f} s): cut off')
-    assert f'strike 3 (left, t = {t3c:.3f} s) incomplete: its weight acceptance overlaps the ' \
+    assert f'strike 2 (right, t = {t2c:.3f} s) incomplete: its weight acceptance overlaps the ' \
            'end of' in '\n'.join(warnings)
     assert 'fallen unknown (null): upright up to t = ' in '\n'.join(warnings)
-    assert m['fallen'] is None and m['steps'] == 3
+    assert m['fallen'] is None and m['steps'] == 2
     damaged = assert_nothing_invented(m, complete)
-    assert [s['t'] for s in damaged] == [t3c]
-    s7 = m['strikes'][2]
-    assert s7['peak_force_n'] is None
-    assert s7['impact_peak_force_n'] == complete['strikes'][2]['impact_peak_force_n']
+    assert [s['t'] for s in damaged] == [t2c]
+    s2 = m['strikes'][1]
+    assert s2['peak_force_n'] is None
+    assert s2['impact_peak_force_n'] == complete['strikes'][1]['impact_peak_force_n']
 
 
 def test_a_strike_whose_message_a_gap_swallowed_is_recomputed(raw, complete, tmp_path, capsys):
-    """2 ms of every topic lost just after strike 3, where the node confirmed it and logged
+    """2 ms of every topic lost just after strike 2, where the node confirmed it and logged
     its /heel_strike: the strike was missing (one step fewer). The detector over /foot_contacts
     finds it at the recorded time; its window overlaps the gap, so it is incomplete."""
-    t3s = complete['strikes'][2]['t']
-    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), lose=(t3s + 0.0015, t3s + 0.0035))
+    t2s = complete['strikes'][1]['t']
+    bag = rewrite(raw, tmp_path / 'bag', ref=base_bag(), lose=(t2s + 0.0015, t2s + 0.0035))
     rc, warnings, m = run_main(bag, capsys)
     assert rc == EXIT_INCOMPLETE
-    assert warnings[1] == (f'the /heel_strike message of a left strike at t = {t3s:.3f} s was '
-                           f'lost in the gap at t = {t3s + 0.001:.3f}..{t3s + 0.004:.3f} s: '
+    assert warnings[1] == (f'the /heel_strike message of a right strike at t = {t2s:.3f} s was '
+                           f'lost in the gap at t = {t2s + 0.001:.3f}..{t2s + 0.004:.3f} s: '
                            'recomputed from /foot_contacts')
     assert m['steps'] == complete['steps']
-    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t3s]
+    assert [s['t'] for s in assert_nothing_invented(m, complete)] == [t2s]
 
 
 def test_a_fall_inside_a_gap_has_no_time(tmp_path, capsys):

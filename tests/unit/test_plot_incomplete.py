@@ -1,7 +1,7 @@
 """biped-plot on incomplete bags follows biped-analyze's rules (pure: no ROS processes): phases
 and strikes recomputed when missing, the time ranges without data shaded on the time axes,
 strikes overlapping them marked incomplete, a warning line per problem, exit 3. The damaged bags
-are copies of a short complete bag (damaged_bags.base_bag: 4 strikes, the last cut by the run's
+are copies of a short complete bag (damaged_bags.base_bag: 3 strikes, the last cut by the run's
 end)."""
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
     a, b = run.gaps[0]
     assert a <= start * 1e-9 and b >= end * 1e-9 and b - a < 0.1   # a tick may span chunks
     assert [(s.leg, s.t) for s in run.strikes] == recorded_strikes
-    assert [s.complete for s in run.strikes] == [False, True, True, False]
+    assert [s.complete for s in run.strikes] == [False, True, False]
     assert 'overlaps the gap' in run.strikes[0].incomplete
     assert 'run ended' in run.strikes[-1].incomplete   # the run's own end: no warning
     assert warnings[0].startswith(f'{bag}: the bag has no messages on /foot_contacts, ')
@@ -72,8 +72,8 @@ def test_a_lost_chunk_is_shaded_and_its_strike_marked(raw, recorded_strikes, tmp
     cmp = F.figure_compare(run, run, 2)
     bars = cmp.axes[-1].patches
     heights = [p.get_height() for p in bars]
-    assert sum(h != h for h in heights) == 4      # NaN: strikes 1 and 4 of both runs
-    assert 'incomplete strikes 1, 4 left out' in ' '.join(
+    assert sum(h != h for h in heights) == 4      # NaN: strikes 1 and 3 of both runs
+    assert 'incomplete strikes 1, 3 left out' in ' '.join(
         t.get_text() for t in cmp.axes[-1].texts)
 
     out = tmp_path / 'figs'
@@ -95,5 +95,5 @@ def test_missing_phases_and_strikes_are_recomputed(raw, recorded_strikes, tmp_pa
                         'parameters)']
     assert [(s.leg, s.t) for s in run.strikes] == recorded_strikes
     assert run.complete is False and run.gaps == ()
-    assert [s.complete for s in run.strikes] == [True] * 3 + [False]
-    assert len(run.t_phase) == 3651 and set(run.phase.ravel()) == {0, 1, 2}
+    assert [s.complete for s in run.strikes] == [True] * 2 + [False]
+    assert len(run.t_phase) == 2751 and set(run.phase.ravel()) == {0, 1, 2}
