@@ -52,7 +52,7 @@ bench: $(STAMP)
 		--repeats 3 --record-qos best_effort,reliable --breakdown-duration 0
 	$(BIN)/python benchmarks/bench_pipeline.py --only processes --recorder on --duration 8 \
 		--repeats 4 --nack-suppression on,off --breakdown-duration 0
-	$(BIN)/python benchmarks/bench_sweep.py
+	$(BIN)/python benchmarks/bench_sweep.py --core-cells 32 --ros-cells 4
 
 clean:
 	rm -rf $(VENV) build install log
