@@ -170,6 +170,15 @@ def _names(names: Any) -> str:
     return ', '.join(names)
 
 
+def recomputed_line(recomputed: Any) -> str:
+    """The warning that the topics ``recomputed`` (``/gait_phase``, ``/heel_strike``) were
+    missing and their phases or strikes were recomputed from ``/foot_contacts``."""
+    kinds = ((topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes'))
+    what = ' and '.join(w for t, w in kinds if t in recomputed)
+    return (f'no {_names(recomputed)} in the bag: {what} recomputed from '
+            f"{topics.FOOT_CONTACTS} (the gait-phase detector, the run's parameters)")
+
+
 def gap_lines(gaps: list[Gap], span: RunSpan) -> list[str]:
     """One line per time range without messages (the topics sharing it named together)."""
     lines = []
@@ -464,11 +473,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     warnings: list[str] = []
     recomputed = fill_phases(series, info, bag, have)
     if recomputed:
-        kinds = ((topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes'))
-        what = ' and '.join(w for t, w in kinds if t in recomputed)
-        warnings.append(f'no {_names(recomputed)} in the bag: {what} recomputed from '
-                        f'{topics.FOOT_CONTACTS} (the gait-phase detector, the run\'s '
-                        'parameters)')
+        warnings.append(recomputed_line(recomputed))
     _coverage(series, info, have, recomputed)
     gaps, span = series['gaps'], series['span']
     warnings += gap_lines([g for gs in gaps.values() for g in gs], span)

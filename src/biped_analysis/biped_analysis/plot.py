@@ -44,8 +44,8 @@ import numpy as np
 
 from biped_analysis.analyze import (CONTENT_ERRORS, check_topic_types, checked_strikes,
                                     content_error, fall_time, gap_lines, ground_steps_of_run,
-                                    load_run_info, run_params, strike_metrics, strike_warning,
-                                    strikes_lost_in_gaps)
+                                    load_run_info, recomputed_line, run_params, strike_metrics,
+                                    strike_warning, strikes_lost_in_gaps)
 from biped_analysis.coverage import find_gaps, merged, recorded_period, run_span
 from biped_analysis.recompute import detector_params_of_run, recompute_phases
 from biped_bag.bagio import BagError, open_bag, read_messages
@@ -159,11 +159,7 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
             if not found and topics.GAIT_PHASE not in recomputed:
                 recomputed.remove(topics.HEEL_STRIKE)   # no strike, no message (analyze)
     if recomputed:
-        kinds = ((topics.GAIT_PHASE, 'phases'), (topics.HEEL_STRIKE, 'strikes'))
-        what = ' and '.join(w for tp_, w in kinds if tp_ in recomputed)
-        problems.append(f'no {", ".join(recomputed)} in the bag: {what} recomputed from '
-                        f"{topics.FOOT_CONTACTS} (the gait-phase detector, the run's "
-                        'parameters)')
+        problems.append(recomputed_line(recomputed))
     stamps = {topics.JOINT_STATES: np.array(sorted(joints)) * 1e-9,
               topics.GROUND_TRUTH_ODOM: np.array(sorted(odom)) * 1e-9,
               topics.FOOT_CONTACTS: tc * 1e-9}
