@@ -5,17 +5,15 @@ data, never from log text."""
 
 from __future__ import annotations
 
-import threading
-
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Log
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from biped_bringup import walk
 from biped_common import topics
 from biped_common.conversions import diagnostic_values
 from biped_common.qos_ros import STATUS_QOS
 from ros_helpers import RosProbe, stamp_ns
+from walk_helpers import started_walk
 
 #: what rcl publishes /rosout with: a late reader still gets the records of the last 10 s
 ROSOUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -26,17 +24,7 @@ NODES = ('biped_impedance_controller', 'biped_gait_phase')
 
 def test_walk_logs_no_warning():
     argv = ['--duration', '30', '--no-record', '--placement', 'none', '--quiet']
-    w = walk.Walk(walk.build_parser().parse_args(argv))
-
-    def wait() -> None:   # returns when the simulator exits
-        try:
-            w.wait()
-        except walk.WalkError:
-            pass   # stopped by the test
-    waiting = threading.Thread(target=wait, daemon=True)
-    try:
-        w.start()
-        waiting.start()
+    with started_walk(argv) as w:
         with RosProbe(w.env) as probe:
             records = probe.collect('/rosout', Log, ROSOUT_QOS)
             status = probe.collect(topics.CONTROLLER_STATUS, DiagnosticArray, STATUS_QOS)
@@ -48,10 +36,6 @@ def test_walk_logs_no_warning():
                              'a controller status after 2 s and a record of the gait-phase '
                              'node')
             probe.spin_for(0.3)
-    finally:
-        w.stop()
-        waiting.join(30.0)
-        w.remove_logs()
     values = diagnostic_values(status[-1].status[0])
     assert values['late_inputs'] == '0' and values['sim_restarts'] == '0', values
     assert int(values['commands']) >= 2000
