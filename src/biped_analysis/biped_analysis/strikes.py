@@ -60,10 +60,12 @@ ROBOT_WEIGHT_N = RobotParams().total_mass * RobotParams().gravity
 
 
 # ---------------------------------------------------------------------------- per strike
-def wa_end_seen(series: dict[str, Any], leg: str, t_strike: float) -> tuple[float, bool]:
-    """End of the weight acceptance that starts at ``t_strike`` [s] (phase leaves it, at most
-    ``WINDOW_MAX_S`` after), and whether that end is seen: False when the phases run out
-    before it (the run, or the bag, ends during the weight acceptance)."""
+def _phase_end(series: dict[str, Any], leg: str, t_strike: float
+               ) -> tuple[float, bool, str | None]:
+    """The detector's end of the weight acceptance starting at ``t_strike`` [s]: the first
+    phase sample after it that has ``leg`` out of weight acceptance (at most ``WINDOW_MAX_S``
+    after the strike), whether that end is seen, and the phase the leg went to (None: the cap
+    or the end of the phases)."""
     k = LEGS.index(leg)
     times = series['phase_t']
     end = t_strike + WINDOW_MAX_S
@@ -71,13 +73,63 @@ def wa_end_seen(series: dict[str, Any], leg: str, t_strike: float) -> tuple[floa
     entered = False  # the strike time precedes its confirmation by the hold time
     for i in range(start, len(times)):
         if times[i] > end:
-            return end, True
-        in_wa = series['phase'][i][k] == 'weight_acceptance'
-        if in_wa:
+            return end, True, None
+        phase = series['phase'][i][k]
+        if phase == 'weight_acceptance':
             entered = True
         elif entered:
-            return float(times[i]), True
-    return end, bool(len(times)) and float(times[-1]) >= end
+            return float(times[i]), True, phase
+    return end, bool(len(times)) and float(times[-1]) >= end, None
+
+
+def _off_spell(t: np.ndarray, touching: np.ndarray, i: int) -> tuple[int, int]:
+    """``(first, back)``: the first sample at or after ``i`` with the foot off the ground and
+    the first after it with the foot back on (``len(t)`` for none)."""
+    n = len(t)
+    first = i
+    while first < n and touching[first]:
+        first += 1
+    back = first
+    while back < n and not touching[back]:
+        back += 1
+    return first, back
+
+
+def wa_end_seen(series: dict[str, Any], leg: str, t_strike: float) -> tuple[float, bool]:
+    """End of the weight acceptance that starts at ``t_strike`` [s], and whether that end is
+    seen (False when the data run out before it: the run, or the bag, ends during the weight
+    acceptance).
+
+    The weight acceptance ends when the other leg starts its swing (Section 3.1 of the
+    paper), at most ``WINDOW_MAX_S`` after the strike. That is where the detector's phases
+    take ``leg`` out of weight acceptance, unless the other leg's "swing" is a bounce of the
+    supporting foot: its pads (raw compression) back on the ground less than
+    ``MIN_AIRBORNE_S`` after they left it (the impact of a fast touchdown rocks the body on
+    the pads; the detector calls that contact loss a lift-off and its return a heel strike,
+    which :func:`classify_strikes` lists as a re-contact). The foot then still carries its
+    share and the weight is not yet accepted: the weight acceptance goes on until the other
+    foot leaves the ground for at least ``MIN_AIRBORNE_S`` (dated at the first sample off).
+    """
+    t_end, seen, went_to = _phase_end(series, leg, t_strike)
+    if went_to != 'single_support':
+        return t_end, seen
+    other = LEGS.index(leg) ^ 1
+    t = series['contacts_t']
+    touching = series['compression'][:, 2 * other:2 * other + 2].max(axis=1) > 0.0
+    cap = t_strike + WINDOW_MAX_S
+    first, back = _off_spell(t, touching, int(np.searchsorted(t, t_end)))
+    if first == len(t) or back == len(t) or t[back] - t[first] >= MIN_AIRBORNE_S:
+        return t_end, seen  # a real swing (or no data to tell): the detector's end
+    while True:  # the support foot bounced: its real lift-off ends the weight acceptance
+        first, back = _off_spell(t, touching, back)
+        if first == len(t):
+            return cap, bool(len(t)) and float(t[-1]) >= cap
+        if t[first] > cap:
+            return cap, True
+        if back < len(t) and t[back] - t[first] < MIN_AIRBORNE_S:
+            continue  # another bounce
+        lifted = back < len(t) or float(t[-1] - t[first]) >= MIN_AIRBORNE_S
+        return float(t[first]), lifted
 
 
 def wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
