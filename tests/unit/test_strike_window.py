@@ -78,3 +78,10 @@ def test_a_run_that_ends_after_the_bounce_leaves_the_end_unseen():
     cut['strikes'] = [e for e in s['strikes'] if e[1] <= 0.2]
     end, seen = wa_end_seen(cut, 'left', T_STRIKE)
     assert not seen and strike_metrics(cut, 'left', T_STRIKE)['weight_acceptance_s'] is None
+
+
+def test_a_short_contact_loss_after_the_weight_is_taken_ends_it():
+    """The striking foot carries 80 % of the weight by 0.228 s: a loss of the other foot
+    after that is its swing even if the foot taps down again (a swing foot scuffing)."""
+    s = series_of((0.24, 0.25))
+    assert wa_end(s, 'left', T_STRIKE) == pytest.approx(0.24, abs=0.004)

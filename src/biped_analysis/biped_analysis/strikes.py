@@ -82,11 +82,15 @@ def _phase_end(series: dict[str, Any], leg: str, t_strike: float
     return end, bool(len(times)) and float(times[-1]) >= end, None
 
 
-def _off_spell(t: np.ndarray, touching: np.ndarray, i: int) -> tuple[int, int]:
-    """``(first, back)``: the first sample at or after ``i`` with the foot off the ground and
-    the first after it with the foot back on (``len(t)`` for none)."""
-    n = len(t)
+def _off_spell(touching: np.ndarray, i: int) -> tuple[int, int]:
+    """``(first, back)``: the first sample of the foot's airborne spell that is under way at
+    sample ``i`` or starts after it, and the first sample after it with the foot back on the
+    ground (``len(touching)`` for none)."""
+    n = len(touching)
     first = i
+    if first < n and not touching[first]:  # under way: back to its start
+        while first > 0 and not touching[first - 1]:
+            first -= 1
     while first < n and touching[first]:
         first += 1
     back = first
@@ -101,35 +105,43 @@ def wa_end_seen(series: dict[str, Any], leg: str, t_strike: float) -> tuple[floa
     acceptance).
 
     The weight acceptance ends when the other leg starts its swing (Section 3.1 of the
-    paper), at most ``WINDOW_MAX_S`` after the strike. That is where the detector's phases
-    take ``leg`` out of weight acceptance, unless the other leg's "swing" is a bounce of the
-    supporting foot: its pads (raw compression) back on the ground less than
-    ``MIN_AIRBORNE_S`` after they left it (the impact of a fast touchdown rocks the body on
-    the pads; the detector calls that contact loss a lift-off and its return a heel strike,
-    which :func:`classify_strikes` lists as a re-contact). The foot then still carries its
-    share and the weight is not yet accepted: the weight acceptance goes on until the other
-    foot leaves the ground for at least ``MIN_AIRBORNE_S`` (dated at the first sample off).
+    paper), at most ``WINDOW_MAX_S`` after the strike: where the detector's phases take
+    ``leg`` out of weight acceptance. Except at a bounce of the supporting foot, a contact loss
+    of the other foot that (a) is back on the ground (raw pad compression) less than
+    ``MIN_AIRBORNE_S`` after it left (its return is a re-contact, :func:`classify_strikes`)
+    while (b) ``leg`` carries less than ``ACCEPT_FRACTION`` of the robot's weight when it
+    leaves: the striking foot has not taken the weight, the other foot comes back to carry the
+    rest. The impact of a fast touchdown rocks the body on the pads so (touchdown 0.5 m/s: an
+    8 ms loss 50 ms after the strike, the striking foot at 25 % of the weight); the detector
+    calls it a lift-off. The weight acceptance then goes on to the next contact loss of the
+    other foot that is not such a bounce (dated at its first sample off the ground).
     """
     t_end, seen, went_to = _phase_end(series, leg, t_strike)
     if went_to != 'single_support':
         return t_end, seen
-    other = LEGS.index(leg) ^ 1
+    k = LEGS.index(leg)
+    other = k ^ 1
     t = series['contacts_t']
+    n = len(t)
     touching = series['compression'][:, 2 * other:2 * other + 2].max(axis=1) > 0.0
+    load = series['force'][:, 2 * k] + series['force'][:, 2 * k + 1]
     cap = t_strike + WINDOW_MAX_S
-    first, back = _off_spell(t, touching, int(np.searchsorted(t, t_end)))
-    if first == len(t) or back == len(t) or t[back] - t[first] >= MIN_AIRBORNE_S:
-        return t_end, seen  # a real swing (or no data to tell): the detector's end
-    while True:  # the support foot bounced: its real lift-off ends the weight acceptance
-        first, back = _off_spell(t, touching, back)
-        if first == len(t):
-            return cap, bool(len(t)) and float(t[-1]) >= cap
-        if t[first] > cap:
+    first, back = _off_spell(touching, min(int(np.searchsorted(t, t_end)), n))
+    detector_end = True  # the first contact loss is the one the detector dated
+    while True:
+        if first == n:  # the other foot stays on the ground to the end of the data
+            return cap, bool(n) and float(t[-1]) >= cap
+        t_off = t_end if detector_end else float(t[first])
+        if t_off > cap:
             return cap, True
-        if back < len(t) and t[back] - t[first] < MIN_AIRBORNE_S:
-            continue  # another bounce
-        lifted = back < len(t) or float(t[-1] - t[first]) >= MIN_AIRBORNE_S
-        return float(t[first]), lifted
+        if back == n:  # off to the end of the data: a swing if it lasts long enough to tell
+            return t_off, seen and float(t[-1] - t[first]) >= MIN_AIRBORNE_S
+        bounce = (t[back] - t[first] < MIN_AIRBORNE_S
+                  and load[first] < ACCEPT_FRACTION * ROBOT_WEIGHT_N)
+        if not bounce:
+            return t_off, seen
+        first, back = _off_spell(touching, back)
+        detector_end = False
 
 
 def wa_end(series: dict[str, Any], leg: str, t_strike: float) -> float:
