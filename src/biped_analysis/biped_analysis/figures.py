@@ -26,6 +26,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
+from biped_analysis.strikes import wa_end
+
 if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn: markers_node needs none
     from matplotlib.figure import Figure
 
@@ -179,21 +181,28 @@ def window_mask(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
     return (t >= t0) & (t <= t1)
 
 
-def weight_acceptance_end(run: RunSeries, strike: Strike, max_s: float = 0.3) -> float:
-    """End [s] of the weight acceptance that ``strike`` starts: the first /gait_phase sample
-    after the leg entered weight acceptance that shows it in another phase (the rule of
-    biped-analyze), at most ``max_s`` after the strike."""
-    row = LEGS.index(strike.leg)
-    wa = PHASES.index('weight_acceptance')
-    end = strike.t + max_s
-    i0 = int(np.searchsorted(run.t_phase, strike.t))
-    i1 = int(np.searchsorted(run.t_phase, end, side='right'))
-    codes = run.phase[i0:i1, row]
-    inside = np.flatnonzero(codes == wa)
-    if not inside.size:
-        return end
-    after = np.flatnonzero(codes[inside[0]:] != wa)
-    return float(run.t_phase[i0 + inside[0] + after[0]]) if after.size else end
+class _PhaseNames:
+    """``run.phase`` (codes) as the (left, right) phase names :mod:`biped_analysis.strikes`
+    reads, one sample at a time (it reads a few after each strike)."""
+
+    def __init__(self, codes: np.ndarray) -> None:
+        self.codes = codes
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+    def __getitem__(self, i: int) -> tuple[str, str]:
+        left, right = (PHASES[c] if c >= 0 else '' for c in self.codes[i])
+        return left, right
+
+
+def weight_acceptance_end(run: RunSeries, strike: Strike) -> float:
+    """End [s] of the weight acceptance that ``strike`` starts, by biped-analyze's rule
+    (:func:`biped_analysis.strikes.wa_end`: where /gait_phase takes the leg out of weight
+    acceptance, unless that is a bounce of the supporting foot; at most 0.3 s)."""
+    series = {'phase_t': run.t_phase, 'phase': _PhaseNames(run.phase),
+              'contacts_t': run.t_contact, 'compression': run.compression, 'force': run.force}
+    return wa_end(series, strike.leg, strike.t)
 
 
 def _acceptance_window(run: RunSeries, strike: Strike) -> np.ndarray:
