@@ -17,9 +17,13 @@ Metrics (SI units)::
                         accept_80_s: time to carry 80 % of the robot's weight for good
                         (None if it never does; biped_analysis.strikes)
 
-The weight-acceptance window of a strike runs from the strike to the moment the gait-phase node
-reports the leg out of weight acceptance (bounded by ``window_max_s``). Everything comes from the
-bag; the planned trajectory is rebuilt from the gait parameters recorded in ``run.yaml``.
+The weight-acceptance window of a strike (``weight_acceptance_s`` long) runs from the strike to
+the moment the gait-phase node reports the leg out of weight acceptance, the other leg's
+lift-off, unless that lift-off is a bounce of the supporting foot (back on the ground within
+0.1 s while the striking foot carries < 80 % of the weight): then to the other foot's real
+lift-off (``biped_analysis.strikes.wa_end_seen``); at most ``WINDOW_MAX_S`` (0.3 s).
+Everything comes from the bag; the planned trajectory is rebuilt from the gait parameters
+recorded in ``run.yaml``.
 
 No number is made up for what the bag does not hold (docs/recording.md, "Analysing an
 incomplete bag"): each metric needs the topics of :data:`METRIC_TOPICS`, and a bag may lack a

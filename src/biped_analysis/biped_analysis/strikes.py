@@ -18,10 +18,12 @@ Definitions (SI units):
 * **strike**: a /heel_strike event (the detector's) before the fall, after at least
   ``MIN_AIRBORNE_S`` in the air (shorter airborne spells are *recontacts*, not steps). Strikes
   after the fall are never counted.
-* per strike, over its weight acceptance (strike to the phase leaving weight acceptance,
-  at most ``WINDOW_MAX_S``): **liftoffs** (contact losses from the raw pad compression: every
-  bounce counts), **peak_force_n** (foot's vertical load), **impact_peak_force_n** (peak in the
-  first ``IMPACT_WINDOW_S``), **max_compression_m**; and **accept_80_s**: the time from the
+* per strike, over its weight acceptance (strike to the phase leaving weight acceptance, or
+  past a bounce of the supporting foot to its real lift-off, :func:`wa_end_seen`; at most
+  ``WINDOW_MAX_S``; its length is **weight_acceptance_s**): **liftoffs** (contact losses
+  from the raw pad compression: every bounce counts), **peak_force_n** (foot's vertical
+  load), **impact_peak_force_n** (peak in the first ``IMPACT_WINDOW_S``),
+  **max_compression_m**; and **accept_80_s**: the time from the
   strike until the foot's load reaches 80 % of the robot's weight and stays there to the end of
   ``ACCEPT_WINDOW_S`` or of the run (None if it never does: the impact spike alone does not
   count; None too if the run ends inside the weight acceptance).
