@@ -10,11 +10,15 @@ metrics must keep the paper's result.
 Each bag is decoded once per test process (``decoded``: the messages of every topic a test
 here reads, in log-time order) and every test of the bag reads that list; the module is one
 xdist group, so that one worker decodes each bag once (decoding is half the module's cost).
+The cyclic garbage collector is paused while a bag is decoded: the ~10^5 messages kept alive
+would set it off again and again, tracing the growing list each time (twice the cost of the
+decoding itself); the messages hold no reference cycles.
 """
 
 from __future__ import annotations
 
 import functools
+import gc
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +68,13 @@ def bag(name: str) -> Path:
 def decoded(name: str) -> tuple[tuple[str, int, object], ...]:
     """``(topic, t_ns, msg)`` of READ_TOPICS in the bag ``name``, as ``read_messages`` yields
     them (log-time order); read and decoded once per process."""
-    return tuple(read_messages(bag(name), READ_TOPICS))
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return tuple(read_messages(bag(name), READ_TOPICS))
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
 def messages(name: str, wanted) -> list[tuple[str, int, object]]:
