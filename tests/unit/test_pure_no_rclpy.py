@@ -3,8 +3,10 @@
 One interpreter is started for all modules; it imports nothing of the project and forks one
 child per module, which imports that module alone and reports whether rclpy came with it. A
 forked child is as fresh as a new interpreter for this question (the parent holds no project
-module and no rclpy, which it checks), and it saves an interpreter start-up and the numpy import
-per module (~0.5 CPU s each).
+module and no rclpy, which it checks), and it saves an interpreter start-up per module. The
+parent also imports the third-party libraries that many modules share (:data:`SHARED`; none of
+them brings rclpy, which it checks too), so that each child imports only the project's code:
+scipy.linalg alone came with fifteen of the modules.
 
 Every package is covered. Only the nodes (``*_node.py``), the rclpy adapters (``*_ros.py``) and
 the ROS executables listed in :data:`ROS_TOOLS` may import it.
@@ -22,11 +24,15 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 #: executables that are ROS processes themselves (a recorder, a player, the composed system)
 ROS_TOOLS = {'biped_bag.recorder', 'biped_bag.player', 'biped_bringup.composed'}
+#: third-party modules that the parent imports before the forks (each without rclpy, checked)
+SHARED = ('numpy', 'yaml', 'scipy.linalg', 'matplotlib.figure', 'matplotlib.animation',
+          'rosbags.highlevel', 'mcap.reader', 'mcap.writer')
 #: run by the one interpreter: argv[1:] are the modules; prints {module: [exit code, rclpy
-#: imported, stderr tail]}. numpy and yaml (no rclpy, checked) are imported before the forks.
-FORK_EACH = r"""
+#: imported, stderr tail]}. The SHARED modules are imported before the forks.
+FORK_EACH = f'SHARED = {SHARED!r}\n' + r"""
 import importlib, json, os, sys, traceback
-import numpy, yaml  # noqa: F401 - shared by most modules; neither imports rclpy
+for shared in SHARED:
+    importlib.import_module(shared)
 assert 'rclpy' not in sys.modules and not any(m.startswith('biped_') for m in sys.modules)
 out = {}
 for module in sys.argv[1:]:
