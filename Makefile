@@ -7,6 +7,10 @@ STAMP := $(VENV)/.bootstrapped
 PKGS := src/biped_model src/biped_common src/biped_sim src/biped_gait_phase src/biped_impedance_controller \
         src/biped_bag src/biped_analysis src/biped_bringup
 DURATION ?= 12
+# The tests start hundreds of Python processes (nodes, tools, xdist workers, import checks): let
+# them cache compiled bytecode (__pycache__/, ignored by git) rather than compile the project and
+# pytest's rewritten test modules again in each, even where the environment says not to.
+export PYTHONDONTWRITEBYTECODE :=
 
 .PHONY: venv walk walk-all test test-fast bench clean
 
