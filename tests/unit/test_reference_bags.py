@@ -12,7 +12,8 @@ here reads, in log-time order) and every test of the bag reads that list; the mo
 xdist group, so that one worker decodes each bag once (decoding is half the module's cost).
 The cyclic garbage collector is paused while a bag is decoded: the ~10^5 messages kept alive
 would set it off again and again, tracing the growing list each time (twice the cost of the
-decoding itself); the messages hold no reference cycles.
+decoding itself). Once decoded, they are frozen (``gc.freeze``): they live as long as the
+process, hold no reference cycles, and each later full collection would trace them again.
 """
 
 from __future__ import annotations
@@ -71,7 +72,9 @@ def decoded(name: str) -> tuple[tuple[str, int, object], ...]:
     was_enabled = gc.isenabled()
     gc.disable()
     try:
-        return tuple(read_messages(bag(name), READ_TOPICS))
+        msgs = tuple(read_messages(bag(name), READ_TOPICS))
+        gc.freeze()
+        return msgs
     finally:
         if was_enabled:
             gc.enable()
