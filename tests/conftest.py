@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from pathlib import Path
@@ -27,6 +28,14 @@ use_fastdds_profiles()
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line('markers', 'unit: pure, in-process test (tests/unit/)')
     config.addinivalue_line('markers', 'system: starts processes over DDS (tests/system/)')
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """Freeze what collection imported (numpy, scipy, matplotlib, rclpy, the project) out of
+    the cyclic collector's sight: it lives as long as the process, and every full collection
+    during the tests traced it again (a third of the collector's time over tests/unit)."""
+    gc.collect()
+    gc.freeze()
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
