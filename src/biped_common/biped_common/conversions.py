@@ -477,7 +477,7 @@ def key_values(kv_class: type, items: Sequence[tuple[str, Any]]) -> list[Any]:
         if isinstance(value, bool):
             text = 'true' if value else 'false'
         elif isinstance(value, float):
-            text = repr(value)
+            text = repr(float(value))   # (a numpy float's repr names its type)
         else:
             text = str(value)
         out.append(kv_class(key=key, value=text))

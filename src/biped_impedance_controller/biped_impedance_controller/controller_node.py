@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import sys
 import time
+from functools import partial
 from typing import Any, Sequence
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -37,23 +37,20 @@ from biped_common import fastcdr, topics
 from biped_common.conversions import MessageError, fill_joint_state
 from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
-from biped_common.params_ros import (EXIT_BAD_PARAMETER, ParameterError, build_dataclass,
-                                     declare_parameters, default_use_sim_time)
-from biped_common.qos_ros import LOCKSTEP_QOS, STATUS_QOS, loop_subscription_qos
+from biped_common.node_ros import (StatusPublisher, drain_events, loop_publisher_counts,
+                                   raw_input, wall_timer)
+from biped_common.params_ros import (EXIT_BAD_PARAMETER, ParameterError, declare_parameters,
+                                     default_use_sim_time)
+from biped_common.qos_ros import LOCKSTEP_QOS, loop_subscription_qos
 from biped_common.stamp_clock_ros import StampClock
-from biped_model.kinematics import UnreachableError
 from biped_model.params import JOINT_NAMES
 
-from biped_impedance_controller.controller import ControllerParams, WalkingController
-from biped_impedance_controller.controller_params import (ALL_SPECS, CONTROLLER_SPECS,
-                                                          GAIT_SPECS, NODE_NAME,
-                                                          SUPERVISOR_SPECS)
-from biped_impedance_controller.gait import GaitParams
+from biped_impedance_controller.controller_params import (ALL_SPECS, NODE_NAME,
+                                                          build_controller, build_params,
+                                                          slow_plan_notice)
 from biped_impedance_controller.supervisor import (Command, ControllerCore, ControllerStatus,
-                                                   SupervisorParams, Undecodable)
+                                                   Undecodable)
 
-#: plans larger than this are announced before they are made (~50 us per sample here)
-_SLOW_PLAN_SAMPLES = 100_000
 #: wall period of the fault watchdog (state silence, missing gait phase, collisions) [s]
 _WATCHDOG_S = 0.02
 
@@ -65,32 +62,20 @@ class ControllerNode(Node):
         super().__init__(NODE_NAME)
         default_use_sim_time(self)
         self.sim_clock = StampClock(self)  # sim time from the input stamps, no /clock
-        values = declare_parameters(self, ALL_SPECS)
-        self.params: ControllerParams = build_dataclass(ControllerParams, CONTROLLER_SPECS,
-                                                        values)
-        self.gait: GaitParams = build_dataclass(GaitParams, GAIT_SPECS, values)
-        supervision = build_dataclass(SupervisorParams, SUPERVISOR_SPECS, values)
-        self.values = values
+        self.values = values = declare_parameters(self, ALL_SPECS)
+        self.params, self.gait, supervision = build_params(values)
         self.fast_cdr: bool = values['fast_cdr']
-        if self.gait.plan_samples > _SLOW_PLAN_SAMPLES:   # ~50 us each: say why nothing happens
-            self.get_logger().info(
-                f'planning {self.gait.n_steps} steps ({self.gait.duration_s:.0f} s of walk, '
-                f'{self.gait.plan_samples} samples): about {self.gait.plan_samples * 5e-5:.0f} s')
-        try:
-            controller = WalkingController(self.params, self.gait)
-        except UnreachableError as exc:
-            # each gait value is in range, but together they plan feet out of the legs' reach
-            raise ParameterError('gait.hip_height_m', self.gait.hip_height_m,
-                                 f'the planned gait is out of the legs\' reach with these gait '
-                                 f'parameters ({exc})') from None
+        notice = slow_plan_notice(self.gait)
+        if notice:
+            self.get_logger().info(notice)
+        controller = build_controller(self.params, self.gait)
         self.core = ControllerCore(self.params, self.gait, supervision, controller,
                                    now=time.monotonic())
         #: completes with the exit code when the node must stop (a period mismatch: 2)
         self.done = Future()
         self._commands_sent = 0
         self.pub = create_loop_publisher(self, JointState, topics.JOINT_COMMANDS, LOCKSTEP_QOS)
-        self.status_pub = self.create_publisher(DiagnosticArray, topics.CONTROLLER_STATUS,
-                                                STATUS_QOS)
+        self._status = StatusPublisher(self, topics.CONTROLLER_STATUS, NODE_NAME)
         qos = loop_subscription_qos(values['qos_reliability'])
         inputs = (
             ('joint_states', JointState, topics.JOINT_STATES, fastcdr.decode_joint_state),
@@ -102,28 +87,25 @@ class ControllerNode(Node):
             ('gait_phase', DiagnosticArray, topics.GAIT_PHASE, fastcdr.decode_diagnostic_array),
         )
         for kind, msg_type, topic, decode in inputs:
-            on_bytes = ((lambda data, k=kind, d=decode: self._on_cdr_input(k, d, data))
-                        if self.fast_cdr else None)
-            create_loop_subscription(self, msg_type, topic,
-                                     lambda m, k=kind: self._on_input(k, m), qos, on_bytes)
-        # Wall-clock watchdog: with use_sim_time a ROS timer stops with the simulator's /clock.
-        self.create_timer(_WATCHDOG_S, self._on_watchdog,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+            on_msg = partial(self._on_input, kind)
+            on_error = partial(self._on_undecodable, kind)
+            create_loop_subscription(self, msg_type, topic, on_msg, qos,
+                                     raw_input(decode, on_msg, on_error) if self.fast_cdr
+                                     else None)
+        wall_timer(self, _WATCHDOG_S, self._on_watchdog)
         self.get_logger().info(f'controller ready: mode={self.params.mode}, '
                                f'period={self.params.control_period_s} s')
 
     # ------------------------------------------------------------------ inputs
-    def _on_cdr_input(self, kind: str, decode: Any, data: bytes) -> None:
-        """An input as raw bytes (fast_cdr): decode, then :meth:`_on_input`."""
+    def _on_undecodable(self, kind: str, data: bytes, exc: MessageError) -> None:
+        """Input bytes that do not decode (fast_cdr): their step, if the stamp is readable, is
+        an invalid input; else they are counted and dropped."""
         try:
-            msg = decode(data)
-        except MessageError as exc:
-            try:
-                msg = Undecodable(fastcdr.leading_stamp_ns(data), str(exc))
-            except MessageError:
-                self.core.invalid(kind, str(exc), time.monotonic())
-                self._log_events()
-                return
+            msg = Undecodable(fastcdr.leading_stamp_ns(data), str(exc))
+        except MessageError:
+            self.core.invalid(kind, str(exc), time.monotonic())
+            self._log_events()
+            return
         self._on_input(kind, msg)
 
     def _on_input(self, kind: str, msg: Any) -> None:
@@ -147,20 +129,13 @@ class ControllerNode(Node):
         if core.stop is not None:
             self._stop_on_period_mismatch(core.stop)
         if core.collision_check.due(now):
-            core.publishers({'command': self.count_publishers(topics.JOINT_COMMANDS),
-                             'state': self.count_publishers(topics.JOINT_STATES)})
+            core.publishers(loop_publisher_counts(self))
         if core.events:
             self._log_events()
 
     # ------------------------------------------------------------------ outputs
     def _log_events(self) -> None:
-        logger = self.get_logger()
-        for event in self.core.events:
-            if event.level == 'info':   # (one rclpy call site per severity)
-                logger.info(event.text)
-            else:
-                logger.warning(event.text)
-        self.core.events.clear()
+        drain_events(self.get_logger(), self.core.events)
 
     def _publish(self, out: Sequence[Any]) -> None:
         for item in out:
@@ -188,13 +163,7 @@ class ControllerNode(Node):
         return self.core.status(stamp)
 
     def publish_status(self, status: ControllerStatus) -> None:
-        msg = DiagnosticArray()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(status.stamp_ns, 1_000_000_000)
-        msg.status = [DiagnosticStatus(
-            level=bytes((int(status.level),)), name=NODE_NAME, message=status.message,
-            values=[KeyValue(key=k, value=str(v).lower() if isinstance(v, bool) else str(v))
-                    for k, v in status.values.items()])]
-        self.status_pub.publish(msg)
+        self._status.publish(status)
 
     def _stop_on_period_mismatch(self, problem: str) -> None:
         """A control law discretised with the wrong period: stop, one line, exit code 2."""

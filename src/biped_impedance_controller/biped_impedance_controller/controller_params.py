@@ -13,14 +13,18 @@ from __future__ import annotations
 
 from typing import Any
 
-from biped_common.params import ParamSpec, specs_for_dataclass
+from biped_common.params import ParameterError, ParamSpec, build_dataclass, specs_for_dataclass
 from biped_common.topics import RELIABILITY_CHOICES
+from biped_model.kinematics import UnreachableError
 
-from biped_impedance_controller.controller import MODES, MODULATIONS, ControllerParams
+from biped_impedance_controller.controller import (MODES, MODULATIONS, ControllerParams,
+                                                   WalkingController)
 from biped_impedance_controller.gait import GaitParams
 from biped_impedance_controller.supervisor import SupervisorParams
 
 NODE_NAME = 'biped_impedance_controller'
+#: plans larger than this are announced before they are made (~50 us per sample here)
+SLOW_PLAN_SAMPLES = 100_000
 
 _POS = {'low': 1e-9, 'high': 1e6}   # positive: the dataclass rejects 0 (ROS ranges are closed)
 CONTROLLER_TABLE: dict[str, dict[str, Any]] = {
@@ -132,3 +136,42 @@ CONTROLLER_SPECS = specs_for_dataclass(ControllerParams, CONTROLLER_TABLE)
 GAIT_SPECS = specs_for_dataclass(GaitParams, GAIT_TABLE, prefix='gait.')
 SUPERVISOR_SPECS = specs_for_dataclass(SupervisorParams, SUPERVISOR_TABLE)
 ALL_SPECS = CONTROLLER_SPECS + GAIT_SPECS + SUPERVISOR_SPECS + NODE_SPECS
+
+
+def build_params(values: dict[str, Any]) -> tuple[ControllerParams, GaitParams, SupervisorParams]:
+    """The node's three parameter sets from its declared ``values`` (name -> value).
+
+    Raises
+    ------
+    ParameterError
+        For a value a dataclass rejects.
+    """
+    return (build_dataclass(ControllerParams, CONTROLLER_SPECS, values),
+            build_dataclass(GaitParams, GAIT_SPECS, values),
+            build_dataclass(SupervisorParams, SUPERVISOR_SPECS, values))
+
+
+def slow_plan_notice(gait: GaitParams) -> str | None:
+    """The line that says why nothing happens for a while: planning ``gait`` takes about
+    50 us per sample, announced above :data:`SLOW_PLAN_SAMPLES`; None for a quick plan."""
+    if gait.plan_samples <= SLOW_PLAN_SAMPLES:
+        return None
+    return (f'planning {gait.n_steps} steps ({gait.duration_s:.0f} s of walk, '
+            f'{gait.plan_samples} samples): about {gait.plan_samples * 5e-5:.0f} s')
+
+
+def build_controller(params: ControllerParams, gait: GaitParams) -> WalkingController:
+    """The control law with its gait plan (made here, the slow part of a node's start).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``gait.hip_height_m`` when each gait value is in range but together they plan
+        feet out of the legs' reach.
+    """
+    try:
+        return WalkingController(params, gait)
+    except UnreachableError as exc:
+        raise ParameterError('gait.hip_height_m', gait.hip_height_m,
+                             f'the planned gait is out of the legs\' reach with these gait '
+                             f'parameters ({exc})') from None

@@ -129,10 +129,9 @@ class Undecodable:
         self.error = error
 
 
-@dataclass(frozen=True)
-class Event:
-    """A fact for the log: ``level`` 'info' or 'warning', and one line (the node logs it;
-    nothing parses it)."""
+class Event(NamedTuple):
+    """A fact for the log: ``level`` 'info' or 'warning', and one line (the node logs it:
+    :func:`biped_common.node_ros.drain_events`; nothing parses it)."""
 
     level: str
     text: str

@@ -14,35 +14,33 @@ import os
 import time
 from typing import Callable
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, messages_ros, topics
-from biped_common.conversions import (MessageError, checked_stamp_ns, key_values, set_stamp,
-                                      validate_joint_command)
-from biped_common.health import Level
+from biped_common.conversions import MessageError, checked_stamp_ns, validate_joint_command
 from biped_common.intra_ros import (create_loop_publisher, create_loop_subscription, send,
                                     subscriber_count)
 from biped_common.main_ros import run_node
+from biped_common.node_ros import (StatusPublisher, log_event, loop_publisher_counts, raw_input,
+                                   wall_timer)
 from biped_common.params_ros import ParameterError, build_dataclass, declare_parameters
-from biped_common.qos_ros import CLOCK_QOS, LOCKSTEP_QOS, STATUS_QOS, loop_subscription_qos
+from biped_common.qos_ros import CLOCK_QOS, LOCKSTEP_QOS, loop_subscription_qos
 from biped_model.params import JOINT_NAMES
 from biped_sim.clock_rate import ClockSchedule
 from biped_sim.sensors import ForceSensor, SensorParams
 from biped_sim.sim_params_ros import (ALL_SPECS, NODE_NAME, SENSOR_SPECS, build_simulation,
                                       cpu_latency_request)
+from biped_sim.start_gate import StartGate
 from biped_sim.state_messages import STATE_TOPICS, state_messages
 from biped_sim.supervisor import (EXIT_COMMAND_LOSS, Event, Finished, Progress, Rejected,
-                                  SimSupervisor, write_summary)
+                                  SimSupervisor)
 
 __all__ = ['SimNode', 'main', 'EXIT_COMMAND_LOSS']
-_START_SETTLE_S = 0.5   # between "every reader is there" and the first state [s]
 _LINGER_S = 0.3         # kept alive after the last state so subscribers receive it [s]
 
 
@@ -77,29 +75,30 @@ class SimNode(Node):
         types = {'left': WrenchStamped, 'right': WrenchStamped, 'odom': Odometry}
         self._pubs = {key: lp(self, types.get(key, JointState), topic, LOCKSTEP_QOS)
                       for key, topic in STATE_TOPICS.items()}
-        self._pub_status = self.create_publisher(DiagnosticArray, topics.SIM_STATUS, STATUS_QOS)
+        self._status = StatusPublisher(self, topics.SIM_STATUS, NODE_NAME)
+        on_bytes = raw_input(fastcdr.decode_joint_state, self._on_command,
+                             lambda _data, exc: self._events(self.core.reject(str(exc))))
         create_loop_subscription(self, JointState, topics.JOINT_COMMANDS, self._on_command,
                                  loop_subscription_qos(values['qos_reliability']),
-                                 on_bytes=self._on_command_cdr if self.fast_cdr else None)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
+                                 on_bytes=on_bytes if self.fast_cdr else None)
         watch = min(0.05, sup.command_timeout / 4.0, sup.startup_republish_period / 2.0)
-        self.create_timer(watch, self._on_watchdog, clock=steady)
-        self._lost_timer = self.create_timer(values['lost_step_period'],
-                                             lambda: self._tick(self.core.lost_tick), clock=steady)
+        wall_timer(self, watch, self._on_watchdog)
+        self._lost_timer = wall_timer(self, values['lost_step_period'],
+                                      lambda: self._tick(self.core.lost_tick))
         self._lost_timer.cancel()
         if self.mode == 'realtime':
-            self.create_timer(self.sim.params.control_period / sup.real_time_factor,
-                              lambda: self._tick(self.core.realtime_tick), clock=steady)
+            wall_timer(self, self.sim.params.control_period / sup.real_time_factor,
+                       lambda: self._tick(self.core.realtime_tick))
         self.get_logger().info(self.core.describe())
-        self._ready_since: float | None = None
-        self._waiting_logged = False
+        self._gate = StartGate(values['min_subscribers'])
         if self._subscribers_ready():
             self.core.publish_initial()
         self._publish_status(force=True)
 
     def _subscribers_ready(self) -> bool:
-        """Start-up gate: every state topic has ``min_subscribers`` subscribers."""
-        need = self.values['min_subscribers']
+        """Start-up gate (:class:`StartGate`): every state topic has ``min_subscribers``
+        subscribers, and has had them for a moment."""
+        need = self._gate.need
         if need <= 0 or self.core.started:
             return True
         ready = all(p.get_subscription_count() >= need for p in self._pubs.values())
@@ -109,12 +108,8 @@ class SimNode(Node):
         ready = (ready and all(subscriber_count(self, t) >= need
                                for t in (topics.JOINT_COMMANDS, topics.GAIT_PHASE))
                  and self._pub_clock.get_subscription_count() >= need - 1)
-        if ready:   # matched here is not yet matched on the reader's side: settle first
-            now = time.monotonic()
-            self._ready_since = self._ready_since or now
-            ready = now - self._ready_since >= _START_SETTLE_S
-        if not ready and not self._waiting_logged:
-            self._waiting_logged = True
+        ready = self._gate.open(ready, time.monotonic())
+        if not ready and self._gate.announce_wait():
             self.get_logger().info(f'waiting for {need} subscriber(s) on every state topic')
         return ready
 
@@ -124,14 +119,6 @@ class SimNode(Node):
         super().destroy_node()
 
     # ------------------------------------------------------------------ inputs
-    def _on_command_cdr(self, data: bytes) -> None:
-        try:
-            msg = fastcdr.decode_joint_state(data)
-        except MessageError as exc:
-            self._events(self.core.reject(str(exc)))
-            return
-        self._on_command(msg)
-
     def _on_command(self, msg: JointState) -> None:
         tau, why = validate_joint_command(msg, JOINT_NAMES)
         try:
@@ -150,8 +137,7 @@ class SimNode(Node):
                 self.done.set_result(core.exit_code)
             return
         if core.collision_check_due(now):
-            events, changed = core.publisher_counts(self.count_publishers(topics.JOINT_COMMANDS),
-                                                    self.count_publishers(topics.JOINT_STATES))
+            events, changed = core.publisher_counts(**loop_publisher_counts(self))
             self._events(events, force=changed)
         self._publish_status()
         if core.startup_republish_due(now) and self._subscribers_ready():
@@ -164,32 +150,20 @@ class SimNode(Node):
     def _events(self, events: list[Event], force: bool = False) -> None:
         """Log the supervisor's events; a fault event (or ``force``) sends the status at once."""
         log = self.get_logger()
-        for e in events:   # (one call site per severity: rclpy's logger insists on it)
+        for e in events:   # (rclpy throttles per call site: this one is the rejections')
             if isinstance(e, Rejected):
                 log.warning(e.text(), throttle_duration_sec=1.0)
                 continue
-            if e.level is Level.ERROR:
-                log.error(e.text())
-            elif e.level is Level.WARN:
-                log.warning(e.text())
-            else:
-                log.info(e.text())
+            log_event(log, e.level, e.text())
             force = force or not isinstance(e, Progress)
             if isinstance(e, Finished):
-                self._finished(e)
+                failed = self.core.save_summary(self.values['summary_file'])
+                if failed:
+                    log.error(failed)
         if self.core.lost_stepping != (not self._lost_timer.is_canceled()):
             self._lost_timer.reset() if self.core.lost_stepping else self._lost_timer.cancel()
         if events or force:
             self._publish_status(force)
-
-    def _finished(self, event: Finished) -> None:
-        path = self.values['summary_file']
-        if path:
-            try:
-                write_summary(path, event.summary)
-            except OSError as exc:
-                self.get_logger().error(f'summary_file {path}: {exc}')
-                self.core.exit_code = self.core.exit_code or 1
 
     # ------------------------------------------------------------------ publishing
     def _publish_state(self) -> float:
@@ -206,14 +180,8 @@ class SimNode(Node):
 
     def _publish_status(self, force: bool = False) -> None:
         status = self.core.status(time.monotonic(), force)
-        if status is None:
-            return
-        msg = DiagnosticStatus(level=bytes((int(status.level),)), name=NODE_NAME,
-                               message=status.message, hardware_id=NODE_NAME)
-        msg.values = key_values(KeyValue, status.values)
-        arr = DiagnosticArray(status=[msg])
-        set_stamp(arr.header.stamp, status.stamp_ns)
-        self._pub_status.publish(arr)
+        if status is not None:
+            self._status.publish(status)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -407,6 +407,19 @@ class SimSupervisor:
         self.summary = self._summary(now)
         self._events.append(Finished(self.summary))
 
+    def save_summary(self, path: str) -> str | None:
+        """Write the run summary as JSON to ``path`` (``summary_file``; '' writes none) once
+        the run finished. A write that fails fails the run (exit code 1 unless it failed
+        already): returns why, for the log; else None."""
+        if not path or self.summary is None:
+            return None
+        try:
+            write_summary(path, self.summary)
+        except OSError as exc:
+            self.exit_code = self.exit_code or 1
+            return f'summary_file {path}: {exc}'
+        return None
+
     def _summary(self, now: float) -> RunSummary:
         c, loss, sim = self.counters, self.loss, self.sim
         start = self._first_step_wall
