@@ -3,10 +3,10 @@
 Two ``biped-walk`` runs (3 processes each, recorder on, 1.5 s flat impedance) run at the same
 time on different DDS domains, so their wall-clock timing differs; in lockstep the recorded
 state, command and gait-phase messages must still be identical: same topics, same stamps, same
-serialized bytes. Left out: ``/sim/status`` and ``/controller/status`` (wall-clock health
-values). State 0 may be re-published at start-up until the first command (a wall-clock rule of
-the protocol), so repeats of an identical (stamp, bytes) record collapse into one; a repeat with
-different bytes does not.
+serialized bytes. Left out: ``/sim/status``, ``/controller/status`` and ``/gait_phase/status``
+(wall-clock health values). State 0 may be re-published at start-up until the first command (a
+wall-clock rule of the protocol), so repeats of an identical (stamp, bytes) record collapse into
+one; a repeat with different bytes does not.
 
 Bytes are compared after a canonical re-serialization (rosbags: deserialize, serialize). Fast CDR
 leaves the alignment padding after a string uninitialised: in the first runs of this test two

@@ -42,7 +42,8 @@ YAML = {'sim': 'biped_sim.yaml', 'gait_phase': 'biped_gait_phase.yaml',
         'controller': 'biped_impedance_controller.yaml'}
 RECORDED = (topics.CLOCK, topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.FOOT_WRENCH['left'],
             topics.FOOT_WRENCH['right'], topics.FOOT_CONTACTS, topics.GROUND_TRUTH_ODOM,
-            topics.GAIT_PHASE, topics.HEEL_STRIKE, topics.SIM_STATUS, topics.CONTROLLER_STATUS)
+            topics.GAIT_PHASE, topics.HEEL_STRIKE, topics.SIM_STATUS, topics.CONTROLLER_STATUS,
+            topics.GAIT_PHASE_STATUS)
 #: the scenario biped-walk runs for 'flat' (center_com: the robot starts balanced)
 SIM_BASE = {'initial.center_com': True, 'progress_period': 0.0, 'timeout_fallback': 'damped_hold'}
 

@@ -9,9 +9,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
 from biped_common import fastcdr, topics
-from biped_common.conversions import (fill_joint_state, gait_phase_from_msg,
+from biped_common.conversions import (diagnostic_values, fill_joint_state, gait_phase_from_msg,
                                       heel_strikes_from_msg)
 from biped_gait_phase.detector import detect_trace
+from biped_common.qos_ros import STATUS_QOS
 from biped_model.params import JOINT_NAMES
 from ros_helpers import CONFIG, NodeProcess, RosProbe, reliable, ros_args, stamp_ns
 
@@ -36,6 +37,7 @@ def test_replayed_force_trace(ros_env, tmp_path):
             RosProbe(ros_env) as p:
         phases = p.collect(topics.GAIT_PHASE, DiagnosticArray, reliable())
         strikes = p.collect(topics.HEEL_STRIKE, DiagnosticArray, reliable())
+        status = p.collect(topics.GAIT_PHASE_STATUS, DiagnosticArray, STATUS_QOS)
         pub = p.node.create_publisher(JointState, topics.FOOT_CONTACTS, reliable())
         p.spin_until(lambda: p.node.count_subscribers(topics.FOOT_CONTACTS) > 0 and
                      p.node.count_publishers(topics.GAIT_PHASE) > 0 and
@@ -62,7 +64,9 @@ def test_replayed_force_trace(ros_env, tmp_path):
                 p.spin_until(lambda: len(phases) == k + 2, 5.0, 'answer to repeat', [node])
                 pub.publish(contacts_msg((k - 5) * MS, 80.0, 80.0))  # older stamp: dropped
         p.spin_until(lambda: len(strikes) >= 1, 2.0, 'heel strike')
-        p.spin_for(0.1)
+        # the periodic report (every status_period_s = 1 s) counts every sample
+        p.spin_until(lambda: status and diagnostic_values(status[-1].status[0])['samples']
+                     == str(n), 5.0, 'a /gait_phase/status counting every sample', [node])
         stderr = node.stderr()
 
     # one /gait_phase per accepted sample plus one for the repeated stamp; none for the older
@@ -88,6 +92,16 @@ def test_replayed_force_trace(ros_env, tmp_path):
     assert 'ignored (out of order 1, repeated 1' in stderr
     assert 'non-finite foot load ignored' in stderr
     assert '/foot_contacts sample ignored: undecodable sensor_msgs/msg/JointState' in stderr
+    # the same faults, as data: the two undecodable messages and the two without a simulation
+    # time are ignored samples, one out of order, one repeat, one non-finite load: WARN
+    report = status[-1].status[0]
+    assert (report.name, report.level, report.message) == ('biped_gait_phase', bytes((1,)), 'ok')
+    assert stamp_ns(status[-1]) == (n - 1) * MS
+    values = diagnostic_values(report)
+    assert {k: values[k] for k in ('ignored_samples', 'out_of_order', 'repeated', 'nan_loads',
+                                   'restarts', 'state_lost', 'heel_strikes')} == {
+        'ignored_samples': '4', 'out_of_order': '1', 'repeated': '1', 'nan_loads': '1',
+        'restarts': '0', 'state_lost': 'false', 'heel_strikes': '1'}
 
 
 def test_against_the_simulator_stand_then_lift_a_leg(ros_env, tmp_path):

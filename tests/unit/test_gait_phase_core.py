@@ -1,10 +1,11 @@
-"""GaitPhaseCore (the gait-phase node without ROS): answers, repeats, restarts, silence."""
+"""GaitPhaseCore (the gait-phase node without ROS): answers, repeats, restarts, silence, status."""
 
 from __future__ import annotations
 
 import pytest
 
 from biped_common import fastcdr
+from biped_common.health import Level
 from biped_common.topics import CONTACT_POINT_NAMES
 from biped_gait_phase.detector import DetectorParams
 from biped_gait_phase.supervisor import GaitPhaseCore, GaitPhaseSupervision
@@ -111,3 +112,52 @@ def test_one_sample_stamped_in_the_future_does_not_wedge_the_core():
                 if (a := core.sample(contacts(k * MS), 0.01 * k)) is not None]
     assert core.restarts == 1 and answered and 5 * MS <= answered[0] < 10**15
     assert any('out of order' in w for w in warnings(core))
+
+
+def test_the_status_of_a_clean_run_is_ok_with_every_counter(core):
+    first = core.status()
+    assert (first.level, first.message, first.stamp_ns) == (Level.OK, 'ok', 0)
+    assert [k for k, _ in first.values] == [
+        'restarts', 'state_lost', 'state_timeouts', 'samples', 'repeated', 'out_of_order',
+        'bad_stamp', 'nan_loads', 'ignored_samples', 'heel_strikes']
+    for k in range(200):       # the left foot lifts and strikes again
+        core.sample(contacts(k * MS, left=0.0 if 50 <= k < 120 else 45.0), 0.0)
+    core.sample(contacts(0), 0.0)   # ... and the simulator restarts: no fault either
+    status = core.status()
+    assert (status.level, status.message) == (Level.OK, 'ok')
+    values = dict(status.values)
+    assert values['restarts'] == 1 and values['samples'] == 1 and values['state_lost'] is False
+
+
+def test_the_status_warns_on_a_fault_count_and_while_the_simulator_is_silent(core):
+    for k in range(3):
+        core.sample(contacts(k * MS), 0.0)
+    core.sample(contacts(MS), 0.1)                    # out of order
+    status = core.status()
+    assert (status.level, status.message, status.out_of_order) == (Level.WARN, 'ok', 1)
+    assert status.stamp_ns == MS                      # the latest sample's stamp
+    core.tick(1.5)
+    status = core.status()
+    assert (status.level, status.message) == (Level.WARN, 'no /foot_contacts: simulator gone?')
+    assert status.state_lost and status.state_timeouts == 1
+    core.sample(contacts(3 * MS), 2.0)
+    assert core.status().message == 'ok' and core.status().state_timeouts == 1
+
+
+def test_the_status_is_due_every_period_and_at_once_on_a_change():
+    core = GaitPhaseCore(DetectorParams(),
+                         GaitPhaseSupervision(state_timeout_s=1.0, status_period_s=2.0))
+    assert core.status_due(0.0)                       # the first report
+    core.sample(contacts(0), 0.05)
+    assert not core.status_due(0.1)                   # a sample is no change of health
+    core.ignored('undecodable', 0.2)
+    assert core.status_due(0.2) and not core.status_due(0.3)
+    assert not core.status_due(2.1) and core.status_due(2.2)   # the period, from the last
+    core.sample(contacts(MS), 2.3)
+    core.tick(3.4)                                    # silent: said at once
+    assert core.state_lost and core.status_due(3.4)
+
+
+def test_status_period_must_be_positive():
+    with pytest.raises(ValueError, match='status_period_s'):
+        GaitPhaseSupervision(status_period_s=0.0)

@@ -10,6 +10,7 @@ GAIT_PHASE = '/gait_phase'                # diagnostic_msgs/DiagnosticArray, one
 HEEL_STRIKE = '/heel_strike'              # diagnostic_msgs/DiagnosticArray, one status per event
 SIM_STATUS = '/sim/status'                # diagnostic_msgs/DiagnosticArray, simulator health
 CONTROLLER_STATUS = '/controller/status'  # diagnostic_msgs/DiagnosticArray, controller health
+GAIT_PHASE_STATUS = '/gait_phase/status'  # diagnostic_msgs/DiagnosticArray, gait-phase health
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'

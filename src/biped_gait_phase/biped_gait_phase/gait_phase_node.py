@@ -3,7 +3,8 @@
 A thin shell around :class:`biped_gait_phase.supervisor.GaitPhaseCore` (the detector
 :class:`~biped_gait_phase.detector.GaitPhaseDetector` and its fault supervision: restarts, the
 silence watchdog; docs/faults.md). ``/gait_phase`` carries the stamp of the force sample it was
-computed from, so in lockstep the controller pairs it with the simulator step. Parameters:
+computed from, so in lockstep the controller pairs it with the simulator step;
+``/gait_phase/status`` is the core's health report, from the wall-clock watchdog. Parameters:
 :mod:`biped_gait_phase.gait_phase_params`.
 
 Messages (``fast_cdr``, default true): ``/foot_contacts`` is taken raw and decoded by
@@ -17,7 +18,6 @@ from __future__ import annotations
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -25,13 +25,13 @@ from biped_common import fastcdr, topics
 from biped_common.conversions import MessageError, set_stamp
 from biped_common.intra_ros import create_loop_publisher, create_loop_subscription, send
 from biped_common.main_ros import run_node, wait_for_readers
-from biped_common.params_ros import build_dataclass, declare_parameters, default_use_sim_time
+from biped_common.node_ros import StatusPublisher, drain_events, raw_input, wall_timer
+from biped_common.params_ros import declare_parameters, default_use_sim_time
 from biped_common.qos_ros import EVENT_QOS, LOCKSTEP_QOS, loop_subscription_qos
 from biped_common.stamp_clock_ros import StampClock
-from biped_gait_phase.detector import LEGS, DetectorOutput, DetectorParams
-from biped_gait_phase.gait_phase_params import (ALL_SPECS, DETECTOR_SPECS, NODE_NAME,
-                                                SUPERVISOR_SPECS)
-from biped_gait_phase.supervisor import GaitPhaseCore, GaitPhaseSupervision
+from biped_gait_phase.detector import LEGS, DetectorOutput
+from biped_gait_phase.gait_phase_params import ALL_SPECS, NODE_NAME, build_params
+from biped_gait_phase.supervisor import GaitPhaseCore
 
 _VALUE_KEYS = ('contact', 'load_n', 'time_in_phase_s', 'liftoffs', 'liftoffs_total')
 
@@ -44,8 +44,7 @@ class GaitPhaseNode(Node):
         default_use_sim_time(self, True)
         self.sim_clock = StampClock(self)  # sim time from the sample stamps, no /clock
         values = declare_parameters(self, ALL_SPECS)
-        self.params: DetectorParams = build_dataclass(DetectorParams, DETECTOR_SPECS, values)
-        supervision = build_dataclass(GaitPhaseSupervision, SUPERVISOR_SPECS, values)
+        self.params, supervision = build_params(values)
         self.core = GaitPhaseCore(self.params, supervision)
         self._min_phase_readers = values['min_phase_readers']
         self.fast_cdr: bool = values['fast_cdr']
@@ -53,6 +52,7 @@ class GaitPhaseNode(Node):
         self._pub_phase = create_loop_publisher(self, DiagnosticArray, topics.GAIT_PHASE,
                                                 LOCKSTEP_QOS)
         self._pub_strike = self.create_publisher(DiagnosticArray, topics.HEEL_STRIKE, EVENT_QOS)
+        self._status = StatusPublisher(self, topics.GAIT_PHASE_STATUS, NODE_NAME)
         # One message reused for every sample: the rosidl setters' checks dominate otherwise.
         self._phase_msg = DiagnosticArray()
         self._statuses = {}
@@ -64,41 +64,34 @@ class GaitPhaseNode(Node):
             status.values = [KeyValue(key=k, value='') for k in _VALUE_KEYS]
             self._statuses[leg] = status
         self._phase_msg.status = [self._statuses[leg] for leg in LEGS]
-        contacts_qos = loop_subscription_qos(values['qos_reliability'])
+        on_bytes = raw_input(fastcdr.decode_joint_state, self._on_contacts, self._on_undecodable)
         create_loop_subscription(self, JointState, topics.FOOT_CONTACTS, self._on_contacts,
-                                 contacts_qos,
-                                 on_bytes=self._on_contacts_cdr if self.fast_cdr else None)
-        # Wall clock: with use_sim_time a ROS timer would stop with the simulator's /clock.
-        self.create_timer(min(0.1, supervision.state_timeout_s / 2.0), self._on_watchdog,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+                                 loop_subscription_qos(values['qos_reliability']),
+                                 on_bytes=on_bytes if self.fast_cdr else None)
+        wall_timer(self, min(0.1, supervision.state_timeout_s / 2.0), self._on_watchdog)
         self.get_logger().info(
             f'gait phase: make {self.params.make_threshold_n} N, break '
             f'{self.params.break_threshold_n} N, hold {self.params.min_hold_s} s, bounce timeout '
             f'{self.params.bounce_timeout_s} s')
+        self._publish_status()
 
     def _log_events(self) -> None:
-        logger = self.get_logger()
-        for level, text in self.core.events:
-            if level == 'info':   # (one rclpy call site per severity)
-                logger.info(text)
-            else:
-                logger.warning(text)
-        self.core.events.clear()
+        drain_events(self.get_logger(), self.core.events)
 
     def _on_watchdog(self) -> None:
         self.core.tick(time.monotonic())
         if self.core.events:
             self._log_events()
+        self._publish_status()
 
-    def _on_contacts_cdr(self, data: bytes) -> None:
-        """``/foot_contacts`` as raw bytes (fast_cdr): decode, then :meth:`_on_contacts`."""
-        try:
-            msg = fastcdr.decode_joint_state(data)
-        except MessageError as exc:
-            self.core.ignored(str(exc), time.monotonic())
-            self._log_events()
-            return
-        self._on_contacts(msg)
+    def _publish_status(self) -> None:
+        if self.core.status_due(time.monotonic()):
+            self._status.publish(self.core.status())
+
+    def _on_undecodable(self, _data: bytes, exc: MessageError) -> None:
+        """``/foot_contacts`` bytes that do not decode (fast_cdr): counted, ignored."""
+        self.core.ignored(str(exc), time.monotonic())
+        self._log_events()
 
     def _on_contacts(self, msg: JointState) -> None:
         core = self.core

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from biped_common.params import ParamSpec, specs_for_dataclass
+from biped_common.params import ParamSpec, build_dataclass, specs_for_dataclass
 from biped_common.topics import RELIABILITY_CHOICES
 from biped_gait_phase.detector import DetectorParams
 from biped_gait_phase.supervisor import GaitPhaseSupervision
@@ -32,6 +32,8 @@ DETECTOR_TABLE: dict[str, dict[str, Any]] = {
 SUPERVISOR_TABLE: dict[str, dict[str, Any]] = {
     'state_timeout_s': dict(description='wall time without /foot_contacts after which the '
                             'simulator is reported gone [s]', low=1e-3, high=3600.0),
+    'status_period_s': dict(description='wall time between two /gait_phase/status reports; a '
+                            'change goes out at once [s]', low=1e-3, high=3600.0),
 }
 NODE_SPECS = [
     ParamSpec('min_phase_readers', 1, 'before the first /gait_phase, wait (up to 5 s) until '
@@ -46,3 +48,15 @@ NODE_SPECS = [
 DETECTOR_SPECS = specs_for_dataclass(DetectorParams, DETECTOR_TABLE)
 SUPERVISOR_SPECS = specs_for_dataclass(GaitPhaseSupervision, SUPERVISOR_TABLE)
 ALL_SPECS = DETECTOR_SPECS + SUPERVISOR_SPECS + NODE_SPECS
+
+
+def build_params(values: dict[str, Any]) -> tuple[DetectorParams, GaitPhaseSupervision]:
+    """The node's two parameter sets from its declared ``values`` (name -> value).
+
+    Raises
+    ------
+    ParameterError
+        For a value a dataclass rejects.
+    """
+    return (build_dataclass(DetectorParams, DETECTOR_SPECS, values),
+            build_dataclass(GaitPhaseSupervision, SUPERVISOR_SPECS, values))

@@ -16,6 +16,11 @@ confirmed strikes) or nothing. The load of a foot is the heel + toe vertical pad
 * a sample without the contact names, or with a bad stamp, is ignored with a rate-limited
   warning.
 
+:meth:`GaitPhaseCore.status` is the ``/gait_phase/status`` report (level by
+:func:`biped_common.health.decide_status`: WARN while the simulator is silent or once a fault
+counter is non-zero), :meth:`GaitPhaseCore.status_due` says when it goes out: every
+``status_period_s`` and at once on a change.
+
 Log lines come out as :attr:`GaitPhaseCore.events` (``(level, text)``, level 'info' or
 'warning'), drained by the node. Nothing here reads a clock.
 """
@@ -23,15 +28,17 @@ Log lines come out as :attr:`GaitPhaseCore.events` (``(level, text)``, level 'in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 from biped_common.conversions import MessageError, checked_stamp_ns, foot_loads
-from biped_common.health import SilenceWatchdog, stamp_went_back
+from biped_common.health import Level, SilenceWatchdog, any_count, decide_status, stamp_went_back
 from biped_gait_phase.detector import DetectorOutput, DetectorParams, GaitPhaseDetector
 
 #: wall time between two warnings of one kind [s]
 WARN_INTERVAL_S = 1.0
+#: counters that make the status WARN once non-zero (a repeat or a new run is no fault)
+FAULT_COUNTS = ('state_timeouts', 'out_of_order', 'bad_stamp', 'nan_loads', 'ignored_samples')
 
 
 @dataclass(frozen=True)
@@ -42,14 +49,18 @@ class GaitPhaseSupervision:
     ----------
     state_timeout_s : float
         Wall time without ``/foot_contacts`` after which the simulator is reported gone [s].
+    status_period_s : float
+        Wall time between two ``/gait_phase/status`` reports (a change goes out at once) [s].
     """
 
     state_timeout_s: float = 1.0
+    status_period_s: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.state_timeout_s) and self.state_timeout_s > 0.0):
-            raise ValueError(f'state_timeout_s must be finite and > 0, got '
-                             f'{self.state_timeout_s}')
+        for name in ('state_timeout_s', 'status_period_s'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} must be finite and > 0, got {value}')
 
 
 class Answer(NamedTuple):
@@ -62,16 +73,29 @@ class Answer(NamedTuple):
 
 @dataclass(frozen=True)
 class GaitPhaseStatus:
-    """The node's health: new runs seen, simulator silent, the detector's counters."""
+    """``/gait_phase/status`` (docs/interfaces.md): level and message, stamped with the latest
+    sample, and the key values: new runs seen, simulator silent (now, and episodes), the
+    detector's counters (:class:`~biped_gait_phase.detector.DetectorStats`), the ignored
+    samples and the heel strikes of both legs."""
 
+    stamp_ns: int
+    level: Level
+    message: str
     restarts: int
     state_lost: bool
+    state_timeouts: int
     samples: int
     repeated: int
     out_of_order: int
     bad_stamp: int
     nan_loads: int
     ignored_samples: int
+    heel_strikes: int
+
+    @property
+    def values(self) -> list[tuple[str, Any]]:
+        """The key values: every field after ``message``, in order."""
+        return [(f.name, getattr(self, f.name)) for f in fields(self)[3:]]
 
 
 class GaitPhaseCore:
@@ -90,6 +114,8 @@ class GaitPhaseCore:
         self._last_ns: int | None = None   # the latest accepted sample's stamp [ns]
         self._watch = SilenceWatchdog(supervision.state_timeout_s)
         self._last_warn: dict[str, float] = {}
+        self._status_snapshot: tuple | None = None
+        self._status_wall = -math.inf
 
     @property
     def state_lost(self) -> bool:
@@ -158,6 +184,28 @@ class GaitPhaseCore:
                                 'until samples return'))
 
     def status(self) -> GaitPhaseStatus:
+        """The ``/gait_phase/status`` report now (first matching rule: :func:`decide_status`)."""
         s = self.detector.stats
-        return GaitPhaseStatus(self.restarts, self.state_lost, s.samples, s.repeated,
-                               s.out_of_order, s.bad_stamp, s.nan_loads, self.ignored_samples)
+        counts: dict[str, Any] = dict(
+            restarts=self.restarts, state_lost=self.state_lost,
+            state_timeouts=self._watch.episodes, samples=s.samples, repeated=s.repeated,
+            out_of_order=s.out_of_order, bad_stamp=s.bad_stamp, nan_loads=s.nan_loads,
+            ignored_samples=self.ignored_samples, heel_strikes=sum(s.heel_strikes.values()))
+        decided = decide_status([
+            (self.state_lost, Level.WARN, 'no /foot_contacts: simulator gone?'),
+            (any_count(counts, FAULT_COUNTS), Level.WARN, 'ok'),
+        ])
+        return GaitPhaseStatus(self.stamp_ns, decided.level, decided.message, **counts)
+
+    def status_due(self, now: float) -> bool:
+        """Whether ``/gait_phase/status`` goes out at wall time ``now`` [s] (the node asks from
+        its watchdog): every ``status_period_s``, and at once when the silence, a new run or a
+        fault counter changed."""
+        s = self.detector.stats
+        snapshot = (self.state_lost, self.restarts, self._watch.episodes, s.out_of_order,
+                    s.bad_stamp, s.nan_loads, self.ignored_samples)
+        if (snapshot == self._status_snapshot
+                and now - self._status_wall < self.sup.status_period_s):
+            return False
+        self._status_snapshot, self._status_wall = snapshot, now
+        return True
