@@ -32,7 +32,10 @@ def test_replayed_force_trace(ros_env, tmp_path):
     left = np.where((t_ms >= 50) & (t_ms < 150), 0.0, 80.0)   # lift at 50 ms, strike at 150
     right = np.where(t_ms >= 250, 0.0, 80.0)                  # lift at 250 ms
     left[200] = math.nan                                       # one broken sample
-    args = ros_args(params_file=CONFIG / 'biped_gait_phase.yaml')
+    # a status report soon after the last sample, long before the silence that follows it
+    # counts (a loaded machine pauses for seconds)
+    args = ros_args({'status_period_s': 0.2, 'state_timeout_s': 30.0},
+                    CONFIG / 'biped_gait_phase.yaml')
     with NodeProcess('biped_gait_phase_node', args, ros_env, tmp_path) as node, \
             RosProbe(ros_env) as p:
         phases = p.collect(topics.GAIT_PHASE, DiagnosticArray, reliable())
@@ -64,7 +67,7 @@ def test_replayed_force_trace(ros_env, tmp_path):
                 p.spin_until(lambda: len(phases) == k + 2, 5.0, 'answer to repeat', [node])
                 pub.publish(contacts_msg((k - 5) * MS, 80.0, 80.0))  # older stamp: dropped
         p.spin_until(lambda: len(strikes) >= 1, 2.0, 'heel strike')
-        # the periodic report (every status_period_s = 1 s) counts every sample
+        # the periodic report (every status_period_s) counts every sample
         p.spin_until(lambda: status and diagnostic_values(status[-1].status[0])['samples']
                      == str(n), 5.0, 'a /gait_phase/status counting every sample', [node])
         stderr = node.stderr()
