@@ -6,7 +6,7 @@ in frame ``odom`` stamped with the state's stamp (links, feet, pad-force arrows,
 Foxglove and RViz show the robot live or while a bag is replayed (``biped-play``). It also
 publishes ``/foot_heights`` (sensor_msgs/JointState over l_heel, l_toe, r_heel, r_toe: position =
 height of the rigid sole point above the ground [m], effort = vertical pad force [N]) at the same
-rate, for plots.
+rate, for plots. Parameters: :mod:`biped_analysis.markers_params`.
 
 Subscriptions are best effort: a viewer must never hold back the lockstep loop, and a lost sample
 only skips one drawing.
@@ -28,34 +28,13 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from biped_analysis.markers import (MarkerParams, MarkerSpec, StatePairer, foot_point_heights,
                                     robot_markers)
+from biped_analysis.markers_params import NODE_NAME, PARAM_SPECS, build_params
 from biped_common import topics
 from biped_common.conversions import (STATE_LIMITS, MessageError, checked_stamp_ns,
                                       checked_values, fill_joint_state, foot_contact_arrays,
                                       joint_state_arrays, odom_planar, stamp_to_ns)
 from biped_common.main_ros import run_node
-from biped_common.params_ros import (build_dataclass, declare_parameters, default_use_sim_time,
-                                     specs_for_dataclass)
-
-NODE_NAME = 'biped_markers'
-ROBOT_MARKERS = '/robot_markers'
-FOOT_HEIGHTS = '/foot_heights'
-
-PARAM_TABLE = {
-    'publish_every': dict(description='publish one MarkerArray per this many states',
-                          low=1, high=100000),
-    'force_scale_m_per_n': dict(description='arrow length per newton of pad force [m/N]',
-                                low=1.0e-6, high=1.0),
-    'leg_offset_y_m': dict(description='lateral drawing offset of each leg [m]',
-                           low=0.0, high=0.99),
-    'line_width_m': dict(description='width of the link lines [m]', low=1.0e-4, high=1.0),
-    'ground_x_min_m': dict(description='ground drawn from this x [m]', low=-1.0e3, high=1.0e3),
-    'ground_x_max_m': dict(description='ground drawn up to this x [m]', low=-1.0e3, high=1.0e3),
-    'ground_step_x': dict(description='x where each ground step starts [m] (as biped_sim)',
-                          element=float, low=-1.0e3, high=1.0e3),
-    'ground_step_height': dict(description='height of each ground step [m] (as biped_sim)',
-                               element=float, low=-1.0, high=1.0),
-}
-PARAM_SPECS = specs_for_dataclass(MarkerParams, PARAM_TABLE)
+from biped_common.params_ros import declare_parameters, default_use_sim_time
 
 INPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                        history=HistoryPolicy.KEEP_LAST, depth=50,
@@ -92,7 +71,7 @@ class MarkersNode(Node):
         super().__init__(NODE_NAME)
         default_use_sim_time(self, True)
         values = declare_parameters(self, PARAM_SPECS)
-        self.params: MarkerParams = build_dataclass(MarkerParams, PARAM_SPECS, values)
+        self.params: MarkerParams = build_params(values)
         from biped_model.dynamics import BipedModel
         from biped_model.params import JOINT_NAMES
         self._model = BipedModel()
@@ -100,13 +79,13 @@ class MarkersNode(Node):
         self._pairer = StatePairer(
             (topics.JOINT_STATES, topics.GROUND_TRUTH_ODOM, topics.FOOT_CONTACTS),
             self.params.publish_every)
-        self._pub = self.create_publisher(MarkerArray, ROBOT_MARKERS, OUTPUT_QOS)
-        self._pub_heights = self.create_publisher(JointState, FOOT_HEIGHTS, OUTPUT_QOS)
+        self._pub = self.create_publisher(MarkerArray, topics.ROBOT_MARKERS, OUTPUT_QOS)
+        self._pub_heights = self.create_publisher(JointState, topics.FOOT_HEIGHTS, OUTPUT_QOS)
         for topic, mtype in ((topics.JOINT_STATES, JointState),
                              (topics.GROUND_TRUTH_ODOM, Odometry),
                              (topics.FOOT_CONTACTS, JointState)):
             self.create_subscription(mtype, topic, self._callback(topic), INPUT_QOS)
-        self.get_logger().info(f'markers on {ROBOT_MARKERS}: one per '
+        self.get_logger().info(f'markers on {topics.ROBOT_MARKERS}: one per '
                                f'{self.params.publish_every} states')
 
     def _callback(self, topic: str):

@@ -260,8 +260,8 @@ def write_markers_bag(run: RunSeries, path: Path, every: int = 20) -> int:
     template = default_message(ts, 'visualization_msgs/msg/Marker')
     qos = make_qos(reliability=1, durability=2, history=1, depth=10)
     writer = BagWriter(path)
-    writer.add_topic('/robot_markers', 'visualization_msgs/msg/MarkerArray', [qos])
-    writer.add_topic('/foot_heights', 'sensor_msgs/msg/JointState', [qos])
+    writer.add_topic(topics.ROBOT_MARKERS, 'visualization_msgs/msg/MarkerArray', [qos])
+    writer.add_topic(topics.FOOT_HEIGHTS, 'sensor_msgs/msg/JointState', [qos])
     marker_array_t = ts.types['visualization_msgs/msg/MarkerArray']
     joint_state_t = ts.types['sensor_msgs/msg/JointState']
     count = 0
@@ -281,12 +281,12 @@ def write_markers_bag(run: RunSeries, path: Path, every: int = 20) -> int:
                     colors=[color_t(*c) for c in spec.colors])
                 m.pose.orientation.w = 1.0
                 markers.append(m)
-            writer.write('/robot_markers', ns, bytes(ts.serialize_cdr(
+            writer.write(topics.ROBOT_MARKERS, ns, bytes(ts.serialize_cdr(
                 marker_array_t(markers), marker_array_t.__msgtype__)))
             heights = foot_point_heights(pts, run.ground_steps)
             js = joint_state_t(header, list(topics.CONTACT_POINT_NAMES), heights.astype(float),
                                np.zeros(0), np.asarray(run.force[j], dtype=float))
-            writer.write('/foot_heights', ns, bytes(ts.serialize_cdr(
+            writer.write(topics.FOOT_HEIGHTS, ns, bytes(ts.serialize_cdr(
                 js, joint_state_t.__msgtype__)))
             count += 1
     finally:

@@ -11,6 +11,8 @@ HEEL_STRIKE = '/heel_strike'              # diagnostic_msgs/DiagnosticArray, one
 SIM_STATUS = '/sim/status'                # diagnostic_msgs/DiagnosticArray, simulator health
 CONTROLLER_STATUS = '/controller/status'  # diagnostic_msgs/DiagnosticArray, controller health
 GAIT_PHASE_STATUS = '/gait_phase/status'  # diagnostic_msgs/DiagnosticArray, gait-phase health
+ROBOT_MARKERS = '/robot_markers'          # visualization_msgs/MarkerArray, biped_markers_node
+FOOT_HEIGHTS = '/foot_heights'            # sensor_msgs/JointState, sole point heights, pad forces
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'
