@@ -8,5 +8,6 @@ biped_gait_phase:
     min_hold_s: 0.002           # a threshold must hold this long before contact changes [s]
     bounce_timeout_s: 0.2       # weight-accepting foot off longer than this swings again [s]
     max_gap_s: 0.01             # sample spacing above this is counted as a gap [s]
+    status_period_s: 1.0        # /gait_phase/status period [s wall]; a change goes out at once
     fast_cdr: true              # messages as CDR bytes (biped_common.fastcdr); false: rclpy
     qos_reliability: reliable    # loop subscriptions; best_effort for lossy realtime links

@@ -1,4 +1,5 @@
-"""Topic and frame names shared by every node (the README's topic table mirrors this file)."""
+"""Topic and frame names shared by every node (docs/interfaces.md's topic table mirrors this
+file)."""
 
 CLOCK = '/clock'
 JOINT_STATES = '/joint_states'            # sensor_msgs/JointState, 6 actuated joints
