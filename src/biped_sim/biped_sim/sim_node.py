@@ -3,9 +3,11 @@
 Publishes the state topics after every step (``/foot_contacts`` first, ``/clock`` last when due,
 :mod:`biped_sim.clock_rate`) and ``/sim/status`` (its final one carries ``run_summary``, JSON);
 subscribes ``/joint_commands`` (docs/interfaces.md). When a step runs and with which torque,
-command loss and the status are the supervisor's; this shell decodes and validates commands,
-counts publishers, runs the wall-clock timers, logs the supervisor's events and writes the run
-summary to ``summary_file``. ``fast_cdr: false`` publishes rclpy objects instead of CDR bytes.
+command loss, the status and the run summary (``summary_file``) are the supervisor's; when the
+first state goes out is :class:`biped_sim.start_gate.StartGate`'s. This shell decodes and
+validates commands, counts subscribers and publishers, runs the wall-clock timers
+(:mod:`biped_common.node_ros`) and logs the supervisor's events. ``fast_cdr: false`` publishes
+rclpy objects instead of CDR bytes.
 """
 
 from __future__ import annotations
