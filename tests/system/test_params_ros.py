@@ -143,7 +143,7 @@ def _bound_cases():
     from biped_impedance_controller.controller_params import CONTROLLER_TABLE
     from biped_sim.contact import PadParams
     from biped_sim.sensors import SensorParams
-    from biped_sim.sim_params_ros import PAD_TABLE, SENSOR_TABLE, SIM_TABLE
+    from biped_sim.sim_node_params import PAD_TABLE, SENSOR_TABLE, SIM_TABLE
     from biped_sim.simulator import SimParams
     # hysteresis pairs: a bound of one is fine, both at once are not the point here
     cross = {'make_threshold_n', 'break_threshold_n'}

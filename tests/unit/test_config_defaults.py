@@ -12,6 +12,7 @@ from biped_gait_phase.detector import DetectorParams
 from biped_impedance_controller import controller_params
 from biped_impedance_controller.controller import ControllerParams
 from biped_impedance_controller.gait import GaitParams
+from biped_sim import sim_node_params
 from biped_sim.contact import PadParams
 from biped_sim.sensors import SensorParams
 from biped_sim.simulator import SimParams
@@ -65,9 +66,7 @@ YAML_CHOICES = {('biped_sim', 'initial.center_com')}   # the shipped robot start
     ('biped_sim.yaml', 'biped_sim'), ('biped_gait_phase.yaml', 'biped_gait_phase'),
     ('biped_impedance_controller.yaml', 'biped_impedance_controller')])
 def test_node_parameters_in_the_yaml_match_their_param_specs(load, yaml_name, node):
-    # the simulator's parameter module imports rclpy: imported here, not at the top of this module
-    from biped_sim import sim_params_ros
-    specs = {'biped_sim': sim_params_ros.NODE_SPECS + sim_params_ros.SUPERVISOR_SPECS,
+    specs = {'biped_sim': sim_node_params.NODE_SPECS + sim_node_params.SUPERVISOR_SPECS,
              'biped_gait_phase': gait_phase_params.SUPERVISOR_SPECS + gait_phase_params.NODE_SPECS,
              'biped_impedance_controller': (controller_params.SUPERVISOR_SPECS
                                             + controller_params.NODE_SPECS)}[node]

@@ -240,10 +240,9 @@ CTL_AXES = ('modulation', 'modulation_damping_ratio', 'model_base_mass_error_pct
 
 
 def test_every_axis_is_a_ranged_documented_node_parameter():
-    # sim_params_ros imports rclpy: imported here, not at the top of this pure test module
     from biped_impedance_controller import controller_params
-    from biped_sim import sim_params_ros
-    sim = {s.name: s for s in sim_params_ros.ALL_SPECS}
+    from biped_sim import sim_node_params
+    sim = {s.name: s for s in sim_node_params.ALL_SPECS}
     ctl = {s.name: s for s in controller_params.ALL_SPECS}
     for specs, names in ((sim, SIM_AXES), (ctl, CTL_AXES)):
         for name in names:

@@ -35,8 +35,8 @@ from biped_common.qos_ros import CLOCK_QOS, LOCKSTEP_QOS, loop_subscription_qos
 from biped_model.params import JOINT_NAMES
 from biped_sim.clock_rate import ClockSchedule
 from biped_sim.sensors import ForceSensor, SensorParams
-from biped_sim.sim_params_ros import (ALL_SPECS, NODE_NAME, SENSOR_SPECS, build_simulation,
-                                      cpu_latency_request)
+from biped_sim.sim_node_params import (ALL_SPECS, NODE_NAME, SENSOR_SPECS, build_simulation,
+                                       cpu_latency_request)
 from biped_sim.start_gate import StartGate
 from biped_sim.state_messages import STATE_TOPICS, state_messages
 from biped_sim.supervisor import (EXIT_COMMAND_LOSS, Event, Finished, Progress, Rejected,

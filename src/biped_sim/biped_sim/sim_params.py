@@ -3,7 +3,7 @@
 ``SIM_SPECS``, ``PAD_SPECS`` and ``SENSOR_SPECS`` come from the pure dataclasses
 (:class:`SimParams`, :class:`PadParams`, :class:`SensorParams`) with the tables here;
 ``GROUND_SPECS`` are the ground steps. The simulator node declares them
-(:mod:`biped_sim.sim_params_ros` adds its own protocol, pacing and start-up parameters) and the
+(:mod:`biped_sim.sim_node_params` adds its own protocol, pacing and start-up parameters) and the
 pure closed loop (``biped_bringup.core_loop``) takes overrides in the same names.
 """
 

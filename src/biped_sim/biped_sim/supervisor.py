@@ -51,7 +51,7 @@ _NO_EVENTS: list = []   # returned (never appended to) when an input caused noth
 
 @dataclass(frozen=True)
 class SupervisorParams:
-    """The supervisor's parameters (ROS parameters of the same names, ``sim_params_ros``).
+    """The supervisor's parameters (ROS parameters of the same names, ``sim_node_params``).
 
     Attributes
     ----------

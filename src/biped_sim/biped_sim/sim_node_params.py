@@ -1,4 +1,4 @@
-"""The simulator node's parameters: each one's default, range and description.
+"""The simulator node's parameters: each one's default, range and description. No rclpy.
 
 ``SUPERVISOR_SPECS`` comes from the pure dataclass :class:`SupervisorParams` with the ranges and
 descriptions of the table here; ``SIM_SPECS``, ``PAD_SPECS``, ``SENSOR_SPECS`` and the ground
@@ -14,10 +14,9 @@ import os
 import numpy as np
 
 from biped_common.cpu_latency import MAX_LATENCY_US, CpuLatencyError, CpuLatencyRequest
-from biped_common.params_ros import (ParameterError, ParamSpec, build_dataclass,
-                                     specs_for_dataclass)
+from biped_common.params import ParameterError, ParamSpec, build_dataclass, specs_for_dataclass
+from biped_common.topics import RELIABILITY_CHOICES
 from biped_model.dynamics import BipedModel
-from biped_common.qos_ros import RELIABILITY_CHOICES
 from biped_sim.contact import PadParams
 from biped_sim.fallback import FALLBACKS
 from biped_sim.ground import GroundProfile
