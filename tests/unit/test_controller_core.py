@@ -14,6 +14,7 @@ import pytest
 from biped_common import fastcdr, topics
 from biped_common.health import Level
 from biped_impedance_controller.controller import ControllerParams, WalkingController
+from biped_impedance_controller.controller_params import SLOW_PLAN_SAMPLES, slow_plan_notice
 from biped_impedance_controller.gait import GaitParams
 from biped_impedance_controller.joint_hold import joint_hold_torque
 from biped_impedance_controller.supervisor import (INPUTS, Command, ComputeTimes,
@@ -328,3 +329,12 @@ def test_one_step_stamped_in_the_future_does_not_wedge_the_core(make_core):
         answered += [c.stamp_ns for c in commands(feed(core, k * MS, 0.02 * k))]
     assert core.counts['late_inputs'] > 0 and core.counts['sim_restarts'] == 1
     assert answered and 0 < answered[0] < 10**15
+
+
+def test_a_long_plan_is_announced_before_it_is_made():
+    assert slow_plan_notice(GaitParams()) is None                 # 12 steps: quick
+    long = GaitParams(n_steps=10000)
+    assert long.plan_samples > SLOW_PLAN_SAMPLES
+    assert slow_plan_notice(long) == (
+        f'planning 10000 steps ({long.duration_s:.0f} s of walk, {long.plan_samples} '
+        f'samples): about {long.plan_samples * 5e-5:.0f} s')

@@ -13,6 +13,7 @@ import pytest
 
 from biped_common.health import Level
 from biped_sim.simulator import SimParams, SimulationDiverged, Simulator
+from biped_sim.start_gate import StartGate
 from biped_sim.supervisor import (EXIT_COMMAND_LOSS, Collision, CommandLossBegan,
                                   CommandLossEnded, DurationReached, Finished, FreshAgain,
                                   HoldExpired, Progress, Rejected, RunSummary, SimSupervisor,
@@ -345,3 +346,23 @@ def test_write_summary_is_json_of_the_summary(tmp_path):
     write_summary(path, sup.summary)
     assert json.loads(path.read_text()) == sup.summary.to_dict()
     assert [p.name for p in tmp_path.iterdir()] == ['summary.json']   # no temporary left
+
+
+def test_save_summary_writes_it_once_finished_and_a_failed_write_fails_the_run(tmp_path):
+    sup, clock = make(duration=0.002)
+    assert sup.save_summary(str(tmp_path / 'early.json')) is None     # not finished: nothing
+    assert list(tmp_path.iterdir()) == []
+    answer(sup, clock, 2)
+    assert sup.save_summary('') is None and sup.exit_code == 0       # '' = no summary file
+    assert sup.save_summary(str(tmp_path / 's.json')) is None
+    assert json.loads((tmp_path / 's.json').read_text())['exit_code'] == 0
+    why = sup.save_summary(str(tmp_path / 'gone' / 's.json'))
+    assert why.startswith(f"summary_file {tmp_path / 'gone' / 's.json'}: ")
+    assert sup.exit_code == 1
+
+
+def test_the_start_gate_opens_once_the_readers_were_there_for_the_settle_time():
+    gate = StartGate(need=2, settle_s=0.5)
+    assert not gate.open(False, 10.0) and gate.announce_wait() and not gate.announce_wait()
+    assert not gate.open(True, 11.0) and not gate.open(True, 11.4)
+    assert gate.open(True, 11.5) and gate.since_s == 11.0
