@@ -11,7 +11,6 @@ real full tmpfs where the test may mount one). Node logs and run.yaml stay far b
 from __future__ import annotations
 
 import os
-import re
 import resource
 import signal
 import subprocess
@@ -113,16 +112,18 @@ def test_bag_that_cannot_grow_stops_the_walk_with_one_line_and_run_yaml(tmp_path
             proc.kill()
     assert proc.returncode == 1, err
     assert err.count('\n') == 1 and 'Traceback' not in err, err
-    found = re.search(r'recording failed: write failed \(File too large\) after t = '
-                      r'([0-9.]+) s; the bag holds 0\.\.([0-9.]+) s', err)
-    assert found and found[1] == found[2], err
-    t_end = float(found[1])
-    assert 0.0 < t_end < 20.0
+    assert 'recording failed: write failed (File too large) after t = ' in err, err
     assert f'run.yaml written in {bag}; recover the bag with: biped-bag-recover {bag}' in err
     assert (bag / 'bag.mcap').stat().st_size <= LIMIT_BYTES
     run = yaml.safe_load((bag / 'run.yaml').read_text())
     assert run['end']['reason'] == 'write_failed'
     assert 'File too large' in run['end']['detail']
+    # what the bag holds, as data: the recorder's stats, which run.yaml carries
+    held = run['recorder']['write_error']
+    assert held['disk_full'] is False and held['start_ns'] == 0, held
+    t_end = held['end_ns'] * 1e-9
+    assert 0.0 < t_end < 20.0
+    assert f'after t = {t_end:.3f} s; the bag holds 0..{t_end:.3f} s' in err, err
     out = tmp_path / 'elsewhere'
     _recover(f"{run['end']['recover']} --output {out}", bag)
     info = bagio.open_bag(out)
