@@ -1,4 +1,5 @@
-"""Topic and frame names shared by every node (the README's topic table mirrors this file)."""
+"""Topic and frame names shared by every node (docs/interfaces.md's topic table mirrors this
+file)."""
 
 CLOCK = '/clock'
 JOINT_STATES = '/joint_states'            # sensor_msgs/JointState, 6 actuated joints
@@ -10,6 +11,9 @@ GAIT_PHASE = '/gait_phase'                # diagnostic_msgs/DiagnosticArray, one
 HEEL_STRIKE = '/heel_strike'              # diagnostic_msgs/DiagnosticArray, one status per event
 SIM_STATUS = '/sim/status'                # diagnostic_msgs/DiagnosticArray, simulator health
 CONTROLLER_STATUS = '/controller/status'  # diagnostic_msgs/DiagnosticArray, controller health
+GAIT_PHASE_STATUS = '/gait_phase/status'  # diagnostic_msgs/DiagnosticArray, gait-phase health
+ROBOT_MARKERS = '/robot_markers'          # visualization_msgs/MarkerArray, biped_markers_node
+FOOT_HEIGHTS = '/foot_heights'            # sensor_msgs/JointState, sole point heights, pad forces
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'

@@ -51,7 +51,7 @@ _NO_EVENTS: list = []   # returned (never appended to) when an input caused noth
 
 @dataclass(frozen=True)
 class SupervisorParams:
-    """The supervisor's parameters (ROS parameters of the same names, ``sim_params_ros``).
+    """The supervisor's parameters (ROS parameters of the same names, ``sim_node_params``).
 
     Attributes
     ----------
@@ -406,6 +406,19 @@ class SimSupervisor:
         self.finish_wall = now
         self.summary = self._summary(now)
         self._events.append(Finished(self.summary))
+
+    def save_summary(self, path: str) -> str | None:
+        """Write the run summary as JSON to ``path`` (``summary_file``; '' writes none) once
+        the run finished. A write that fails fails the run (exit code 1 unless it failed
+        already): returns why, for the log; else None."""
+        if not path or self.summary is None:
+            return None
+        try:
+            write_summary(path, self.summary)
+        except OSError as exc:
+            self.exit_code = self.exit_code or 1
+            return f'summary_file {path}: {exc}'
+        return None
 
     def _summary(self, now: float) -> RunSummary:
         c, loss, sim = self.counters, self.loss, self.sim
