@@ -263,3 +263,23 @@ def test_recovery_stops_at_a_corrupt_chunk(tmp_path):
     assert 0 < report.message_count < 4000
     got = list(bagio.read_raw(bag))
     assert [t for _, t, _, _ in got] == sorted(t for _, t, _, _ in got)
+
+
+def test_reading_what_open_bag_returned_reads_the_same_messages(tmp_path):
+    bag = tmp_path / 'b'
+    write_bag(bag, 50)
+    info = bagio.open_bag(bag)
+    assert list(bagio.read_raw(info)) == list(bagio.read_raw(bag))
+    assert [t for _, t, _ in bagio.read_messages(info, ['/clock'])] == \
+        [t for _, t, _ in bagio.read_messages(bag, ['/clock'])]
+
+
+def test_metadata_is_parsed_by_libyaml_into_what_the_python_parser_gives(tmp_path):
+    from biped_common import yaml_load
+    assert yaml_load.SAFE_LOADER is yaml.CSafeLoader   # the pinned PyYAML wheel has libyaml
+    bag = tmp_path / 'b'
+    write_bag(bag, 5)
+    text = (bag / 'metadata.yaml').read_text()
+    assert yaml_load.safe_load(text) == yaml.safe_load(text)
+    with pytest.raises(yaml.YAMLError):   # safe: no Python objects from a file
+        yaml_load.safe_load('!!python/object/apply:os.system ["true"]')

@@ -87,6 +87,14 @@ def messages(name: str, wanted) -> list[tuple[str, int, object]]:
     return [m for m in decoded(name) if m[0] in wanted]
 
 
+def decoded_read_messages(path, wanted):
+    """``read_messages`` for analyze: a reference bag's directory (or ``open_bag``'s answer for
+    it) and its topics, from the decoded bag."""
+    path = Path(getattr(path, 'path', path)).resolve()
+    name, = (name for name in RUNS if bag(name).resolve() == path)
+    return iter(messages(name, wanted))
+
+
 def by_stamp(name: str) -> dict[int, dict[str, object]]:
     steps: dict[int, dict[str, object]] = {}
     for topic, _t, msg in messages(name, REPLAY_TOPICS):
@@ -151,9 +159,7 @@ def test_replay_reproduces_recorded_phases_and_commands(name):
 
 def test_reference_metrics_keep_the_papers_result(monkeypatch):
     # analyze_bag itself, on the messages read_messages gives it, decoded once for the module
-    runs = {bag(name).resolve(): name for name in RUNS}
-    monkeypatch.setattr(analyze, 'read_messages',
-                        lambda path, wanted: iter(messages(runs[Path(path).resolve()], wanted)))
+    monkeypatch.setattr(analyze, 'read_messages', decoded_read_messages)
     flat = analyze_bag(bag('flat_impedance'))
     assert flat['steps'] >= 10 and not flat['fallen']
     assert all(s['liftoffs'] == 0 for s in flat['strikes'])
@@ -171,9 +177,7 @@ def test_reference_metrics_keep_the_papers_result(monkeypatch):
 @pytest.fixture
 def decoded_reads(monkeypatch):
     """analyze reads the bags through ``messages``: decoded once for the module."""
-    runs = {bag(name).resolve(): name for name in RUNS}
-    monkeypatch.setattr(analyze, 'read_messages',
-                        lambda path, wanted: iter(messages(runs[Path(path).resolve()], wanted)))
+    monkeypatch.setattr(analyze, 'read_messages', decoded_read_messages)
 
 
 def test_the_complete_bag_is_complete(decoded_reads):

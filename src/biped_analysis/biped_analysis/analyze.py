@@ -62,7 +62,7 @@ from biped_analysis.strikes import (  # noqa: F401 -- names of this module's int
 )
 from biped_bag.bagio import BagError, BagInfo, open_bag, read_messages
 from biped_common.cli import EXIT_BROKEN_PIPE, EXIT_INCOMPLETE, description, print_stdout
-from biped_common import topics
+from biped_common import topics, yaml_load
 from biped_common.conversions import (
     foot_contact_arrays, gait_phase_from_msg, heel_strikes_from_msg, MessageError, odom_planar,
     stamp_to_ns,
@@ -127,7 +127,7 @@ METRIC_TOPICS = {
 }
 
 
-def _load_series(bag: Path) -> dict[str, Any]:
+def _load_series(bag: Path | BagInfo) -> dict[str, Any]:
     wanted = list(SERIES_TOPICS)
     contacts_ns, comp, force = [], [], []
     odom_t, pose = [], []
@@ -305,7 +305,7 @@ def load_run_info(bag: Path) -> dict[str, Any]:
     if not path.is_file():
         return {}
     try:
-        info = yaml.safe_load(path.read_bytes().decode('utf-8'))
+        info = yaml_load.safe_load(path.read_bytes().decode('utf-8'))
     except OSError as err:
         raise BagError(f'{path}: cannot read it: {err.strerror}') from None
     except UnicodeDecodeError as err:
@@ -472,7 +472,7 @@ def analyze_bag(bag_dir: Path | str) -> dict[str, Any]:
     bag = Path(info_bag.path) if hasattr(info_bag, 'path') else Path(bag_dir)
     check_topic_types(info_bag, SERIES_TOPICS)
     info = load_run_info(bag)   # before the long read: a bad run.yaml fails at once
-    series = _load_series(bag)
+    series = _load_series(info_bag)
     have = {t for t, ti in info_bag.topics.items() if ti.count > 0 or t == topics.HEEL_STRIKE}
     warnings: list[str] = []
     recomputed = fill_phases(series, info, bag, have)

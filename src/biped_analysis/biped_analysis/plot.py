@@ -113,7 +113,7 @@ def load_run(bag_dir: Path | str, warn: Callable[[str], None] | None = None) -> 
     contacts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     phases: dict[int, tuple[int, int]] = {}
     strikes: dict[tuple[str, float], Strike] = {}
-    for topic, _t_ns, msg in read_messages(bag, REQUIRED_TOPICS + OPTIONAL_TOPICS):
+    for topic, _t_ns, msg in read_messages(info_bag, REQUIRED_TOPICS + OPTIONAL_TOPICS):
         try:
             ns = stamp_to_ns(msg.header.stamp)
             if topic == topics.JOINT_STATES:

@@ -41,6 +41,8 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
+from biped_common import yaml_load
+
 #: rosbag2 metadata version written by Jazzy.
 METADATA_VERSION = 9
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -677,7 +679,7 @@ def _load_metadata(bag: Path) -> dict[str, Any]:
     ``TypeError`` deep inside rosbags.
     """
     try:
-        doc = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        doc = yaml_load.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
     except OSError as err:
         raise BagError(f'{bag}: cannot read metadata.yaml ({_one_line(err)})') from None
     except (UnicodeDecodeError, yaml.YAMLError, ValueError) as err:
@@ -786,10 +788,11 @@ def _one_line(err: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + '...'
 
 
-def _iterate(bag: Path, topics: Iterable[str] | None,
+def _iterate(bag: Path | str | BagInfo, topics: Iterable[str] | None,
              convert: Callable[[AnyReader, Connection, int, bytes], Any]) -> Iterator[Any]:
-    # Validation runs now, not at the first next(): a bad bag fails where it is named.
-    info = open_bag(bag, require_messages=False)
+    # Validation runs now, not at the first next(): a bad bag fails where it is named. A
+    # BagInfo is open_bag's answer already (each open costs rosbags ~60 ms of YAML and index).
+    info = bag if isinstance(bag, BagInfo) else open_bag(bag, require_messages=False)
     wanted = None if topics is None else set(topics)
     return _generate(info.path, wanted, convert)
 
@@ -811,14 +814,14 @@ def _generate(bag: Path, wanted: set[str] | None,
                        + _salvage_hint(bag)) from None
 
 
-def read_raw(bag_dir: Path | str, topics: Iterable[str] | None = None
+def read_raw(bag_dir: Path | str | BagInfo, topics: Iterable[str] | None = None
              ) -> Iterator[tuple[str, int, bytes, str]]:
     """Yield ``(topic, t_ns, cdr_bytes, msgtype)`` in log-time order, undecoded."""
-    return _iterate(Path(bag_dir), topics,
+    return _iterate(bag_dir, topics,
                     lambda _r, c, t, raw: (c.topic, t, bytes(raw), c.msgtype))
 
 
-def read_messages(bag_dir: Path | str, topics: Iterable[str] | None = None
+def read_messages(bag_dir: Path | str | BagInfo, topics: Iterable[str] | None = None
                   ) -> Iterator[tuple[str, int, Any]]:
     """Yield ``(topic, t_ns, msg)`` in log-time order, ``msg`` deserialized by rosbags.
 
@@ -826,6 +829,7 @@ def read_messages(bag_dir: Path | str, topics: Iterable[str] | None = None
     ``msg.position``; arrays are numpy arrays). Types are taken from the definitions stored in
     the bag, so a bag stays readable when its message packages are not installed. Topics of
     ``topics`` that the bag lacks yield nothing (check ``open_bag(bag).topics`` to insist).
+    ``bag_dir`` may be what :func:`open_bag` returned for it, which spares validating it again.
 
     Raises
     ------
@@ -833,5 +837,5 @@ def read_messages(bag_dir: Path | str, topics: Iterable[str] | None = None
         Missing directory, no metadata, truncated or corrupt bag (raised by this call for
         what can be checked up front, by the iteration for a corrupt chunk).
     """
-    return _iterate(Path(bag_dir), topics,
+    return _iterate(bag_dir, topics,
                     lambda r, c, t, raw: (c.topic, t, r.deserialize(raw, c.msgtype)))
