@@ -182,7 +182,7 @@ def test_sensor_delay_in_the_loop_delays_the_strike(default_run):
 def test_base_mass_mismatch_changes_the_controller_model_only(default_run):
     ctl = WalkingController(ControllerParams(model_base_mass_error_pct=20.0), GaitParams())
     assert ctl.model.params.base_mass == pytest.approx(12.0)
-    assert ctl.plan.model is ctl.model
+    assert ctl.plan.model.params == ctl.model.params   # planned for the mismatched robot
     assert ctl.weight == pytest.approx(18.0 * 9.81)
     off = run(**{CTL: {'model_base_mass_error_pct': -30.0}})
     assert off[1].model.params.base_mass == pytest.approx(7.0)

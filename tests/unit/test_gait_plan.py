@@ -8,15 +8,30 @@ import numpy as np
 import pytest
 
 from biped_impedance_controller.gait import (
-    GaitParams, GaitPlan, eval_quintic, quintic, swing_reference,
+    GaitParams, GaitPlan, eval_quintic, gait_plan, quintic, swing_reference,
 )
 from biped_impedance_controller.zmp import preview_control_com
 from biped_model.dynamics import BipedModel
+from biped_model.params import RobotParams
 
 
 @pytest.fixture(scope='module')
 def plan() -> GaitPlan:
     return GaitPlan(GaitParams(), BipedModel())
+
+
+def test_a_plan_is_made_once_per_gait_and_robot_and_cannot_be_changed(plan):
+    shared = gait_plan(GaitParams(), BipedModel())
+    assert gait_plan(GaitParams(), BipedModel()) is shared
+    for name in ('times', 'base_x', 'base_xd', 'base_xdd', 'com_x', 'zmp_ref'):
+        np.testing.assert_array_equal(getattr(shared, name), getattr(plan, name))
+        with pytest.raises(ValueError, match='read-only'):
+            getattr(shared, name)[0] = 1.0
+    # another gait or another robot is another plan (short walks: planning is the cost here)
+    short = GaitParams(n_steps=2)
+    assert gait_plan(short, BipedModel()) is not gait_plan(short, BipedModel(RobotParams(
+        base_mass=12.0)))
+    assert gait_plan(short, BipedModel()).params == short
 
 
 def test_first_gait_then_twice_the_stride_height_and_period(plan):

@@ -349,10 +349,10 @@ def _tracking_rms(series: dict[str, Any], info: dict[str, Any],
     gait_values = run_params(info, 'biped_impedance_controller').get('gait')
     if not len(series['odom_t']) or not gait_values:   # no plan to compare with
         return None
-    from biped_impedance_controller.gait import GaitParams, GaitPlan
+    from biped_impedance_controller.gait import GaitParams, gait_plan
     from biped_model.dynamics import BipedModel
     gait = GaitParams(**gait_values)  # checked on loading
-    plan = GaitPlan(gait, BipedModel())
+    plan = gait_plan(gait, BipedModel())
     keep = series['odom_t'] <= (until if until is not None else np.inf)
     t = series['odom_t'][keep]
     if not len(t):

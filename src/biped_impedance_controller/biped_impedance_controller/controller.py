@@ -37,7 +37,7 @@ from biped_model.kinematics import UnreachableError, leg_inverse_kinematics
 from biped_model.params import LEGS, leg_joint_indices
 
 from biped_impedance_controller.gait import (
-    GaitParams, GaitPlan, other_leg, settle_reference, swing_reference,
+    GaitParams, GaitPlan, gait_plan, other_leg, settle_reference, swing_reference,
 )
 from biped_impedance_controller.impedance import (
     base_impedance_acceleration, critically_damped, impedance_acceleration,
@@ -199,7 +199,7 @@ class WalkingController:
             raise ValueError('WalkingController: the plan was made for other gait parameters')
         if plan is not None and plan.model.params != self.model.params:
             raise ValueError('WalkingController: the plan was made for another robot model')
-        self.plan = plan if plan is not None else GaitPlan(self.gait, self.model)
+        self.plan = plan if plan is not None else gait_plan(self.gait, self.model)
         p = self.params
         self.swing_impedance = critically_damped(p.swing_mass, p.swing_natural_frequency,
                                                  p.swing_damping_ratio)

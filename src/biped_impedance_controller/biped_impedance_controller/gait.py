@@ -13,6 +13,7 @@ so the stance foot (0.1 m long) is never asked to tip. The centre of mass is map
 
 from __future__ import annotations
 
+import functools
 from bisect import bisect_right
 from dataclasses import dataclass
 from math import ceil, exp
@@ -21,7 +22,7 @@ import numpy as np
 
 from biped_model.dynamics import BipedModel
 from biped_model.kinematics import standing_configuration
-from biped_model.params import LEGS
+from biped_model.params import LEGS, RobotParams
 
 from biped_impedance_controller.zmp import preview_control_com
 
@@ -356,3 +357,27 @@ class GaitPlan:
             a = arr[k]
             out.append(a + f * (arr[k + 1] - a))
         return out[0], out[1], out[2]
+
+
+#: plans kept by :func:`gait_plan` (a sweep's worker meets a handful of gait parameter sets)
+PLAN_CACHE_SIZE = 8
+
+
+def gait_plan(params: GaitParams, model: BipedModel) -> GaitPlan:
+    """The :class:`GaitPlan` of ``params`` for ``model``'s robot, planned once per process.
+
+    Planning (ZMP preview over the whole walk) takes ~0.1-0.3 s for a short walk and seconds
+    for a long one, and every controller, analysis and sweep cell of the same gait and robot
+    would plan the same walk again. A plan is never changed after it is made (its arrays are
+    read-only), so one can serve them all; the :data:`PLAN_CACHE_SIZE` most recent are kept.
+    """
+    return _planned(params, model.params)
+
+
+@functools.lru_cache(maxsize=PLAN_CACHE_SIZE)
+def _planned(params: GaitParams, robot: RobotParams) -> GaitPlan:
+    plan = GaitPlan(params, BipedModel(robot))
+    for value in vars(plan).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return plan
