@@ -200,19 +200,19 @@ def test_plot_reports_the_same_defects_and_writes_nothing(tmp_path, capsys, defe
     assert not out.exists()
 
 
-def test_output_into_a_closed_pipe_ends_quietly():
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
     """``biped-analyze BAG --json | head -1``: the reader is gone when the metrics are
     written (closed here right after the start, before the interpreter has even imported the
     tool); no BrokenPipeError traceback, exit 141 as a C tool killed by SIGPIPE. A real process:
-    the pipe and the exit status are what is tested. The smallest complete run suffices, the
-    3 s computed-torque reference bag (the reader is gone before any output whatever the bag;
-    the 10 s impedance bag cost 2 CPU s more)."""
+    the pipe and the exit status are what is tested. A small good bag suffices: the reader is
+    gone before any output whatever the bag (a reference bag cost 1-2 CPU s more)."""
     import subprocess
     import sys
-    repo = Path(__file__).resolve().parents[2]
+    bag = write_bag(tmp_path / 'small', t_strike='0.25', phases=True,
+                    command_effort=lambda k: [0.0] * 6)   # complete: no warning either
     exe = Path(sys.executable).parent / 'biped-analyze'
-    proc = subprocess.Popen([str(exe), str(repo / 'bags' / 'reference' / 'flat_computed_torque'),
-                             '--json'], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([str(exe), str(bag), '--json'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.stdout.close()                 # the reader goes away before the output comes
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 141 and err == b'', err.decode()
