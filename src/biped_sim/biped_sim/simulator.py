@@ -25,7 +25,7 @@ from biped_model.dynamics import BipedModel, TREE_PARENT
 from biped_model.kinematics import standing_configuration
 from biped_model.params import LEGS, NJ, NQ
 from biped_sim.body_contact import BodyContactParams, body_contact_directions
-from biped_sim.contact import PadParams, evaluate_pads
+from biped_sim.contact import PadForces, PadParams, evaluate_pads
 from biped_sim.ground import GroundProfile
 from biped_sim.integrator import TreeSparsity, dot, implicit_velocity
 from biped_sim.joint_limits import JointStops, stop_directions
@@ -351,6 +351,7 @@ class Simulator:
         self._x_org = [None, None]
         self._tau = [0.0] * NJ
         self._kernel_cache = None
+        self._pads_cache = None
 
     # ------------------------------------------------------------------ stepping
     def _saturate(self, tau) -> list[float]:
@@ -382,7 +383,7 @@ class Simulator:
         dt = prm.dt
         q, v = self._q, self._v
         mm, h, points, _ = self._kernel_at_state()
-        pads = evaluate_pads(points, self.ground.height, self.pad, self._x_org)
+        pads = self._pads_at(points)
         t0, t1, t2, t3, t4, t5 = self._tau
         force = [-h[0], -h[1], -h[2], t0 - h[3], t1 - h[4], t2 - h[5], t3 - h[6], t4 - h[7],
                  t5 - h[8]]
@@ -464,11 +465,25 @@ class Simulator:
         self._kernel_cache = (self._q, self._v, out)
         return out
 
+    def _pads_at(self, points) -> PadForces:
+        """``evaluate_pads`` (Eqs. 1-3) at the current state, computed once per state.
+
+        Like the kernel: the sensors and the step that follows them read the same pads. The
+        pads are a function of the contact points and the toe anchors, and both are replaced,
+        never mutated, by a step, so their identity tells whether the cache is current.
+        """
+        cache = self._pads_cache
+        if cache is not None and cache[0] is points and cache[1] is self._x_org:
+            return cache[2]
+        pads = evaluate_pads(points, self.ground.height, self.pad, self._x_org)
+        self._pads_cache = (points, self._x_org, pads)
+        return pads
+
     # ------------------------------------------------------------------ sensing
     def contact_reading(self) -> ContactReading:
         """Pad compressions, forces and per-foot wrenches at the current state."""
         _, _, points, feet = self._kernel_at_state()
-        pads = evaluate_pads(points, self.ground.height, self.pad, self._x_org)
+        pads = self._pads_at(points)
         fv = [pads.vertical[i][0] for i in range(4)]
         fh = [0.0 if pads.horizontal[k] is None else pads.horizontal[k][0] for k in (0, 1)]
         wrench = {}
