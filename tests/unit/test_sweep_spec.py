@@ -95,10 +95,23 @@ def test_cell_keys_are_stable_and_change_with_what_decides_the_result():
     assert grid(Spec(with_step), 0.18, 'v1')[0].key != grid(Spec(with_step), 0.2, 'v1')[0].key
 
 
-def test_cell_seeds_depend_only_on_sweep_seed_and_cell_key():
+def test_cell_seeds_depend_only_on_sweep_seed_and_draw_key():
     assert cell_seed(0, 'abc') == cell_seed(0, 'abc')
     assert len({cell_seed(0, 'abc'), cell_seed(1, 'abc'), cell_seed(0, 'abd')}) == 3
     assert 0 <= cell_seed(7, 'x') < 2 ** 32
+
+
+def test_a_cell_draws_the_same_noise_whatever_the_code_version_and_backend():
+    axes = build_axes({'sensor_noise_n': [0.0, 2.0], 'sensor_delay_ms': [0.0]})
+    cells = grid(Spec(axes), 0.18, 'v1')
+    edited = grid(Spec(axes), 0.18, 'v2')
+    on_ros = grid(Spec(axes, backend='ros'), 0.18, 'v1')
+    for a, b, c in zip(cells, edited, on_ros):
+        assert a.key != b.key and a.key != c.key   # other results: --resume runs them again
+        assert a.draw == b.draw == c.draw           # the same draw of the noise
+    assert len({c.draw for c in cells}) == 2
+    longer = grid(Spec(axes, duration=9.0), 0.18, 'v1')
+    assert all(a.draw != b.draw for a, b in zip(cells, longer))
 
 
 def test_store_appends_rows_and_skips_a_torn_last_line(tmp_path):

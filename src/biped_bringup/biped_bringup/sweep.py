@@ -271,7 +271,7 @@ def run_sweep(cells: Sequence[CellSpec], spec: Spec, out: Path, workers: int,
                 payload = {'key': cell.key, 'cell': cell.name, 'axes': cell.values,
                            'overrides': cell.overrides, 'scenario': spec.scenario,
                            'duration_s': float(spec.duration), 'backend': spec.backend,
-                           'seed': cell_seed(spec.seed, cell.key), 'code_version': version,
+                           'seed': cell_seed(spec.seed, cell.draw), 'code_version': version,
                            'out': str(out.resolve()), 'extra_sets': list(spec.extra_sets),
                            'pin': bool(pin), 'alone': n_workers == 1}
                 futures.append(client.submit(run_cell, payload, key=f'biped-cell-{cell.key}',
@@ -285,7 +285,7 @@ def run_sweep(cells: Sequence[CellSpec], spec: Spec, out: Path, workers: int,
                     row = {'key': cell.key, 'cell': cell.name, 'axes': cell.values,
                            'overrides': cell.overrides, 'scenario': spec.scenario,
                            'duration_s': float(spec.duration), 'backend': spec.backend,
-                           'seed': cell_seed(spec.seed, cell.key), 'code_version': version,
+                           'seed': cell_seed(spec.seed, cell.draw), 'code_version': version,
                            'metrics': None, 'error': f'{type(exc).__name__}: {exc}'}
                 store.append(row)
                 prog.cell_done(row)
@@ -435,7 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help='core (default): the pure closed loop, no ROS; ros: the full '
                         'three-process biped-walk with its bag per cell')
     p.add_argument('--seed', type=int, help='sweep seed; each cell\'s random inputs are '
-                                            'seeded from it and the cell key (default 0)')
+                                            'seeded from it and the cell\'s parameters, '
+                                            'whatever the code version (default 0)')
     p.add_argument('--workers', type=int, default=len(os.sched_getaffinity(0)),
                    help='worker processes of the local Dask cluster (default: the CPUs this '
                         'process may use)')

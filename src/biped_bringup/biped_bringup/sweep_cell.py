@@ -59,7 +59,8 @@ def code_version() -> str:
 
 def cell_seed(sweep_seed: int, key: str) -> int:
     """The seed of every random input of one cell (sensor noise), from the sweep's seed and
-    the cell's key: the same cell draws the same numbers on any worker, in any order."""
+    the cell's draw key (:func:`biped_bringup.sweep_spec.draw_key`): the same cell draws the
+    same numbers on any worker, in any order, with any code version and backend."""
     h = hashlib.sha256(f'{int(sweep_seed)}:{key}'.encode()).digest()
     return int.from_bytes(h[:4], 'little')
 

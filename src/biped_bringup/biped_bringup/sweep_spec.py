@@ -135,12 +135,14 @@ def build_axes(raw: Mapping[str, Any]) -> dict[str, list[Any]]:
 
 @dataclass(frozen=True)
 class CellSpec:
-    """One cell: axis values, its node-parameter overrides, its name and key."""
+    """One cell: axis values, its node-parameter overrides, its name and key, and what its
+    random inputs are drawn from (:func:`draw_key`)."""
 
     values: dict[str, Any]
     overrides: dict[str, dict[str, Any]]
     name: str
     key: str
+    draw: str
 
 
 def cell_key(overrides: Mapping[str, Any], spec: Spec, code_version: str) -> str:
@@ -151,6 +153,17 @@ def cell_key(overrides: Mapping[str, Any], spec: Spec, code_version: str) -> str
             'duration_s': float(spec.duration), 'backend': spec.backend,
             'extra_sets': list(spec.extra_sets), 'seed': int(spec.seed),
             'code_version': code_version}
+    text = json.dumps(what, sort_keys=True, separators=(',', ':'))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def draw_key(overrides: Mapping[str, Any], spec: Spec) -> str:
+    """What a cell's random inputs (sensor noise) are drawn from, with the sweep seed: the cell
+    itself (the node parameters it sets, scenario, duration, extra ``--set`` items), not the
+    code version or the backend. A cell draws the same noise after an edit of the code and on
+    either backend, so that two versions or backends are compared on the same draw."""
+    what = {'overrides': overrides, 'scenario': spec.scenario,
+            'duration_s': float(spec.duration), 'extra_sets': list(spec.extra_sets)}
     text = json.dumps(what, sort_keys=True, separators=(',', ':'))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -172,6 +185,6 @@ def grid(spec: Spec, step_x: float, code_version: str) -> list[CellSpec]:
             raise SpecError(f'{clash} both name the cell directory cells/{name}; make them '
                             'differ more')
         overrides = cell_overrides(values, ctx)
-        cells.append(CellSpec(values, overrides, name, cell_key(overrides, spec,
-                                                                code_version)))
+        cells.append(CellSpec(values, overrides, name, cell_key(overrides, spec, code_version),
+                              draw_key(overrides, spec)))
     return cells
