@@ -640,7 +640,8 @@ def figure_compare(run_a: RunSeries, run_b: RunSeries, strike_index: int = 2,
     for run in (run_a, run_b):
         dropped = len(run.strikes) - len(strikes_before_fall(run))
         if dropped:
-            notes.append(f'{run.label}: {dropped} strikes after the fall at '
+            plural = 's' if dropped > 1 else ''
+            notes.append(f'{run.label}: {dropped} strike{plural} after the fall at '
                          f't = {run.fall_time_s:.2f} s left out')
     peaks_a = peaks_a[:len(strikes_before_fall(run_a))]
     peaks_b = peaks_b[:len(strikes_before_fall(run_b))]
