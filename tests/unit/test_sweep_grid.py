@@ -85,8 +85,16 @@ def no_walks(monkeypatch):
     (['--controllers', 'impedance', 'impedance'], ['--controllers', "'impedance' given twice"]),
     (['--ground-offsets', '0.0', '-0.0'], ['--ground-offsets', 'given twice']),
     (['--pad-k-v', '20000', '20000.0000001'], ['pad_k_v', 'cells/impedance_off+0.000']),
+    (['--plot-map', 'pad_k_v', 'nope', 'steps'],
+     ["--plot-map pad_k_v nope steps: 'nope' is not an axis"]),
+    (['--plot-map', 'pad_k_v', 'pad_k_v', 'steps'], ['two different axes needed']),
+    (['--plot-map', 'pad_k_v', 'pad_alpha', 'nope'], ["unknown metric 'nope'"]),
+    (['--plot-footing', 'pad_k_v', 'nope'], ["--plot-footing pad_k_v nope: 'nope' is not"]),
+    (['--plot-footing', 'pad_k_v', 'pad_k_v'], ['two different axes needed']),
+    (['--plot-curve', 'nope'], ["--plot-curve nope: 'nope' is not an axis"]),
 ], ids=['set-syntax', 'set-node', 'set-group', 'set-core', 'dup-controller', 'dup-offset',
-        'same-name'])
+        'same-name', 'map-axis', 'map-same', 'map-metric', 'footing-axis', 'footing-same',
+        'curve-axis'])
 def test_bad_options_fail_before_anything_is_created(no_walks, tmp_path, capsys, options,
                                                      words):
     out = tmp_path / 'sweep'

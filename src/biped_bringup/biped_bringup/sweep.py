@@ -514,6 +514,17 @@ def make_spec(args: argparse.Namespace) -> Spec:
     return spec
 
 
+def _check_plot_axes(option: str, names: tuple[str, ...], spec: Spec) -> None:
+    """SpecError when a plot option names something that is not an axis of ``spec``, or the
+    same axis twice."""
+    for name in names:
+        if name not in spec.axes:
+            raise SpecError(f'{option}: {name!r} is not an axis of this sweep '
+                            f"({', '.join(spec.axes)})")
+    if len(set(names)) < len(names):
+        raise SpecError(f'{option}: two different axes needed')
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point of ``biped-sweep``."""
     args = build_parser().parse_args(argv)
@@ -540,26 +551,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         spec = make_spec(args)
         for x, y, metric in args.plot_map:
-            for name in (x, y):
-                if name not in spec.axes:
-                    raise SpecError(f'--plot-map {x} {y} {metric}: {name!r} is not an axis '
-                                    f"of this sweep ({', '.join(spec.axes)})")
-            if x == y:
-                raise SpecError(f'--plot-map {x} {y} {metric}: two different axes needed')
+            _check_plot_axes(f'--plot-map {x} {y} {metric}', (x, y), spec)
             if metric not in MAP_METRICS:
                 raise SpecError(f'--plot-map {x} {y} {metric}: unknown metric {metric!r} '
                                 f"(expected one of {', '.join(MAP_METRICS)})")
         for x, y in args.plot_footing:
-            for name in (x, y):
-                if name not in spec.axes:
-                    raise SpecError(f'--plot-footing {x} {y}: {name!r} is not an axis of '
-                                    f"this sweep ({', '.join(spec.axes)})")
-            if x == y:
-                raise SpecError(f'--plot-footing {x} {y}: two different axes needed')
+            _check_plot_axes(f'--plot-footing {x} {y}', (x, y), spec)
         for x in args.plot_curve:
-            if x not in spec.axes:
-                raise SpecError(f'--plot-curve {x}: not an axis of this sweep '
-                                f"({', '.join(spec.axes)})")
+            _check_plot_axes(f'--plot-curve {x}', (x,), spec)
         if args.plot_only and args.resume:
             raise SpecError('--plot-only runs nothing: --resume does not apply')
         if args.plot_only and not (out / 'results.jsonl').is_file():
