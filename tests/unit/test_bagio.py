@@ -283,3 +283,40 @@ def test_metadata_is_parsed_by_libyaml_into_what_the_python_parser_gives(tmp_pat
     assert yaml_load.safe_load(text) == yaml.safe_load(text)
     with pytest.raises(yaml.YAMLError):   # safe: no Python objects from a file
         yaml_load.safe_load('!!python/object/apply:os.system ["true"]')
+
+
+def test_messages_decode_as_rosbags_anyreader_decodes_them_with_the_types_parsed_once(tmp_path):
+    from rosbags.highlevel import AnyReader
+    bag = tmp_path / 'b'
+    write_bag(bag, 20)
+    mine = list(bagio.read_messages(bag))
+    with AnyReader([bag]) as reader:   # the types from the bag's definitions at each open
+        theirs = [(c.topic, t, reader.deserialize(raw, c.msgtype))
+                  for c, t, raw in reader.messages()]
+    assert len(mine) == len(theirs) == 40
+    for (topic, t, msg), (topic_b, t_b, msg_b) in zip(mine, theirs):
+        assert (topic, t) == (topic_b, t_b)
+        assert type(msg).__msgtype__ == type(msg_b).__msgtype__
+        assert repr(msg) == repr(msg_b)
+    before = bagio.definition_typestore.cache_info()
+    assert list(bagio.read_messages(bag, ['/joint_states']))
+    after = bagio.definition_typestore.cache_info()
+    assert after.misses == before.misses and after.hits > before.hits
+
+
+def test_a_definition_with_another_hash_or_in_idl_makes_its_own_store():
+    store = bagio.jazzy_typestore()
+    msgdef = store.generate_msgdef(Clock.__msgtype__, ros_version=2)[0]
+    digest = store.hash_rihs01(Clock.__msgtype__)
+    fmt = bagio.MessageDefinitionFormat
+    ours = bagio.definition_typestore(Clock.__msgtype__, fmt.MSG, msgdef, digest)
+    assert ours is not store and ours.hash_rihs01(Clock.__msgtype__) == digest
+    with pytest.raises(bagio.TypesysError, match='hash mismatch'):
+        bagio.definition_typestore(Clock.__msgtype__, fmt.MSG, msgdef, 'RIHS01_' + '0' * 64)
+    assert bagio.definition_typestore('a/msg/B', fmt.NONE, '', '') is store
+    idl = 'module t_msgs { module msg { struct P { double x; }; }; };\n'
+    sep = '=' * 80 + '\n'
+    for text in (idl, f'{sep}IDL: t_msgs/msg/P\n{idl}'):
+        idl_store = bagio.definition_typestore('t_msgs/msg/P', fmt.IDL, text, '')
+        data = b'\x00\x01\x00\x00' + np.float64(2.5).tobytes()
+        assert idl_store.deserialize_cdr(data, 't_msgs/msg/P').x == 2.5

@@ -42,13 +42,13 @@ from mcap.opcode import Opcode
 from mcap.records import (
     Attachment, Channel, Chunk, Header, Message, MessageIndex, Metadata, Schema, Statistics,
 )
-from rosbags.interfaces import Qos
+from rosbags.interfaces import MessageDefinitionFormat, Qos
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.store import Typestore
 
 from .bagio import (
-    MCAP_MAGIC, BagError, BagInfo, BagWriteError, BagWriter, mcap_footer_end, open_bag, read_raw,
+    MCAP_MAGIC, BagError, BagInfo, BagWriteError, BagWriter, definition_typestore,
+    jazzy_typestore, mcap_footer_end, open_bag, read_raw,
 )
 
 #: the framing of every MCAP record (opcode, body length): read here, not by mcap's
@@ -517,8 +517,7 @@ def _topic(path: Path, channel: Channel, schema: Schema) -> tuple[_Topic, Typest
                        'nothing to recover')
     try:
         msgdef = schema.data.decode('utf-8')
-        store = get_typestore(Stores.EMPTY)
-        store.register(get_types_from_msg(msgdef, schema.name))
+        store = definition_typestore(schema.name, MessageDefinitionFormat.MSG, msgdef, '')
         rihs01 = store.hash_rihs01(schema.name)
     except Exception as exc:  # noqa: BLE001 - UnicodeDecodeError, TypesysError (multi-line)
         raise BagError(f'{where}: corrupt message definition '
@@ -679,7 +678,7 @@ def recover(bag: Path | str, output: Path | str | None = None, *,
         if target.exists():
             raise BagError(f'{target}: exists already, not overwriting')
 
-    jazzy = get_typestore(Stores.ROS2_JAZZY)
+    jazzy = jazzy_typestore()
     created = work  # what to remove on failure: only what this call made
     try:
         writer = BagWriter(target, typestore=jazzy, compress=scan.compressed)

@@ -13,6 +13,7 @@ a bag surfaces as :class:`BagError` with a one-line message naming the bag and t
 from __future__ import annotations
 
 import errno
+import functools
 import mmap
 import os
 import struct
@@ -25,9 +26,9 @@ from typing import Any, NoReturn
 import yaml
 from mcap.writer import CompressionType, LIBRARY_IDENTIFIER as MCAP_LIBRARY
 from mcap.writer import Writer as McapFileWriter
-from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import (
     Connection,
+    MessageDefinitionFormat,
     Qos,
     QosDurability,
     QosHistory,
@@ -37,7 +38,10 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.rosbag2.metadata import dump_qos_v9
-from rosbags.typesys import Stores, get_typestore
+from rosbags.serde import SerdeError
+from rosbags.typesys import (
+    Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore,
+)
 from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
@@ -64,6 +68,45 @@ def jazzy_typestore() -> Typestore:
     if _TYPESTORE is None:
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
+
+
+@functools.lru_cache(maxsize=64)
+def definition_typestore(msgtype: str, fmt: MessageDefinitionFormat, text: str,
+                         digest: str) -> Typestore:
+    """A type store of ``msgtype`` from the definition a bag stores for it (``text`` in
+    ``fmt``: ``ros2msg``, its dependencies appended, or ``ros2idl``), checked against the
+    bag's type hash ``digest`` (RIHS01; ``''``: none stored); the Jazzy store if the bag stores
+    no definition. What ``rosbags.highlevel.AnyReader`` builds at each open, kept per process:
+    parsing the definitions and generating the deserializers cost ~60 ms a bag. The stores are
+    shared: do not register types in them.
+
+    Raises
+    ------
+    TypesysError
+        A definition that does not parse, or one whose hash is not ``digest``.
+    """
+    if fmt == MessageDefinitionFormat.NONE:
+        return jazzy_typestore()
+    sep = '=' * 80 + '\n'
+    if fmt == MessageDefinitionFormat.MSG:
+        types = get_types_from_msg(text, msgtype)
+    elif text.startswith(f'{sep}IDL: '):   # several IDL files, each under its 'IDL: name'
+        types = {}
+        for part in text.split(sep)[1:]:
+            types.update(get_types_from_idl(part.split('\n', 1)[1]))
+    else:
+        types = get_types_from_idl(text)
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    if digest and (have := store.hash_rihs01(msgtype)) != digest:
+        raise TypesysError(f'Message type {msgtype!r} hash mismatch {have} != {digest}')
+    return store
+
+
+def connection_typestore(conn: Connection) -> Typestore:
+    """:func:`definition_typestore` for the messages of ``conn``."""
+    return definition_typestore(conn.msgtype, conn.msgdef.format, conn.msgdef.data,
+                                conn.digest or '')
 
 
 # ---------------------------------------------------------------- timestamps
@@ -789,7 +832,7 @@ def _one_line(err: BaseException) -> str:
 
 
 def _iterate(bag: Path | str | BagInfo, topics: Iterable[str] | None,
-             convert: Callable[[AnyReader, Connection, int, bytes], Any]) -> Iterator[Any]:
+             convert: Callable[[Connection, int, bytes], Any]) -> Iterator[Any]:
     # Validation runs now, not at the first next(): a bad bag fails where it is named. A
     # BagInfo is open_bag's answer already (each open costs rosbags ~60 ms of YAML and index).
     info = bag if isinstance(bag, BagInfo) else open_bag(bag, require_messages=False)
@@ -798,15 +841,15 @@ def _iterate(bag: Path | str | BagInfo, topics: Iterable[str] | None,
 
 
 def _generate(bag: Path, wanted: set[str] | None,
-              convert: Callable[[AnyReader, Connection, int, bytes], Any]) -> Iterator[Any]:
+              convert: Callable[[Connection, int, bytes], Any]) -> Iterator[Any]:
     try:
-        with AnyReader([bag], default_typestore=jazzy_typestore()) as reader:
+        with Reader(bag) as reader:
             conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
             if not conns:
                 return  # rosbags reads every connection when given none
             for conn, t_ns, raw in reader.messages(connections=conns):
-                yield convert(reader, conn, t_ns, raw)
-    except (AnyReaderError, ReaderError) as err:
+                yield convert(conn, t_ns, raw)
+    except (ReaderError, TypesysError, SerdeError) as err:
         raise BagError(f'{bag}: unreadable bag: {_one_line(err).rstrip(".")}; '
                        + _salvage_hint(bag)) from None
     except Exception as err:  # noqa: BLE001 - corrupt chunks fail anywhere inside rosbags
@@ -818,7 +861,7 @@ def read_raw(bag_dir: Path | str | BagInfo, topics: Iterable[str] | None = None
              ) -> Iterator[tuple[str, int, bytes, str]]:
     """Yield ``(topic, t_ns, cdr_bytes, msgtype)`` in log-time order, undecoded."""
     return _iterate(bag_dir, topics,
-                    lambda _r, c, t, raw: (c.topic, t, bytes(raw), c.msgtype))
+                    lambda c, t, raw: (c.topic, t, bytes(raw), c.msgtype))
 
 
 def read_messages(bag_dir: Path | str | BagInfo, topics: Iterable[str] | None = None
@@ -837,5 +880,5 @@ def read_messages(bag_dir: Path | str | BagInfo, topics: Iterable[str] | None = 
         Missing directory, no metadata, truncated or corrupt bag (raised by this call for
         what can be checked up front, by the iteration for a corrupt chunk).
     """
-    return _iterate(bag_dir, topics,
-                    lambda r, c, t, raw: (c.topic, t, r.deserialize(raw, c.msgtype)))
+    return _iterate(bag_dir, topics, lambda c, t, raw: (
+        c.topic, t, connection_typestore(c).deserialize_cdr(raw, c.msgtype)))
