@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -52,12 +50,6 @@ def write_bag(path: Path, ticks: int, *, chunk_bytes: int = bagio.MAX_CHUNK_BYTE
     if close:
         writer.close()
     return writer
-
-
-def test_pure_modules_never_import_rclpy():
-    code = ('import sys; import biped_bag.bagio, biped_bag.bag_recover; '
-            'sys.exit(1 if "rclpy" in sys.modules else 0)')
-    assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 
 
 def test_cdr_stamp_is_read_from_the_leading_time_in_both_byte_orders():

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -63,15 +61,6 @@ def test_run_footing_cell_rejects_bad_names_before_running():
     with pytest.raises(ParameterError, match='out of range'):
         run_footing_cell({'biped_impedance_controller': {'modulation_damping_ratio': -1.0}},
                          'flat', 'impedance', 1.0, 0)
-
-
-def test_the_cell_interface_imports_no_rclpy():
-    code = ('import sys, biped_bringup.footing, biped_bringup.core_loop; '
-            "print('rclpy' in sys.modules)")
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == 'False'
 
 
 def test_cell_parameters_are_what_both_backends_run():

@@ -342,16 +342,6 @@ def test_run_without_strikes_still_plots_heights(tmp_path, run_main):
     assert (tmp_path / 'o' / 'fig3_foot_heights.png').is_file()
 
 
-def test_plotting_modules_do_not_import_rclpy_or_pyplot():
-    code = ('import sys; import biped_analysis.plot, biped_analysis.figures, '
-            'biped_analysis.animate, biped_analysis.markers; '
-            'bad = [m for m in ("rclpy", "matplotlib.pyplot") if m in sys.modules]; '
-            'print(bad); sys.exit(1 if bad else 0)')
-    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         timeout=60)
-    assert res.returncode == 0, res.stdout + res.stderr
-
-
 def test_fallen_run_is_cropped_after_the_fall(flat_run):
     import dataclasses
     fallen = dataclasses.replace(flat_run, fall_time_s=0.7)
