@@ -9,6 +9,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from biped_model.params import JOINT_NAMES, RobotParams
+from biped_model.urdf import main as urdf_main
 from biped_model.urdf import robot_urdf
 
 
@@ -55,14 +56,24 @@ def test_console_script_prints_urdf():
     assert ET.fromstring(out.split('\n', 1)[1]).get('name') == 'biped'
 
 
-def _urdf_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'biped_model.urdf', *args],
-                          capture_output=True, text=True, timeout=60)
+@pytest.fixture
+def urdf_cli(capsys):
+    """``urdf.main(argv)`` in this process, as a finished process: what the console script
+    does but its start-up (test_console_script_prints_urdf runs the script itself)."""
+    def run(*args: str) -> subprocess.CompletedProcess:
+        capsys.readouterr()
+        try:
+            code = urdf_main(list(args))
+        except SystemExit as exc:   # argparse's usage errors
+            code = exc.code
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(['biped_urdf', *args], code, out.out, out.err)
+    return run
 
 
 @pytest.mark.parametrize('pad', ['nan', '-1', 'inf', '0', '0.5', 'abc'])
-def test_bad_pad_is_a_usage_error(pad):
-    res = _urdf_cli('--pad', pad)
+def test_bad_pad_is_a_usage_error(pad, urdf_cli):
+    res = urdf_cli('--pad', pad)
     assert res.returncode == 2 and res.stdout == ''
     assert f"biped_urdf: error: argument --pad: '{pad}'" in res.stderr
     assert 'Traceback' not in res.stderr
@@ -70,19 +81,19 @@ def test_bad_pad_is_a_usage_error(pad):
         robot_urdf(pad_thickness=float(pad) if pad != 'abc' else -1.0)
 
 
-def test_pad_is_documented_and_output_written(tmp_path):
+def test_pad_is_documented_and_output_written(tmp_path, urdf_cli):
     path = tmp_path / 'u.urdf'
-    res = _urdf_cli('--pad', '0.01', '-o', str(path))
+    res = urdf_cli('--pad', '0.01', '-o', str(path))
     assert res.returncode == 0, res.stderr
     assert 'pads of 0.01 m' in path.read_text()
     assert [p.name for p in tmp_path.iterdir()] == ['u.urdf']   # no temporary left
 
 
-def test_unwritable_output_is_one_line(tmp_path):
-    res = _urdf_cli('-o', str(tmp_path))
+def test_unwritable_output_is_one_line(tmp_path, urdf_cli):
+    res = urdf_cli('-o', str(tmp_path))
     assert res.returncode == 2 and 'Traceback' not in res.stderr
     assert 'biped_urdf: error: -o' in res.stderr and 'directory' in res.stderr
-    res = _urdf_cli('-o', str(tmp_path / 'missing' / 'u.urdf'))
+    res = urdf_cli('-o', str(tmp_path / 'missing' / 'u.urdf'))
     assert res.returncode == 1 and 'Traceback' not in res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('biped_urdf: error: cannot write ')
