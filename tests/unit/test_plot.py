@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -146,6 +147,11 @@ def flat_run(flat_bag):
     return plot.load_run(flat_bag)
 
 
+@pytest.fixture(scope='module')
+def ct_run(ct_bag):
+    return plot.load_run(ct_bag)
+
+
 def _labels(fig) -> set[str]:
     out = set()
     for ax in fig.axes:
@@ -236,32 +242,42 @@ def test_cli_writes_the_pngs(flat_bag, tmp_path):
     names = sorted(p.name for p in out.iterdir())
     assert names == ['fig3_foot_heights.png', 'fig4_impact.png', 'pad_forces_strikes.png']
     for name in names:
-        with Image.open(out / name) as im:
-            assert im.format == 'PNG' and im.size[0] > 500 and im.size[1] > 250
+        _assert_png(out / name)
 
 
-def test_ct_run_is_fig5_and_uneven_run_gets_fig6(ct_bag, tmp_path):
-    ct = ct_bag
-    assert plot.main([str(ct), '--out', str(tmp_path / 'ct_figs')]) == 0
-    assert (tmp_path / 'ct_figs' / 'fig5_impact_computed_torque.png').is_file()
-    assert not (tmp_path / 'ct_figs' / 'fig4_impact.png').exists()
+def _assert_png(path: Path) -> None:
+    with Image.open(path) as im:
+        assert im.format == 'PNG' and im.size[0] > 500 and im.size[1] > 250
+
+
+def test_ct_run_is_fig5_and_uneven_run_gets_fig6(ct_run, tmp_path):
+    """Which figures a run gets (the CLI writes what figure_plan lists, test_cli_writes_the_pngs
+    shows); the two that no other test renders are rendered here."""
+    ct_plan = dict(plot.figure_plan(ct_run))
+    assert list(ct_plan) == ['fig3_foot_heights.png', 'fig5_impact_computed_torque.png',
+                             'pad_forces_strikes.png']
     uneven = write_synthetic_walk(tmp_path / 'uneven', scenario='uneven',
                                   ground=((0.05, -0.01), (0.12, 0.01)))
     run = plot.load_run(uneven)
     assert run.ground_steps == ((0.05, -0.01), (0.12, 0.01))
-    fig6 = F.figure_uneven_walk(run)
+    plan = dict(plot.figure_plan(run))
+    assert list(plan) == ['fig3_foot_heights.png', 'fig4_impact.png', 'fig6_uneven_walk.png',
+                          'pad_forces_strikes.png']
+    fig6 = plan['fig6_uneven_walk.png']()
     assert {'horizontal position x [m]', 'height z [mm]', 'foot height z [mm]'} <= _labels(fig6)
-    assert plot.main([str(uneven), '--out', str(tmp_path / 'u_figs')]) == 0
-    assert (tmp_path / 'u_figs' / 'fig6_uneven_walk.png').is_file()
+    for name, fig in (('fig5.png', ct_plan['fig5_impact_computed_torque.png']()),
+                      ('fig6.png', fig6)):
+        F.save_figure(fig, tmp_path / name)
+        _assert_png(tmp_path / name)
 
 
-def test_compare_writes_one_png_with_both_runs(flat_bag, ct_bag, tmp_path):
-    other = ct_bag
+def test_compare_writes_one_png_with_both_runs(flat_bag, ct_bag, flat_run, ct_run, tmp_path):
     out = tmp_path / 'cmp'
-    assert plot.main(['--compare', str(flat_bag), str(other), '--out', str(out)]) == 0
+    assert plot.main(['--compare', str(flat_bag), str(ct_bag), '--out', str(out)]) == 0
     files = list(out.glob('compare_*.png'))
     assert len(files) == 1
-    fig = F.figure_compare(plot.load_run(flat_bag), plot.load_run(other), 2)
+    _assert_png(files[0])
+    fig = F.figure_compare(flat_run, ct_run, 2)
     titles = ' '.join(ax.get_title() for ax in fig.axes)
     assert 'flat / impedance' in titles and 'flat / computed_torque' in titles
     assert 'peak foot load [N]' in _labels(fig)
@@ -336,7 +352,9 @@ def test_bag_without_joint_states_names_the_topic(tmp_path, run_main):
 
 def test_run_without_strikes_still_plots_heights(tmp_path, run_main):
     bag = write_synthetic_walk(tmp_path / 'nostrike', strikes=False)
-    res = run_main(str(bag), '--out', str(tmp_path / 'o'))
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')   # its one line is the warning: no Python warning too
+        res = run_main(str(bag), '--out', str(tmp_path / 'o'))
     assert res.returncode == 0, res.stderr
     assert 'no heel strike' in res.stderr
     assert (tmp_path / 'o' / 'fig3_foot_heights.png').is_file()

@@ -611,7 +611,8 @@ def figure_strike_forces(run: RunSeries, before_s: float = 0.05, after_s: float 
         ax.set_xlabel('time after strike [ms]')
     for r in range(rows):
         axes[r * cols].set_ylabel('vertical pad force [N]')
-    axes[0].legend(fontsize=6, loc='upper right')
+    if strikes:   # a run without strikes has an empty panel: no curves to name
+        axes[0].legend(fontsize=6, loc='upper right')
     fig.suptitle(f'Pad forces f_v,h, f_v,t (Eq. 1) and f_v (Eq. 2) at each strike '
                  f'({run.label}); shaded: weight acceptance', fontsize=10)
     return fig

@@ -301,28 +301,34 @@ def impact_figure_name(run: RunSeries) -> str:
     return 'fig4_impact.png'
 
 
+def figure_plan(run: RunSeries, strike: int = 2) -> list[tuple[str, Callable[[], Any]]]:
+    """The figures of one run, in the order they are written: ``(file name, build)``, where
+    ``build()`` makes the figure. Fig. 3 always; the close view of strike ``strike`` (Fig. 4,
+    Fig. 5 for computed torque) if the run has strikes; Fig. 6 on uneven ground; the pad
+    forces of every strike."""
+    plan: list[tuple[str, Callable[[], Any]]] = [
+        ('fig3_foot_heights.png', lambda: figure_foot_heights(run))]
+    if run.strikes:
+        plan.append((impact_figure_name(run), lambda: figure_impact(run, strike)))
+    if run.scenario == 'uneven' or any(z != 0.0 for _, z in run.ground_steps):
+        plan.append(('fig6_uneven_walk.png', lambda: figure_uneven_walk(run)))
+    plan.append(('pad_forces_strikes.png', lambda: figure_strike_forces(run)))
+    return plan
+
+
 def write_figures(run: RunSeries, out: Path, strike: int = 2,
                   warn: Callable[[str], None] | None = None) -> list[Path]:
-    """Write the figures of one run into ``out`` (created); return the paths written."""
+    """Write the figures of :func:`figure_plan` into ``out`` (created); return the paths."""
+    if warn is not None and not run.strikes:
+        warn('no heel strike in the run: no close view of an impact')
+    elif warn is not None and strike > len(run.strikes):
+        warn(f'only {len(run.strikes)} strikes: the close view shows strike {len(run.strikes)}')
     out.mkdir(parents=True, exist_ok=True)
     written = []
-
-    def emit(fig: Any, name: str) -> None:
+    for name, build in figure_plan(run, strike):
         path = out / name
-        save_figure(fig, path)
+        save_figure(build(), path)
         written.append(path)
-
-    emit(figure_foot_heights(run), 'fig3_foot_heights.png')
-    if run.strikes:
-        emit(figure_impact(run, strike), impact_figure_name(run))
-        if strike > len(run.strikes) and warn is not None:
-            warn(f'only {len(run.strikes)} strikes: the close view shows strike '
-                 f'{len(run.strikes)}')
-    elif warn is not None:
-        warn('no heel strike in the run: no close view of an impact')
-    if run.scenario == 'uneven' or any(z != 0.0 for _, z in run.ground_steps):
-        emit(figure_uneven_walk(run), 'fig6_uneven_walk.png')
-    emit(figure_strike_forces(run), 'pad_forces_strikes.png')
     return written
 
 
