@@ -10,12 +10,16 @@ def _row(ctl, h, fallen=False, bounces=0, speed=0.25, error=''):
             'fallen': fallen, 'bounces': bounces, 'error': error}
 
 
-def test_holds_needs_a_result_no_fall_and_no_bounce():
+def test_holds_needs_a_result_no_fall_a_strike_and_no_bounce():
     assert holds(_row('a', 0.0))
     assert not holds(_row('a', 0.0, fallen=True))
     assert not holds(_row('a', 0.0, bounces=1))
     assert holds(_row('a', 0.0, bounces=1), allow_bounce=True)
     assert not holds({**_row('a', 0.0), 'fallen': None, 'error': 'not run'})
+    assert holds({**_row('a', 0.0), 'steps': 3})
+    for allow in (False, True):   # never struck: nothing shows its footing
+        assert not holds({**_row('a', 0.0), 'steps': 0}, allow_bounce=allow)
+        assert not holds({**_row('a', 0.0), 'steps': 0.0}, allow_bounce=allow)   # csv
 
 
 def test_margins_stop_at_the_first_failure_from_level_ground():

@@ -36,6 +36,12 @@ def test_footing_class_of_a_cell():
     assert footing_class({'fallen': False, 'bounces': 0}) == 0.0
     assert footing_class({'fallen': False, 'bounces': 2}) == 1.0
     assert footing_class({'fallen': True, 'bounces': 0}) == 2.0
+    # not one strike and no fall: nothing shows the footing, so it is no 'walks'
+    assert footing_class({'fallen': False, 'steps': 0, 'bounces': 0}) == 3.0
+    assert footing_class({'fallen': 'False', 'steps': '0', 'bounces': '0'}) == 3.0   # csv
+    assert footing_class({'fallen': 'False', 'steps': '3', 'bounces': '2'}) == 1.0
+    assert footing_class({'fallen': True, 'steps': 0, 'bounces': 0}) == 2.0
+    assert footing_class({'fallen': False, 'steps': 1, 'bounces': 0}) == 0.0
     assert math.isnan(footing_class({'fallen': None, 'bounces': None, 'error': 'x'}))
 
 

@@ -1,8 +1,8 @@
 """The footing margins of a step map: per controller, the largest unexpected step-down and
 step-up it takes with no bounce and no fall, at one touchdown speed. No rclpy import.
 
-A cell *holds* when it has metrics, did not fall, and no strike bounced (a liftoff in weight
-acceptance, :func:`biped_analysis.strikes.summary`'s ``bounces``). The margin is contiguous
+A cell *holds* when it has metrics, did not fall, made a strike, and no strike bounced (a
+liftoff in weight acceptance, :func:`biped_analysis.strikes.summary`'s ``bounces``). The margin is contiguous
 from level ground: the step-down margin is the lowest height ``h <= 0`` such that every cell
 from 0 down to ``h`` holds (likewise up), so an isolated lucky cell past a failure does not
 count. ``None``: even level ground (0) does not hold, or the map has no cell at 0. The same
@@ -10,7 +10,7 @@ margins with bounces allowed (only no fall) are the second pair of the table: an
 foot bounces on level ground already, so only they compare it.
 
 Rows are summary rows of :mod:`biped_bringup.sweep` (keys ``controller``, ``step_height_m``,
-``touchdown_speed_m_s``, ``fallen``, ``bounces``, ``error``).
+``touchdown_speed_m_s``, ``fallen``, ``steps``, ``bounces``, ``error``).
 
     python -m biped_bringup.sweep_margins docs/results/step_speed [--speed 0.25]
 
@@ -44,8 +44,9 @@ class Margin:
 
 
 def holds(row: dict[str, Any], allow_bounce: bool = False) -> bool:
-    """A cell with metrics, no fall and (unless ``allow_bounce``) no bounce."""
-    if row.get('error') or row.get('fallen') is None:
+    """A cell with metrics, no fall, a strike (``steps`` > 0: a cell that never struck shows
+    nothing of its footing) and (unless ``allow_bounce``) no bounce."""
+    if row.get('error') or row.get('fallen') is None or row.get('steps') == 0:
         return False
     return not bool(row['fallen']) and (allow_bounce or int(row.get('bounces') or 0) == 0)
 
@@ -129,6 +130,7 @@ def read_summary_csv(path: Path) -> list[dict[str, Any]]:
             rows.append({**r, 'step_height_m': num(r.get('step_height_m', '')),
                          'touchdown_speed_m_s': num(r.get('touchdown_speed_m_s', '')),
                          'fallen': {'True': True, 'False': False}.get(r.get('fallen', '')),
+                         'steps': num(r.get('steps', '')),
                          'bounces': num(r.get('bounces', ''))})
     return rows
 

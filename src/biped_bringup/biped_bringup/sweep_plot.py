@@ -44,8 +44,9 @@ AXIS_LABEL: dict[str, str] = {
     'ct_stance_wn': 'CT stance hip/knee natural frequency [rad/s]',
     'ct_swing_wn': 'CT swing hip/knee natural frequency [rad/s]',
 }
-#: the categories of a footing map: (name, colour), in code order 0, 1, 2
-FOOTING_CLASSES = (('walks', '#4daf4a'), ('bounces', '#ff9f1c'), ('falls', '#d7191c'))
+#: the categories of a footing map: (name, colour), in code order 0, 1, 2, 3
+FOOTING_CLASSES = (('walks', '#4daf4a'), ('bounces', '#ff9f1c'), ('falls', '#d7191c'),
+                   ('no strike', '#80b1d3'))
 
 
 def axis_label(name: str) -> str:
@@ -64,8 +65,13 @@ def _axis_text(name: str, value: Any) -> str:
 def _number(value: Any) -> float:
     if value is None or value == '':
         return float('nan')
-    if isinstance(value, str):
-        return {'True': 1.0, 'False': 0.0}.get(value, float('nan'))
+    if isinstance(value, str):   # a summary.csv field
+        if value in ('True', 'False'):
+            return 1.0 if value == 'True' else 0.0
+        try:
+            return float(value)
+        except ValueError:
+            return float('nan')
     return float(value)
 
 
@@ -210,11 +216,14 @@ def plot_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, metric: 
 
 
 def footing_class(row: dict[str, Any]) -> float:
-    """0 walks (no fall, no strike bounced), 1 bounces (no fall), 2 falls; NaN: no result."""
+    """0 walks (no fall, a strike, none bounced), 1 bounces (no fall), 2 falls, 3 no strike
+    (no fall, but not one strike to judge the footing by: ``steps`` 0); NaN: no result."""
     if row.get('error') or row.get('fallen') in (None, ''):
         return float('nan')
     if _number(row.get('fallen')) == 1.0:
         return 2.0
+    if _number(row.get('steps')) == 0.0:
+        return 3.0
     return 1.0 if _number(row.get('bounces')) > 0 else 0.0
 
 
@@ -226,7 +235,8 @@ def _facet_title(facet: tuple) -> str:
 def plot_footing_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, path: Path,
                      title: str | None = None, text: str = 'peak_force_n') -> None:
     """Categorical map over axes ``x`` and ``y``: each cell walks (no fall, no bounce),
-    bounces (a strike lifted off in weight acceptance, no fall) or falls, coloured by
+    bounces (a strike lifted off in weight acceptance, no fall), falls, or has no strike (no
+    fall, no strike either: nothing to judge), coloured by
     :data:`FOOTING_CLASSES`, with the ``text`` metric (default the peak pad load [N]) printed
     in it; one panel per combination of the other varying axes (e.g. per controller). Cells
     without a result are grey with a cross."""
@@ -241,7 +251,7 @@ def plot_footing_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, 
     xs = sorted({r[x] for r in rows}, key=lambda v: _sort_key((v,)))
     ys = sorted({r[y] for r in rows}, key=lambda v: _sort_key((v,)))
     cmap = ListedColormap([c for _, c in FOOTING_CLASSES]).with_extremes(bad='#d9d9d9')
-    norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
+    norm = BoundaryNorm(np.arange(len(FOOTING_CLASSES) + 1) - 0.5, cmap.N)
     n = len(facets)
     cols = min(n, 2 if len(xs) > 8 else 4)   # wide panels two to a row
     nrows = int(np.ceil(n / cols))
@@ -278,7 +288,7 @@ def plot_footing_map(rows: Sequence[dict], axes: Sequence[str], x: str, y: str, 
     text_label = METRIC_STYLE.get(text, (text,))[0]
     handles = [Patch(color=c, label=name) for name, c in FOOTING_CLASSES]
     handles.append(Patch(color='#d9d9d9', label='no result'))
-    fig.legend(handles=handles, loc='outside lower center', ncol=4, fontsize=8,
+    fig.legend(handles=handles, loc='outside lower center', ncol=len(handles), fontsize=8,
                title=f'cell text: {text_label}', title_fontsize=8, frameon=False)
     import textwrap
     heading = textwrap.wrap(title or f'footing over {axis_label(x)} x {axis_label(y)}',
