@@ -834,7 +834,7 @@ def _one_line(err: BaseException) -> str:
 def _iterate(bag: Path | str | BagInfo, topics: Iterable[str] | None,
              convert: Callable[[Connection, int, bytes], Any]) -> Iterator[Any]:
     # Validation runs now, not at the first next(): a bad bag fails where it is named. A
-    # BagInfo is open_bag's answer already (each open costs rosbags ~60 ms of YAML and index).
+    # BagInfo is open_bag's answer already (each open costs rosbags ~20 ms of YAML and index).
     info = bag if isinstance(bag, BagInfo) else open_bag(bag, require_messages=False)
     wanted = None if topics is None else set(topics)
     return _generate(info.path, wanted, convert)

@@ -2,12 +2,12 @@
 step-up it takes with no bounce and no fall, at one touchdown speed. No rclpy import.
 
 A cell *holds* when it has metrics, did not fall, made a strike, and no strike bounced (a
-liftoff in weight acceptance, :func:`biped_analysis.strikes.summary`'s ``bounces``). The margin is contiguous
-from level ground: the step-down margin is the lowest height ``h <= 0`` such that every cell
-from 0 down to ``h`` holds (likewise up), so an isolated lucky cell past a failure does not
-count. ``None``: even level ground (0) does not hold, or the map has no cell at 0. The same
-margins with bounces allowed (only no fall) are the second pair of the table: an unmodulated
-foot bounces on level ground already, so only they compare it.
+liftoff in weight acceptance, :func:`biped_analysis.strikes.summary`'s ``bounces``). The
+margin is contiguous from level ground: the step-down margin is the lowest height ``h <= 0``
+such that every cell from 0 down to ``h`` holds (likewise up), so an isolated lucky cell past
+a failure does not count. ``None``: even level ground (0) does not hold, or the map has no
+cell at 0. The same margins with bounces allowed (only no fall) are the second pair of the
+table: an unmodulated foot bounces on level ground already, so only they compare it.
 
 Rows are summary rows of :mod:`biped_bringup.sweep` (keys ``controller``, ``step_height_m``,
 ``touchdown_speed_m_s``, ``fallen``, ``steps``, ``bounces``, ``error``).
