@@ -1,10 +1,11 @@
 # Two commands on a fresh machine: `make walk` (the paper's flat-ground impedance walk) and
 # `make test`. Both bootstrap the pinned .venv when it is missing or out of date.
-# The venv's interpreter: the distribution's python3.11 where there is one (Debian and Ubuntu
-# build it with PGO and LTO; the simulator and controller run ~10 % faster, the unit tests ~12 %,
-# than under a plain source build such as pyenv's), else python3.11 on PATH.
-# `make PYTHON=/path/to/python3.11 venv` chooses another (for a new .venv: rm -r .venv first).
-PYTHON ?= $(firstword $(wildcard /usr/bin/python3.11) python3.11)
+# The venv's interpreter: the distribution's python3.11 where there is one that can make a venv
+# (Debian and Ubuntu build it with PGO and LTO: the loop runs ~10 % faster and the unit tests
+# ~25 % than under a plain source build such as pyenv's, BENCHMARKS.md), else python3.11 on
+# PATH. `make PYTHON=/path/to/python3.11 venv` chooses another (rm -r .venv first).
+PYTHON ?= $(shell /usr/bin/python3.11 -c 'import ensurepip, sys; print(sys.executable)' \
+	2>/dev/null || echo python3.11)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.bootstrapped
