@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 from biped_sim.contact import (
     PadParams, compression, evaluate_pads, horizontal_force, pad_moment, vertical_force,
@@ -21,6 +20,7 @@ DT = SimParams().dt
 
 def exact_restitution(v_in: float, alpha: float = 0.5) -> float:
     """Root of (1 + e) c v + ln(1 - e c v) - ln(1 + c v) = 0, c = 1.5 alpha."""
+    from scipy.optimize import brentq   # here: scipy.optimize costs each xdist worker 0.2 s
     c = 1.5 * alpha
     return brentq(lambda e: (1 + e) * c * v_in + math.log(1 - e * c * v_in)
                   - math.log(1 + c * v_in), 1e-9, min(1.0, 1.0 / (c * v_in)) - 1e-12)
