@@ -236,6 +236,11 @@ def test_close_view_defaults_to_strike_2_and_clamps(flat_run):
         F.select_strike(flat_run, 0)
 
 
+def _assert_png(path: Path) -> None:
+    with Image.open(path) as im:
+        assert im.format == 'PNG' and im.size[0] > 500 and im.size[1] > 250
+
+
 def test_cli_writes_the_pngs(flat_bag, tmp_path):
     out = tmp_path / 'figs'
     assert plot.main([str(flat_bag), '--out', str(out)]) == 0
@@ -243,11 +248,6 @@ def test_cli_writes_the_pngs(flat_bag, tmp_path):
     assert names == ['fig3_foot_heights.png', 'fig4_impact.png', 'pad_forces_strikes.png']
     for name in names:
         _assert_png(out / name)
-
-
-def _assert_png(path: Path) -> None:
-    with Image.open(path) as im:
-        assert im.format == 'PNG' and im.size[0] > 500 and im.size[1] > 250
 
 
 def test_ct_run_is_fig5_and_uneven_run_gets_fig6(ct_run, tmp_path):
